@@ -1,0 +1,138 @@
+#include "delta/model/dynamics.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace delta::model {
+namespace {
+
+inline Vec3 axis_dir(const Params& P, int i) { return {P.cos_theta[i], P.sin_theta[i], 0.0}; }
+
+// Crank torques from a consistent acceleration pair (pdd, qdd) at the state in kd.
+// Lagrange-multiplier scheme, eqs. (45)-(49):
+//   Lambda_p = sum_i mu_i grad_p f_i           (x, y, z: no external force)
+//   tau_i    = Lambda_{q_i} - mu_i df_i/dq_i    (cranks)
+// with the Lambda terms of Annex B, corrected as in the errata:
+//   Lambda_p = M_lin pdd + m_BC1/4 sum_i a_B,i + g_lin z
+//   Lambda_qi = (Theta_AB + (m_BC2 + m_BC1/4) l_a^2) qdd_i + m_BC1/4 pdd . b_i
+//               - g cos q_i (m_BC1 l_a / 2 + m_BC2 l_a + m_AB l_AB)
+// where b_i = dB_i/dq_i = -e_i and a_B,i = qdd_i b_i + qd_i^2 db_i/dq_i.
+bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const Vec3& pdd,
+                   const Vec3& qdd, Vec3& tau) {
+  const double la = P.raw.geometry.l_a;
+  const double g = P.raw.gravity;
+  const double M_lin = m.m_plat + 3.0 * m.m_BC2 + m.m_T2 + 0.25 * m.m_T1 + 0.75 * m.m_BC1;
+  const double g_lin = g * (m.m_plat + m.m_T2 + 0.5 * m.m_T1 + 1.5 * m.m_BC1 + 3.0 * m.m_BC2);
+  const double Theta_q = m.Theta_AB + (m.m_BC2 + 0.25 * m.m_BC1) * la * la;
+  const double g_q = g * (0.5 * m.m_BC1 * la + m.m_BC2 * la + m.m_AB * m.l_AB);
+
+  Vec3 lambda_p = M_lin * pdd;
+  lambda_p.z() += g_lin;
+  Vec3 lambda_q;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 b = -kd.E.col(i);
+    lambda_q[i] = Theta_q * qdd[i] - g_q * kd.cq[i];
+    if (m.m_BC1 != 0.0) {
+      const Vec3 b_q = -la * (kd.cq[i] * axis_dir(P, i) - Vec3(0.0, 0.0, kd.sq[i]));
+      const double qd = kd.qd[i];
+      lambda_p += 0.25 * m.m_BC1 * (qdd[i] * b + qd * qd * b_q);
+      lambda_q[i] += 0.25 * m.m_BC1 * pdd.dot(b);
+    }
+  }
+  // grad_p f_i = 2 d_i: solve (2 D) mu = Lambda_p.
+  const Mat3 G = 2.0 * kd.D;
+  const double det = G.determinant();
+  if (!(std::fabs(det) > 1e-14 * std::pow(2.0 * P.raw.geometry.l_b, 3))) return false;
+  const Vec3 mu = G.inverse() * lambda_p;
+  tau = lambda_q - mu.cwiseProduct(kd.fq);
+  return std::isfinite(tau[0]) && std::isfinite(tau[1]) && std::isfinite(tau[2]);
+}
+
+}  // namespace
+
+ShaftMasses shaft_masses(const Params& P, const Vec3& p) {
+  const Inertia& in = P.raw.inertia;
+  if (in.Theta_T == 0.0 && in.m_T == 0.0) return {};
+  const double dz = p.z() + P.raw.geometry.l_TP - P.raw.geometry.l_TO;
+  const double L2 = p.x() * p.x() + p.y() * p.y() + dz * dz;
+  ShaftMasses s;
+  s.m_T2 = (L2 > 0.0) ? 2.0 * in.Theta_T / L2 : 0.0;  // eq. (29)
+  s.m_T1 = in.m_T - 2.0 * s.m_T2;                      // eq. (30)
+  return s;
+}
+
+MassModel mass_model(const Params& P, Reduction red, double payload, const Vec3& p) {
+  const Inertia& in = P.raw.inertia;
+  MassModel m;
+  m.m_plat = in.m_P + payload;
+  m.m_BC2 = P.m_BC2;
+  m.m_BC1 = (red == Reduction::NoRodMass || red == Reduction::NoShaftNoRod) ? 0.0 : P.m_BC1;
+  if (red == Reduction::Full || red == Reduction::NoRodMass) {
+    const ShaftMasses s = shaft_masses(P, p);
+    m.m_T1 = s.m_T1;
+    m.m_T2 = s.m_T2;
+  }
+  m.Theta_AB = P.Theta_AB;
+  m.m_AB = in.m_AB;
+  m.l_AB = in.l_AB;
+  m.Theta_Tphi = in.Theta_Tphi;
+  return m;
+}
+
+Status inverse_dynamics(const Params& P, const MassModel& m, const KinData& kd, double phidd,
+                        Vec4& tau) {
+  if (!std::isfinite(phidd)) return {Code::NonFinite, -1};
+  Vec3 t3;
+  if (!crank_torques(P, m, kd, kd.pdd, kd.qdd, t3)) return {Code::Singular, -1};
+  tau.head<3>() = t3;
+  tau[3] = m.Theta_Tphi * phidd;  // eq. (54)
+  return {};
+}
+
+Status joint_space_model(const Params& P, const MassModel& m, const KinData& kd, Mat3& M,
+                         Vec3& h) {
+  const double la = P.raw.geometry.l_a;
+  // Second derivative of the constraints: d_i . pdd = -(d_i . e_i) qdd_i - w_i, with
+  // w_i = |d/dt d_i|^2 + qd_i^2 d_i . de_i/dq_i, so pdd is affine in qdd.
+  Vec3 w, de;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 d = kd.D.col(i);
+    const Vec3 e = kd.E.col(i);
+    const Vec3 e_q = la * (kd.cq[i] * axis_dir(P, i) - Vec3(0.0, 0.0, kd.sq[i]));
+    const Vec3 dd = kd.pd + kd.qd[i] * e;
+    w[i] = dd.dot(dd) + kd.qd[i] * kd.qd[i] * d.dot(e_q);
+    de[i] = d.dot(e);
+  }
+  const Eigen::PartialPivLU<Mat3> DT(kd.D.transpose());
+  auto pdd_of = [&](const Vec3& qdd) -> Vec3 { return DT.solve(-(de.cwiseProduct(qdd) + w)); };
+  if (!crank_torques(P, m, kd, pdd_of(Vec3::Zero()), Vec3::Zero(), h)) return {Code::Singular, -1};
+  for (int j = 0; j < 3; ++j) {
+    const Vec3 unit = Vec3::Unit(j);
+    Vec3 col;
+    if (!crank_torques(P, m, kd, pdd_of(unit), unit, col)) return {Code::Singular, -1};
+    M.col(j) = col - h;
+  }
+  return {};
+}
+
+double energy(const Params& P, const MassModel& m, const KinData& kd) {
+  const Geometry& g = P.raw.geometry;
+  const double grav = P.raw.gravity;
+  const Vec3& p = kd.p;
+  const Vec3& pd = kd.pd;
+  const double v2 = pd.squaredNorm();
+  double K = 0.5 * (m.m_plat + 3.0 * m.m_BC2 + m.m_T2) * v2 + 0.125 * m.m_T1 * v2;  // (38), (39)
+  double U = m.m_plat * p.z() + m.m_T2 * (p.z() + g.l_TP) +
+             0.5 * m.m_T1 * (p.z() + g.l_TP + g.l_TO);  // (33), (34)
+  for (int i = 0; i < 3; ++i) {
+    const double qd = kd.qd[i];
+    const Vec3 vB = -qd * kd.E.col(i);
+    K += 0.5 * (m.Theta_AB + m.m_BC2 * g.l_a * g.l_a) * qd * qd +
+         0.125 * m.m_BC1 * (vB + pd).squaredNorm();  // (40), (41)
+    U += 0.5 * m.m_BC1 * (p.z() - g.l_a * kd.sq[i]) - m.m_BC2 * g.l_a * kd.sq[i] +
+         m.m_BC2 * p.z() - m.m_AB * m.l_AB * kd.sq[i];  // (35), (36)
+  }
+  return K + grav * U;
+}
+
+}  // namespace delta::model

@@ -1,0 +1,135 @@
+#include "delta/model/kinematics.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace delta::model {
+namespace {
+
+inline bool finite3(const Vec3& v) {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+inline Vec3 axis_dir(const Params& P, int i) { return {P.cos_theta[i], P.sin_theta[i], 0.0}; }
+
+}  // namespace
+
+const char* describe(Code c) {
+  switch (c) {
+    case Code::Ok: return "ok";
+    case Code::NonFinite: return "non-finite input";
+    case Code::Unreachable: return "pose out of reach of the rod";
+    case Code::Singular: return "kinematic singularity";
+  }
+  return "unknown";
+}
+
+double constraint(const Params& P, const Vec3& p, double q_i, int i) {
+  const double la = P.raw.geometry.l_a, lb = P.raw.geometry.l_b;
+  const double rc = P.r + la * std::cos(q_i);
+  const double dx = rc * P.cos_theta[i] - p.x();
+  const double dy = rc * P.sin_theta[i] - p.y();
+  const double dz = -la * std::sin(q_i) - p.z();
+  return dx * dx + dy * dy + dz * dz - lb * lb;
+}
+
+Status inverse_kinematics(const Params& P, const Vec3& p, KinData& kd) {
+  if (!finite3(p)) return {Code::NonFinite, -1};
+  const double la = P.raw.geometry.l_a, lb = P.raw.geometry.l_b;
+  kd.p = p;
+  for (int i = 0; i < 3; ++i) {
+    const double c = P.cos_theta[i], s = P.sin_theta[i];
+    // Platform joint seen from the drive axis, in the chain's frame (eqs. 2-4, 8):
+    // X = x'_i + r_b outwards along the crank plane, Y = y'_i along the axis.
+    const double X = p.x() * c + p.y() * s - P.r;
+    const double Y = -p.x() * s + p.y() * c;
+    const double Z = p.z();
+    // (l_a cos q - X)^2 + Y^2 + (l_a sin q + Z)^2 = l_b^2  <=>  A cos q + B sin q = C
+    const double A = -2.0 * la * X;
+    const double B = 2.0 * la * Z;
+    const double C = lb * lb - la * la - X * X - Y * Y - Z * Z;
+    const double R2 = A * A + B * B;
+    const double disc = R2 - C * C;
+    if (!(R2 > 0.0) || disc < 0.0) return {Code::Unreachable, static_cast<std::int8_t>(i)};
+    // Knee-out branch q = atan2(B, A) + acos(C / R), in sine/cosine form.
+    const double S = std::sqrt(disc);  // = -df_i/dq_i at the solution
+    const double cq = (A * C - B * S) / R2;
+    const double sq = (B * C + A * S) / R2;
+    if (S < 2.0 * kSingularTolerance * la * lb) return {Code::Singular, static_cast<std::int8_t>(i)};
+    kd.cq[i] = cq;
+    kd.sq[i] = sq;
+    kd.q[i] = std::atan2(sq, cq);
+    const Vec3 u = axis_dir(P, i);
+    // d_i = C_i - B_i, e_i = dd_i/dq_i
+    const Vec3 d{p.x() - (P.r + la * cq) * c, p.y() - (P.r + la * cq) * s, p.z() + la * sq};
+    const Vec3 e = la * (sq * u + Vec3(0.0, 0.0, cq));
+    kd.D.col(i) = d;
+    kd.E.col(i) = e;
+    kd.fq[i] = 2.0 * d.dot(e);
+    kd.J.row(i) = (-2.0 / kd.fq[i]) * d.transpose();
+  }
+  return {};
+}
+
+Status differential_kinematics(const Params& P, const Vec3& pd, const Vec3& pdd, KinData& kd) {
+  if (!finite3(pd) || !finite3(pdd)) return {Code::NonFinite, -1};
+  const double la = P.raw.geometry.l_a;
+  kd.pd = pd;
+  kd.pdd = pdd;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 d = kd.D.col(i);
+    const Vec3 e = kd.E.col(i);
+    const double de = 0.5 * kd.fq[i];
+    const double qd = -d.dot(pd) / de;  // eq. (15)
+    const Vec3 u = axis_dir(P, i);
+    const Vec3 e_q = la * (kd.cq[i] * u - Vec3(0.0, 0.0, kd.sq[i]));  // de_i/dq_i
+    const Vec3 dd = pd + qd * e;                                      // d/dt d_i
+    kd.qd[i] = qd;
+    kd.qdd[i] = -(dd.dot(dd) + d.dot(pdd) + qd * qd * d.dot(e_q)) / de;  // eq. (16)
+  }
+  return {};
+}
+
+Status forward_kinematics(const Params& P, const Vec3& q, Vec3& p) {
+  if (!finite3(q)) return {Code::NonFinite, -1};
+  const double la = P.raw.geometry.l_a, lb = P.raw.geometry.l_b;
+  // Sphere centres: the platform point is at distance l_b from c_i = B_i - r_b u_i.
+  Vec3 c[3];
+  for (int i = 0; i < 3; ++i) {
+    const double rc = P.r + la * std::cos(q[i]);
+    c[i] = Vec3(rc * P.cos_theta[i], rc * P.sin_theta[i], -la * std::sin(q[i]));
+  }
+  const Vec3 a = c[1] - c[0];
+  const Vec3 b = c[2] - c[0];
+  const double dist = a.norm();
+  if (!(dist > 1e-12)) return {Code::Singular, 1};
+  const Vec3 ex = a / dist;
+  const double ib = ex.dot(b);
+  Vec3 ey = b - ib * ex;
+  const double jb = ey.norm();
+  if (!(jb > 1e-12)) return {Code::Singular, 2};
+  ey /= jb;
+  const Vec3 ez = ex.cross(ey);
+  // Equal radii: x = dist / 2; y from the third sphere.
+  const double x = 0.5 * dist;
+  const double y = (ib * ib + jb * jb - 2.0 * ib * x) / (2.0 * jb);
+  const double h2 = lb * lb - x * x - y * y;
+  if (h2 < 0.0) return {Code::Unreachable, -1};
+  const double h = std::sqrt(h2);
+  const Vec3 base = c[0] + x * ex + y * ey;
+  const Vec3 p1 = base + h * ez;
+  const Vec3 p2 = base - h * ez;
+  p = (p1.z() < p2.z()) ? p1 : p2;
+  return {};
+}
+
+double condition_number(const Mat3& J) {
+  Eigen::JacobiSVD<Mat3> svd(J);
+  const auto& sv = svd.singularValues();
+  if (!(sv[2] > 0.0)) return std::numeric_limits<double>::infinity();
+  return sv[0] / sv[2];
+}
+
+Vec3 platform_velocity(const KinData& kd, const Vec3& qd) { return kd.J.partialPivLu().solve(qd); }
+
+}  // namespace delta::model
