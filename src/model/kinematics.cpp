@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 
 namespace delta::model {
 namespace {
@@ -124,10 +125,12 @@ Status forward_kinematics(const Params& P, const Vec3& q, Vec3& p) {
 }
 
 double condition_number(const Mat3& J) {
-  Eigen::JacobiSVD<Mat3> svd(J);
-  const auto& sv = svd.singularValues();
-  if (!(sv[2] > 0.0)) return std::numeric_limits<double>::infinity();
-  return sv[0] / sv[2];
+  // Singular values are the square roots of the eigenvalues of J^T J (ascending).
+  Eigen::SelfAdjointEigenSolver<Mat3> es;
+  es.computeDirect(J.transpose() * J, Eigen::EigenvaluesOnly);
+  const Vec3 ev = es.eigenvalues();
+  if (!(ev[0] > 0.0)) return std::numeric_limits<double>::infinity();
+  return std::sqrt(ev[2] / ev[0]);
 }
 
 Vec3 platform_velocity(const KinData& kd, const Vec3& qd) { return kd.J.partialPivLu().solve(qd); }

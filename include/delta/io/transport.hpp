@@ -1,0 +1,41 @@
+#pragma once
+// The transport seam: everything above it (CANopen master, simulated drives, the
+// control cycle) talks to a Transport and never knows whether it is SocketCAN or the
+// in-process loopback. All calls are non-blocking unless stated and never allocate.
+#include <cstddef>
+#include <cstdint>
+
+#include "delta/canopen/frame.hpp"
+
+namespace delta::io {
+
+using canopen::CanFrame;
+
+/// Counters every transport keeps; read them from any thread after the cycle.
+struct TransportStats {
+  std::uint64_t tx_frames = 0;
+  std::uint64_t rx_frames = 0;
+  std::uint64_t tx_dropped = 0;     ///< transmit queue full (ENOBUFS/EAGAIN): frame not sent
+  std::uint64_t rx_filtered = 0;    ///< frames refused by the identifier check in code
+  std::uint64_t error_frames = 0;   ///< controller error frames seen
+  std::uint64_t bus_off = 0;        ///< bus-off events
+  std::uint64_t error_passive = 0;  ///< error-passive events
+};
+
+enum class SendResult : std::uint8_t { Ok, QueueFull, Error };
+
+class Transport {
+ public:
+  virtual ~Transport() = default;
+  /// Queue one frame for transmission. Never blocks: a full queue returns QueueFull
+  /// and is counted in stats().tx_dropped.
+  virtual SendResult send(const CanFrame& f) noexcept = 0;
+  /// Take up to `max` received frames. Returns the number taken (0 if none).
+  virtual std::size_t receive(CanFrame* out, std::size_t max) noexcept = 0;
+  /// Block until a frame is available or `timeout_ns` elapses (not for the RT cycle's
+  /// hot path unless it is SYNC-driven). Returns false on timeout.
+  virtual bool wait_readable(std::int64_t timeout_ns) noexcept = 0;
+  virtual const TransportStats& stats() const noexcept = 0;
+};
+
+}  // namespace delta::io
