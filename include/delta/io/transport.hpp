@@ -20,6 +20,11 @@ struct TransportStats {
   std::uint64_t error_frames = 0;   ///< controller error frames seen
   std::uint64_t bus_off = 0;        ///< bus-off events
   std::uint64_t error_passive = 0;  ///< error-passive events
+  std::uint64_t error_warning = 0;  ///< error-warning events (an error counter reached 96)
+  std::uint64_t restarted = 0;      ///< controller restarts after bus-off
+  std::uint64_t rx_overflow = 0;    ///< frames lost on receive (controller or socket overflow)
+  std::uint64_t tx_errors = 0;      ///< send failed for a reason other than a full queue
+  std::uint64_t rx_errors = 0;      ///< receive failed (socket error) or malformed frame
 };
 
 enum class SendResult : std::uint8_t { Ok, QueueFull, Error };
