@@ -1,5 +1,7 @@
 #include "delta/canopen/cia301.hpp"
 
+#include <cstdio>
+
 #include "delta/canopen/cia402.hpp"
 
 namespace delta::canopen {
@@ -108,6 +110,12 @@ const char* emcy_text(std::uint16_t code) {
     default: break;
   }
   return "";
+}
+
+int format_emcy(const EmcyMsg& m, char* buf, std::size_t size) {
+  const char* t = emcy_text(m.error_code);
+  return std::snprintf(buf, size, "node %u: EMCY 0x%04X %s (register 0x%02X)", m.node, m.error_code,
+                       *t ? t : "unknown error code", m.error_register);
 }
 
 const char* sdo_abort_text(std::uint32_t code) {

@@ -1,6 +1,7 @@
 #pragma once
 // CiA 301 basics shared by the master and the simulated drives: identifiers, NMT,
 // heartbeat, EMCY and expedited SDO frames. Pure functions, no state, no allocation.
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 
@@ -68,6 +69,8 @@ CanFrame make_emcy(std::uint8_t node, std::uint16_t code, std::uint8_t reg,
 std::optional<EmcyMsg> parse_emcy(const CanFrame& f);
 /// Short static text for the common CiA 301 / CiA 402 error codes ("" if unknown).
 const char* emcy_text(std::uint16_t code);
+/// "node 3: EMCY 0x8611 following error (register 0x20)" into `buf` (snprintf semantics).
+int format_emcy(const EmcyMsg& m, char* buf, std::size_t size);
 
 // ---- SDO (expedited) ----------------------------------------------------------
 // Command specifiers (upper 3 bits of byte 0).

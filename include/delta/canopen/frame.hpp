@@ -25,6 +25,16 @@ struct CanFrame {
   [[nodiscard]] bool error() const { return (flags & kErr) != 0; }
 };
 
+/// Smallest CAN FD payload length (0..8, 12, 16, 20, 24, 32, 48, 64) holding `n` bytes;
+/// 64 for anything larger.
+constexpr std::uint8_t fd_padded_length(unsigned n) {
+  if (n <= 8) return static_cast<std::uint8_t>(n);
+  constexpr std::uint8_t steps[] = {12, 16, 20, 24, 32, 48, 64};
+  for (std::uint8_t s : steps)
+    if (n <= s) return s;
+  return 64;
+}
+
 // Little-endian field access, as CANopen puts every multi-byte value on the wire.
 inline void put_u16(std::uint8_t* p, std::uint16_t v) {
   p[0] = static_cast<std::uint8_t>(v);

@@ -1,0 +1,306 @@
+#pragma once
+// The CANopen master for the drives of one robot: pure protocol. Frames come in through
+// on_frame(), frames go out through poll() into a fixed-capacity FrameSink; time is passed
+// in (nanoseconds, any monotonic clock). No sockets, no threads, no allocation after
+// configure().
+//
+// Cycle order (one control period):
+//   1. SYNC                     master (producer mode) or an external node (consumer mode:
+//                               on_frame(SYNC) marks the cycle, the next poll() serves it)
+//   2. RPDOs  master -> drives  controlword + setpoints last given with set_setpoint();
+//                               synchronous RPDOs take effect at the NEXT SYNC, so the
+//                               controller computes them for t(k+1)
+//   3. TPDOs  drives -> master  statusword and actual values sampled at this SYNC, read with
+//                               feedback() before the next cycle's set_setpoint()
+// poll() emits 1 and 2 first in the sink, then housekeeping (NMT, SDO, heartbeat).
+//
+// Per drive, the boot runs as a state machine inside on_frame()/poll():
+//   NMT reset communication (optional) -> wait for boot-up (or any heartbeat)
+//   -> read 0x1018:1..4 identity -> read 0x6502, refuse an unsupported mode
+//   -> write 0x6060 mode -> configured extra SDO writes -> PDO communication and mapping
+//      objects (RPDO1..4, TPDO1..4; unused ones disabled)
+//   -> write 0x1017 producer heartbeat, 0x1016:1 consumer heartbeat of the master
+//   -> read 0x6076 rated torque when not configured -> NMT start -> wait for operational.
+// A failed step leaves the drive pre-operational and never enabled; the error names the
+// node, the object and the abort code.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "delta/canopen/busload.hpp"
+#include "delta/canopen/cia301.hpp"
+#include "delta/canopen/cia402.hpp"
+#include "delta/canopen/cia402_driver.hpp"
+#include "delta/canopen/frame.hpp"
+#include "delta/canopen/pdo.hpp"
+#include "delta/canopen/scaling.hpp"
+#include "delta/canopen/sdo_client.hpp"
+
+namespace delta::canopen {
+
+inline constexpr std::size_t kMaxDrives = 8;
+inline constexpr std::size_t kMaxExtraSdoWrites = 16;
+inline constexpr std::size_t kMaxBootOps = 4 + 2 + kMaxExtraSdoWrites + 8 * kMaxPdoConfigWrites + 3;
+
+/// Fixed-capacity output buffer for frames; the caller sends and clears it.
+class FrameSink {
+ public:
+  static constexpr std::size_t kCapacity = 64;
+  bool push(const CanFrame& f) {
+    if (n_ >= kCapacity) {
+      ++dropped_;
+      return false;
+    }
+    frames_[n_++] = f;
+    return true;
+  }
+  void clear() { n_ = 0; }
+  [[nodiscard]] std::size_t size() const { return n_; }
+  [[nodiscard]] bool empty() const { return n_ == 0; }
+  [[nodiscard]] const CanFrame& operator[](std::size_t i) const { return frames_[i]; }
+  [[nodiscard]] const CanFrame* begin() const { return frames_.data(); }
+  [[nodiscard]] const CanFrame* end() const { return frames_.data() + n_; }
+  [[nodiscard]] std::uint64_t dropped() const { return dropped_; }
+
+ private:
+  std::array<CanFrame, kCapacity> frames_{};
+  std::size_t n_ = 0;
+  std::uint64_t dropped_ = 0;
+};
+
+struct Identity {
+  std::uint32_t vendor = 0;    ///< 0x1018:1
+  std::uint32_t product = 0;   ///< 0x1018:2
+  std::uint32_t revision = 0;  ///< 0x1018:3
+  std::uint32_t serial = 0;    ///< 0x1018:4
+};
+
+struct DriveConfig {
+  std::uint8_t node_id = 0;
+  std::int8_t mode = cia402::kModeCsp;  ///< 8 CSP, 9 CSV, 10 CST
+  DriveScaling scaling;
+  std::array<PdoSlot, 4> rpdo{};  ///< RPDO1..4 (master -> drive)
+  std::array<PdoSlot, 4> tpdo{};  ///< TPDO1..4 (drive -> master)
+  std::uint16_t producer_heartbeat_ms = 100;  ///< written to the drive's 0x1017
+  std::uint16_t consumer_heartbeat_ms = 300;  ///< drive's 0x1016:1 watch of the master; 0 = off
+  /// Master's time-out on the drive's heartbeat; 0 = 2 x producer_heartbeat_ms.
+  std::int64_t heartbeat_timeout_ns = 0;
+  bool reset_communication = true;  ///< send NMT reset communication at boot
+  Identity expected{};              ///< vendor / product to check; 0 = accept any
+  std::array<SdoWrite, kMaxExtraSdoWrites> extra_writes{};  ///< written after 0x6060
+  std::size_t extra_write_count = 0;
+};
+
+/// A drive with the default PDO layout of pdo.hpp for `mode` (CST: no RPDO2).
+DriveConfig default_drive_config(std::uint8_t node, std::int8_t mode, bool fd = false);
+
+struct MasterConfig {
+  std::uint8_t node_id = 127;               ///< the master's own heartbeat id
+  std::int64_t cycle_period_ns = 2'000'000;  ///< SYNC period
+  bool sync_producer = true;                ///< false: an external SYNC drives the cycle
+  std::uint16_t heartbeat_period_ms = 100;  ///< master heartbeat producer; 0 = off
+  std::int64_t sdo_timeout_ns = 100'000'000;
+  std::int64_t boot_timeout_ns = 3'000'000'000;   ///< boot-up and operational wait, per drive
+  std::int64_t enable_timeout_ns = 1'000'000'000;  ///< to reach operation enabled
+  std::int64_t fault_reset_timeout_ns = 1'000'000'000;
+  bool fd = false;       ///< CAN FD bus
+  BusTiming bus{};       ///< bit rates (FD data rate used when fd)
+  double bus_load_ceiling = 0.8;  ///< refused above this load fraction
+  /// Frames of the pose interpolator sharing the bus, per cycle.
+  unsigned interpolator_frames = 0;
+  std::uint8_t interpolator_len = 8;
+  std::array<DriveConfig, kMaxDrives> drives{};
+  std::size_t drive_count = 0;
+};
+
+/// The frames of one cycle of this configuration (SYNC, enabled PDOs, heartbeats amortised
+/// over the cycle, interpolator frames), for the bus-load budget.
+CycleTraffic cycle_traffic(const MasterConfig& c);
+BusLoad bus_load(const MasterConfig& c);
+
+enum class BootStep : std::uint8_t {
+  Idle,
+  WaitBootUp,
+  Sdo,             ///< identity, modes, mode, PDOs, heartbeats, rated torque
+  WaitOperational,
+  Operational,
+  Failed,
+};
+const char* boot_step_name(BootStep s);
+
+enum class DriveErrorKind : std::uint8_t {
+  None,
+  NoBootUp,          ///< no boot-up / heartbeat within the boot time-out
+  NotOperational,    ///< NMT start sent, no operational heartbeat within the boot time-out
+  SdoAbort,          ///< index:sub, code = abort code, expected = 1 for a write
+  SdoTimeout,        ///< index:sub
+  SdoProtocol,       ///< index:sub, code = abort code sent
+  IdentityMismatch,  ///< index:sub of the field, code = read, expected = configured
+  ModeUnsupported,   ///< code = 0x6502 value, expected = configured mode
+  RatedTorqueZero,   ///< 0x6076 read as 0
+  HeartbeatLost,     ///< code = time since the last heartbeat in ms
+  UnexpectedBootUp,  ///< boot-up message after boot: the drive restarted
+  EnableTimeout,     ///< last_state = the state it stuck in
+  FaultResetFailed,
+};
+
+struct DriveError {
+  DriveErrorKind kind = DriveErrorKind::None;
+  std::uint16_t index = 0;
+  std::uint8_t sub = 0;
+  std::uint32_t code = 0;
+  std::uint32_t expected = 0;
+  cia402::State last_state = cia402::State::Unknown;
+  std::uint64_t time_ns = 0;
+};
+/// E.g. "node 2: SDO write 0x1600:01 aborted: 0x06040041 object cannot be mapped to the
+/// PDO", "node 4: heartbeat lost (no heartbeat for 251 ms)". snprintf semantics.
+int format_drive_error(std::uint8_t node, const DriveError& e, char* buf, std::size_t size);
+
+struct DriveStatus {
+  std::uint8_t node = 0;
+  BootStep boot = BootStep::Idle;
+  DriveError error{};             ///< most recent error (kind None if none)
+  std::uint32_t error_count = 0;
+  bool nmt_known = false;
+  NmtState nmt = NmtState::BootUp;  ///< from the last heartbeat
+  bool heartbeat_seen = false;
+  std::uint64_t last_heartbeat_ns = 0;
+  bool heartbeat_monitored = false;
+  bool heartbeat_lost = false;
+  Identity identity{};
+  std::uint32_t supported_modes = 0;  ///< 0x6502
+  double rated_torque_mNm = 0.0;
+  cia402::State state = cia402::State::Unknown;  ///< from the last statusword
+  std::uint16_t statusword = 0;
+  std::uint16_t controlword = 0;
+  bool has_emcy = false;
+  EmcyMsg last_emcy{};
+  std::uint64_t emcy_time_ns = 0;
+  std::uint32_t emcy_count = 0;
+  std::uint32_t tpdo_received = 0;
+  std::uint32_t tpdo_errors = 0;     ///< malformed TPDOs (length, flags)
+  std::uint32_t saturations = 0;     ///< setpoints clipped by scaling limits
+  bool enable_timed_out = false;
+  bool dropped_out = false;          ///< left operation enabled without being asked
+};
+
+/// Setpoint of one joint in SI: crank angle [rad], speed [rad/s], torque at the crank [N m].
+/// CSP: q -> 0x607A, qd -> 0x60B1 offset, tau -> 0x60B2 offset. CST: tau -> 0x6071.
+/// CSV: qd -> 0x60FF, tau -> 0x60B2.
+struct JointSetpoint {
+  double q_rad = 0.0;
+  double qd_rad_s = 0.0;
+  double tau_Nm = 0.0;
+};
+
+struct JointFeedback {
+  double q_rad = 0.0;
+  double qd_rad_s = 0.0;
+  double tau_Nm = 0.0;
+  std::uint16_t statusword = 0;
+  cia402::State state = cia402::State::Unknown;
+  bool fresh = false;  ///< a TPDO arrived since the last SYNC
+  std::uint64_t sync_count = 0;  ///< cycle in which the last TPDO arrived
+};
+
+struct PollResult {
+  bool cycle = false;  ///< SYNC emitted (producer) or served (consumer) in this poll
+  std::uint64_t sync_count = 0;
+};
+
+class Master {
+ public:
+  /// Validate and take the configuration; resets all drives to Idle. On error returns
+  /// false with the reason in error_text() (which also holds the bus load figure).
+  bool configure(const MasterConfig& c);
+  [[nodiscard]] const char* error_text() const { return error_.data(); }
+  [[nodiscard]] const MasterConfig& config() const { return cfg_; }
+  [[nodiscard]] const BusLoad& load() const { return load_; }
+
+  void on_frame(const CanFrame& f, std::uint64_t now_ns);
+  PollResult poll(std::uint64_t now_ns, FrameSink& out);
+  /// Consumer mode: a SYNC was received and not yet served by poll().
+  [[nodiscard]] bool cycle_pending() const { return sync_pending_; }
+
+  // NMT master (node 0 = all).
+  void nmt(NmtCommand cmd, std::uint8_t node);
+
+  // CiA 402 per drive (index into the configured drives). enable() refuses a drive that
+  // has not finished booting.
+  bool enable(std::size_t i, std::uint64_t now_ns);
+  void disable(std::size_t i);
+  void quick_stop(std::size_t i);
+  void fault_reset(std::size_t i, std::uint64_t now_ns);
+  bool enable_all(std::uint64_t now_ns);
+  void quick_stop_all();
+
+  /// Setpoint in SI, encoded into the next cycle's RPDOs. While the drive is not in
+  /// operation enabled, CSP sends the actual position and zero offsets instead, so
+  /// enabling never jumps. Returns false if a value was clipped.
+  bool set_setpoint(std::size_t i, const JointSetpoint& sp);
+  [[nodiscard]] JointFeedback feedback(std::size_t i) const;
+  [[nodiscard]] const ProcessValues& process_values(std::size_t i) const { return d_[i].pv; }
+
+  [[nodiscard]] std::size_t drive_count() const { return cfg_.drive_count; }
+  [[nodiscard]] const DriveStatus& status(std::size_t i) const { return d_[i].st; }
+  [[nodiscard]] std::int64_t heartbeat_age_ns(std::size_t i, std::uint64_t now_ns) const;
+  [[nodiscard]] bool all_operational() const;
+  [[nodiscard]] bool all_enabled() const;
+  [[nodiscard]] SdoClient& sdo(std::size_t i) { return d_[i].sdo; }
+
+  [[nodiscard]] std::uint64_t sync_count() const { return sync_count_; }
+  [[nodiscard]] std::uint64_t sync_overruns() const { return sync_overruns_; }
+  [[nodiscard]] std::uint64_t foreign_sync() const { return foreign_sync_; }
+  [[nodiscard]] std::uint64_t frames_ignored() const { return frames_ignored_; }
+
+ private:
+  enum class OpAction : std::uint8_t { None, IdVendor, IdProduct, IdRevision, IdSerial, Modes,
+                                       RatedTorque, ArmHeartbeat };
+  struct BootOp {
+    SdoRequest req{};
+    OpAction action = OpAction::None;
+    bool optional = false;  ///< an abort is tolerated (optional object)
+  };
+  struct Drive {
+    DriveConfig cfg{};
+    Scaler scaler{};
+    SdoClient sdo{};
+    cia402::Driver driver{};
+    DriveStatus st{};
+    ProcessValues pv{};
+    std::array<BootOp, kMaxBootOps> ops{};
+    std::size_t op_count = 0, op_next = 0;
+    bool op_in_flight = false;
+    bool booted = false;  ///< boot-up / heartbeat seen in WaitBootUp
+    std::uint64_t deadline_ns = 0;
+    std::uint64_t tpdo_sync = 0;
+    bool has_rpdo = false;
+  };
+
+  bool build_boot_ops(Drive& d);
+  void fail(Drive& d, const DriveError& e);
+  void boot_poll(Drive& d, std::uint64_t now, FrameSink& out);
+  void handle_result(Drive& d, const SdoResult& r, std::uint64_t now);
+  void emit_cycle(std::uint64_t now, FrameSink& out);
+  void restart_boot(Drive& d, bool send_reset);
+  [[gnu::format(printf, 2, 3)]] bool set_error(const char* fmt, ...);
+
+  MasterConfig cfg_{};
+  BusLoad load_{};
+  std::array<Drive, kMaxDrives> d_{};
+  std::array<char, 320> error_{};
+  std::array<CanFrame, 16> nmt_q_{};
+  std::size_t nmt_n_ = 0;
+  bool configured_ = false;
+  bool started_ = false;
+  bool sync_pending_ = false;
+  std::uint64_t next_sync_ns_ = 0;
+  std::uint64_t next_hb_ns_ = 0;
+  std::uint64_t sync_count_ = 0;
+  std::uint64_t sync_overruns_ = 0;
+  std::uint64_t foreign_sync_ = 0;
+  std::uint64_t frames_ignored_ = 0;
+};
+
+}  // namespace delta::canopen

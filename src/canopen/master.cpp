@@ -1,0 +1,722 @@
+#include "delta/canopen/master.hpp"
+
+#include <cstdarg>
+#include <cstdio>
+
+namespace delta::canopen {
+
+namespace {
+
+constexpr std::uint16_t kIdentity = 0x1018;
+constexpr std::uint16_t kProducerHeartbeat = 0x1017;
+constexpr std::uint16_t kConsumerHeartbeat = 0x1016;
+
+bool maps(const std::array<PdoSlot, 4>& slots, std::uint16_t index) {
+  for (const auto& s : slots) {
+    if (!s.enabled) continue;
+    for (std::size_t i = 0; i < s.map.count; ++i)
+      if (s.map.entries[i].index == index && s.map.entries[i].sub == 0) return true;
+  }
+  return false;
+}
+
+const char* mode_name(std::int8_t m) {
+  switch (m) {
+    case cia402::kModeCsp: return "CSP";
+    case cia402::kModeCsv: return "CSV";
+    case cia402::kModeCst: return "CST";
+    default: return "?";
+  }
+}
+
+std::uint64_t ns(std::int64_t v) { return v > 0 ? static_cast<std::uint64_t>(v) : 0; }
+
+}  // namespace
+
+DriveConfig default_drive_config(std::uint8_t node, std::int8_t mode, bool fd) {
+  DriveConfig c;
+  c.node_id = node;
+  c.mode = mode;
+  c.rpdo[0].enabled = true;
+  c.rpdo[0].map = default_rpdo1(mode, fd);
+  if (mode != cia402::kModeCst) {
+    c.rpdo[1].enabled = true;
+    c.rpdo[1].map = default_rpdo2(fd);
+  }
+  c.tpdo[0].enabled = true;
+  c.tpdo[0].map = default_tpdo1(fd);
+  c.tpdo[1].enabled = true;
+  c.tpdo[1].map = default_tpdo2(fd);
+  return c;
+}
+
+CycleTraffic cycle_traffic(const MasterConfig& c) {
+  CycleTraffic t;
+  const double cycle_s = static_cast<double>(c.cycle_period_ns) * 1e-9;
+  const bool brs = c.fd && c.bus.data_bps > c.bus.nominal_bps;
+  t.add(CycleFrame{0, false, false, 1.0});  // SYNC
+  std::size_t heartbeats = c.heartbeat_period_ms ? 1 : 0;
+  double hb_frames = c.heartbeat_period_ms ? cycle_s / (1e-3 * c.heartbeat_period_ms) : 0.0;
+  for (std::size_t i = 0; i < c.drive_count && i < kMaxDrives; ++i) {
+    const DriveConfig& d = c.drives[i];
+    for (const auto* slots : {&d.rpdo, &d.tpdo})
+      for (const PdoSlot& s : *slots)
+        if (s.enabled) {
+          const std::uint8_t len = s.map.length();
+          t.add(CycleFrame{s.map.fd ? fd_padded_length(len) : len, s.map.fd, s.map.fd && brs, 1.0});
+        }
+    if (d.producer_heartbeat_ms) {
+      ++heartbeats;
+      hb_frames += cycle_s / (1e-3 * d.producer_heartbeat_ms);
+    }
+  }
+  if (heartbeats) t.add(CycleFrame{1, false, false, hb_frames});
+  if (c.interpolator_frames)
+    t.add(CycleFrame{c.fd ? fd_padded_length(c.interpolator_len) : c.interpolator_len, c.fd,
+                     c.fd && brs, static_cast<double>(c.interpolator_frames)});
+  return t;
+}
+
+BusLoad bus_load(const MasterConfig& c) {
+  return compute_bus_load(cycle_traffic(c), c.bus, static_cast<double>(c.cycle_period_ns) * 1e-9);
+}
+
+const char* boot_step_name(BootStep s) {
+  switch (s) {
+    case BootStep::Idle: return "idle";
+    case BootStep::WaitBootUp: return "waiting for boot-up";
+    case BootStep::Sdo: return "SDO configuration";
+    case BootStep::WaitOperational: return "waiting for operational";
+    case BootStep::Operational: return "operational";
+    case BootStep::Failed: return "failed";
+  }
+  return "?";
+}
+
+int format_drive_error(std::uint8_t node, const DriveError& e, char* buf, std::size_t size) {
+  switch (e.kind) {
+    case DriveErrorKind::None: return std::snprintf(buf, size, "node %u: no error", node);
+    case DriveErrorKind::NoBootUp:
+      return std::snprintf(buf, size, "node %u: no boot-up message within the boot time-out", node);
+    case DriveErrorKind::NotOperational:
+      return std::snprintf(buf, size, "node %u: NMT start sent, no operational heartbeat within the boot time-out", node);
+    case DriveErrorKind::SdoAbort:
+    case DriveErrorKind::SdoTimeout:
+    case DriveErrorKind::SdoProtocol: {
+      SdoResult r;
+      r.node = node;
+      r.index = e.index;
+      r.sub = e.sub;
+      r.write = e.expected != 0;
+      r.abort_code = e.code;
+      r.status = e.kind == DriveErrorKind::SdoAbort     ? SdoStatus::Abort
+                 : e.kind == DriveErrorKind::SdoTimeout ? SdoStatus::Timeout
+                                                        : SdoStatus::Protocol;
+      return format_sdo_result(r, buf, size);
+    }
+    case DriveErrorKind::IdentityMismatch:
+      return std::snprintf(buf, size, "node %u: identity 0x%04X:%02X is 0x%08X, expected 0x%08X", node,
+                           e.index, e.sub, e.code, e.expected);
+    case DriveErrorKind::ModeUnsupported:
+      return std::snprintf(buf, size,
+                           "node %u: mode %d (%s) not supported (0x6502 supported modes = 0x%08X); nothing enabled",
+                           node, static_cast<int>(e.expected), mode_name(static_cast<std::int8_t>(e.expected)),
+                           e.code);
+    case DriveErrorKind::RatedTorqueZero:
+      return std::snprintf(buf, size, "node %u: rated torque 0x6076 reads 0: cannot scale torque", node);
+    case DriveErrorKind::HeartbeatLost:
+      return std::snprintf(buf, size, "node %u: heartbeat lost (no heartbeat for %u ms)", node, e.code);
+    case DriveErrorKind::UnexpectedBootUp:
+      return std::snprintf(buf, size, "node %u: unexpected boot-up: the drive restarted, booting it again", node);
+    case DriveErrorKind::EnableTimeout:
+      return std::snprintf(buf, size, "node %u: did not reach operation enabled in time (last state: %s)", node,
+                           cia402::state_name(e.last_state));
+    case DriveErrorKind::FaultResetFailed:
+      return std::snprintf(buf, size, "node %u: fault reset did not clear the fault (last state: %s)", node,
+                           cia402::state_name(e.last_state));
+  }
+  return 0;
+}
+
+bool Master::set_error(const char* fmt, ...) {
+  std::va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(error_.data(), error_.size(), fmt, ap);
+  va_end(ap);
+  return false;
+}
+
+bool Master::configure(const MasterConfig& c) {
+  configured_ = false;
+  started_ = false;
+  error_[0] = '\0';
+  if (c.drive_count == 0 || c.drive_count > kMaxDrives)
+    return set_error("drive count %zu: expected 1..%zu", c.drive_count, kMaxDrives);
+  if (!valid_node_id(c.node_id)) return set_error("master node id %u: expected 1..127", c.node_id);
+  if (c.cycle_period_ns <= 0) return set_error("cycle period must be > 0");
+  if (c.sdo_timeout_ns <= 0 || c.boot_timeout_ns <= 0) return set_error("SDO and boot time-outs must be > 0");
+  if (c.bus.nominal_bps == 0) return set_error("nominal bit rate must be > 0");
+  if (c.fd && c.bus.data_bps != 0 && c.bus.data_bps < c.bus.nominal_bps)
+    return set_error("CAN FD data rate %u below the nominal rate %u", c.bus.data_bps, c.bus.nominal_bps);
+  for (std::size_t i = 0; i < c.drive_count; ++i) {
+    const DriveConfig& d = c.drives[i];
+    const unsigned n = d.node_id;
+    if (!valid_node_id(n)) return set_error("drive %zu: node id %u: expected 1..127", i, n);
+    if (n == c.node_id) return set_error("drive %zu: node id %u is the master's own id", i, n);
+    for (std::size_t j = 0; j < i; ++j)
+      if (c.drives[j].node_id == n) return set_error("drive %zu: node id %u used twice", i, n);
+    if (d.mode != cia402::kModeCsp && d.mode != cia402::kModeCsv && d.mode != cia402::kModeCst)
+      return set_error("node %u: mode %d: expected 8 (CSP), 9 (CSV) or 10 (CST)", n, d.mode);
+    const ScalingStatus ss = validate(d.scaling, false);
+    if (ss != ScalingStatus::Ok) return set_error("node %u: scaling: %s", n, scaling_status_text(ss));
+    for (int dir = 0; dir < 2; ++dir) {
+      const auto& slots = dir == 0 ? d.rpdo : d.tpdo;
+      for (std::size_t k = 0; k < 4; ++k) {
+        if (!slots[k].enabled) continue;
+        const PdoStatus ps = validate(slots[k].map);
+        if (ps != PdoStatus::Ok)
+          return set_error("node %u: %cPDO%zu: %s", n, dir == 0 ? 'R' : 'T', k + 1, pdo_status_text(ps));
+        if (slots[k].map.fd && !c.fd)
+          return set_error("node %u: %cPDO%zu is CAN FD on a classic bus", n, dir == 0 ? 'R' : 'T', k + 1);
+        if (slots[k].map.count == 0)
+          return set_error("node %u: %cPDO%zu enabled with no entries", n, dir == 0 ? 'R' : 'T', k + 1);
+      }
+    }
+    if (!maps(d.rpdo, cia402::kControlword)) return set_error("node %u: no RPDO maps the controlword 0x6040", n);
+    if (!maps(d.tpdo, cia402::kStatusword)) return set_error("node %u: no TPDO maps the statusword 0x6041", n);
+    if (d.mode == cia402::kModeCsp && !maps(d.rpdo, cia402::kTargetPosition))
+      return set_error("node %u: CSP needs 0x607A target position in an RPDO", n);
+    if (d.mode == cia402::kModeCst && !maps(d.rpdo, cia402::kTargetTorque))
+      return set_error("node %u: CST needs 0x6071 target torque in an RPDO", n);
+    if (d.mode == cia402::kModeCsv && !maps(d.rpdo, 0x60FF))
+      return set_error("node %u: CSV needs 0x60FF target velocity in an RPDO", n);
+    if (!maps(d.tpdo, cia402::kPositionActual))
+      return set_error("node %u: no TPDO maps 0x6064 position actual", n);
+    if (d.extra_write_count > kMaxExtraSdoWrites)
+      return set_error("node %u: %zu extra SDO writes, at most %zu", n, d.extra_write_count, kMaxExtraSdoWrites);
+  }
+  load_ = bus_load(c);
+  char msg[200];
+  if (!check_bus_load(load_, c.bus_load_ceiling, msg, sizeof msg)) return set_error("%s", msg);
+
+  cfg_ = c;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    Drive& d = d_[i];
+    d = Drive{};
+    d.cfg = cfg_.drives[i];
+    d.scaler.set(d.cfg.scaling);
+    d.sdo.reset(d.cfg.node_id, cfg_.sdo_timeout_ns);
+    d.driver.set_enable_timeout(cfg_.enable_timeout_ns);
+    d.driver.set_fault_reset_timeout(cfg_.fault_reset_timeout_ns);
+    d.st.node = d.cfg.node_id;
+    d.st.rated_torque_mNm = d.cfg.scaling.rated_torque_mNm;
+    d.pv.mode = d.cfg.mode;
+    d.has_rpdo = true;
+    if (!build_boot_ops(d)) return set_error("node %u: boot sequence exceeds %zu SDO transfers", d.cfg.node_id, kMaxBootOps);
+  }
+  nmt_n_ = 0;
+  sync_pending_ = false;
+  sync_count_ = sync_overruns_ = foreign_sync_ = frames_ignored_ = 0;
+  configured_ = true;
+  return true;
+}
+
+bool Master::build_boot_ops(Drive& d) {
+  const DriveConfig& c = d.cfg;
+  d.op_count = 0;
+  auto add = [&](const SdoRequest& r, OpAction a, bool optional) {
+    if (d.op_count >= kMaxBootOps) return false;
+    d.ops[d.op_count++] = BootOp{r, a, optional};
+    return true;
+  };
+  auto rd = [](std::uint16_t idx, std::uint8_t sub) { return SdoRequest{idx, sub, false, 0, 0, 0}; };
+  auto wr = [](const SdoWrite& w) { return SdoRequest{w.index, w.sub, true, w.value, w.size, 0}; };
+  bool ok = add(rd(kIdentity, 1), OpAction::IdVendor, false) &&
+            add(rd(kIdentity, 2), OpAction::IdProduct, c.expected.product == 0) &&
+            add(rd(kIdentity, 3), OpAction::IdRevision, true) &&
+            add(rd(kIdentity, 4), OpAction::IdSerial, true) &&
+            add(rd(cia402::kSupportedModes, 0), OpAction::Modes, false) &&
+            add(wr(SdoWrite{cia402::kModesOfOperation, 0, static_cast<std::uint8_t>(c.mode), 1}), OpAction::None,
+                false);
+  for (std::size_t i = 0; ok && i < c.extra_write_count; ++i) ok = add(wr(c.extra_writes[i]), OpAction::None, false);
+  SdoWrite w[kMaxPdoConfigWrites];
+  for (int dir = 0; ok && dir < 2; ++dir) {
+    const PdoDir pd = dir == 0 ? PdoDir::Rx : PdoDir::Tx;
+    const auto& slots = dir == 0 ? c.rpdo : c.tpdo;
+    for (unsigned k = 0; ok && k < 4; ++k) {
+      const std::size_t n = pdo_config_writes(pd, k + 1, c.node_id, slots[k], w, kMaxPdoConfigWrites);
+      if (n == 0) return false;
+      for (std::size_t j = 0; ok && j < n; ++j) ok = add(wr(w[j]), OpAction::None, false);
+    }
+  }
+  ok = ok && add(wr(SdoWrite{kProducerHeartbeat, 0, c.producer_heartbeat_ms, 2}), OpAction::ArmHeartbeat, false);
+  if (ok && c.consumer_heartbeat_ms)
+    ok = add(wr(SdoWrite{kConsumerHeartbeat, 1,
+                         (static_cast<std::uint32_t>(cfg_.node_id) << 16) | c.consumer_heartbeat_ms, 4}),
+             OpAction::None, false);
+  if (ok && c.scaling.rated_torque_mNm <= 0.0)
+    ok = add(rd(cia402::kRatedTorque, 0), OpAction::RatedTorque, false);
+  for (std::size_t i = 0; i < d.op_count; ++i) d.ops[i].req.tag = static_cast<std::uint32_t>(i);
+  return ok;
+}
+
+void Master::fail(Drive& d, const DriveError& e) {
+  d.st.error = e;
+  ++d.st.error_count;
+  if (d.st.boot != BootStep::Operational) d.st.boot = BootStep::Failed;
+}
+
+void Master::restart_boot(Drive& d, bool send_reset) {
+  d.sdo.clear();
+  d.op_next = 0;
+  d.op_in_flight = false;
+  d.booted = !send_reset;
+  d.st.heartbeat_monitored = false;
+  d.driver.disable();
+  d.st.boot = BootStep::Idle;
+}
+
+void Master::nmt(NmtCommand cmd, std::uint8_t node) {
+  if (nmt_n_ < nmt_q_.size()) nmt_q_[nmt_n_++] = make_nmt(cmd, node);
+}
+
+void Master::on_frame(const CanFrame& f, std::uint64_t now) {
+  if (!configured_) return;
+  if (f.flags & (CanFrame::kErr | CanFrame::kExt | CanFrame::kRtr)) {
+    ++frames_ignored_;
+    return;
+  }
+  if (f.id == kSyncId) {
+    if (f.len > 1 || f.fd()) {
+      ++frames_ignored_;
+    } else if (cfg_.sync_producer) {
+      ++foreign_sync_;
+    } else {
+      sync_pending_ = true;
+    }
+    return;
+  }
+  const std::uint32_t fn = f.id & 0x780;
+  const auto node = static_cast<std::uint8_t>(f.id & 0x7F);
+  Drive* d = nullptr;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i)
+    if (d_[i].cfg.node_id == node) d = &d_[i];
+  if (!d) {
+    ++frames_ignored_;
+    return;
+  }
+  DriveStatus& st = d->st;
+  switch (fn) {
+    case kHeartbeatBase: {
+      const auto hb = parse_heartbeat(f);
+      if (!hb) {
+        ++frames_ignored_;
+        return;
+      }
+      st.heartbeat_seen = true;
+      st.last_heartbeat_ns = now;
+      st.nmt_known = true;
+      st.nmt = hb->state;
+      if (hb->state == NmtState::BootUp) {
+        if (st.boot == BootStep::WaitBootUp) {
+          d->booted = true;
+        } else if (st.boot == BootStep::Sdo || st.boot == BootStep::WaitOperational ||
+                   st.boot == BootStep::Operational) {
+          DriveError e;
+          e.kind = DriveErrorKind::UnexpectedBootUp;
+          e.time_ns = now;
+          st.error = e;
+          ++st.error_count;
+          restart_boot(*d, false);
+        }
+      } else if (st.boot == BootStep::WaitBootUp && !d->cfg.reset_communication) {
+        d->booted = true;
+      }
+      return;
+    }
+    case kEmcyBase: {
+      const auto m = parse_emcy(f);
+      if (!m) {
+        ++frames_ignored_;
+        return;
+      }
+      st.has_emcy = true;
+      st.last_emcy = *m;
+      st.emcy_time_ns = now;
+      ++st.emcy_count;
+      return;
+    }
+    case kSdoTxBase:
+      d->sdo.on_frame(f, now);
+      return;
+    default: break;
+  }
+  for (unsigned k = 0; k < 4; ++k) {
+    if (f.id != pdo_cob_id(PdoDir::Tx, k + 1, node)) continue;
+    const PdoSlot& s = d->cfg.tpdo[k];
+    if (!s.enabled || st.boot != BootStep::Operational) {
+      ++frames_ignored_;
+      return;
+    }
+    if (decode_pdo(s.map, f, d->pv) != PdoStatus::Ok) {
+      ++st.tpdo_errors;
+      return;
+    }
+    ++st.tpdo_received;
+    d->tpdo_sync = sync_count_;
+    st.statusword = d->pv.statusword;
+    st.state = cia402::decode_state(d->pv.statusword);
+    return;
+  }
+  ++frames_ignored_;
+}
+
+void Master::handle_result(Drive& d, const SdoResult& r, std::uint64_t now) {
+  if (!d.op_in_flight || r.tag != d.op_next || d.op_next >= d.op_count) return;  // not a boot transfer
+  const BootOp& op = d.ops[d.op_next];
+  d.op_in_flight = false;
+  if (r.status != SdoStatus::Ok) {
+    if (op.optional && r.status == SdoStatus::Abort) {
+      ++d.op_next;
+      return;
+    }
+    DriveError e;
+    e.kind = r.status == SdoStatus::Abort     ? DriveErrorKind::SdoAbort
+             : r.status == SdoStatus::Timeout ? DriveErrorKind::SdoTimeout
+                                              : DriveErrorKind::SdoProtocol;
+    e.index = r.index;
+    e.sub = r.sub;
+    e.code = r.abort_code;
+    e.expected = r.write ? 1 : 0;
+    e.time_ns = now;
+    fail(d, e);
+    return;
+  }
+  auto check_id = [&](std::uint32_t expected) {
+    if (expected != 0 && r.value != expected) {
+      DriveError e;
+      e.kind = DriveErrorKind::IdentityMismatch;
+      e.index = r.index;
+      e.sub = r.sub;
+      e.code = r.value;
+      e.expected = expected;
+      e.time_ns = now;
+      fail(d, e);
+      return false;
+    }
+    return true;
+  };
+  switch (op.action) {
+    case OpAction::IdVendor:
+      d.st.identity.vendor = r.value;
+      if (!check_id(d.cfg.expected.vendor)) return;
+      break;
+    case OpAction::IdProduct:
+      d.st.identity.product = r.value;
+      if (!check_id(d.cfg.expected.product)) return;
+      break;
+    case OpAction::IdRevision: d.st.identity.revision = r.value; break;
+    case OpAction::IdSerial: d.st.identity.serial = r.value; break;
+    case OpAction::Modes:
+      d.st.supported_modes = r.value;
+      if ((r.value & cia402::supported_bit(d.cfg.mode)) == 0) {
+        DriveError e;
+        e.kind = DriveErrorKind::ModeUnsupported;
+        e.index = r.index;
+        e.code = r.value;
+        e.expected = static_cast<std::uint32_t>(d.cfg.mode);
+        e.time_ns = now;
+        fail(d, e);
+        return;
+      }
+      break;
+    case OpAction::RatedTorque:
+      if (r.value == 0) {
+        DriveError e;
+        e.kind = DriveErrorKind::RatedTorqueZero;
+        e.index = r.index;
+        e.time_ns = now;
+        fail(d, e);
+        return;
+      }
+      d.cfg.scaling.rated_torque_mNm = static_cast<double>(r.value);
+      d.scaler.set(d.cfg.scaling);
+      d.st.rated_torque_mNm = d.cfg.scaling.rated_torque_mNm;
+      break;
+    case OpAction::ArmHeartbeat:
+      if (d.cfg.producer_heartbeat_ms) {
+        d.st.heartbeat_monitored = true;
+        d.st.heartbeat_lost = false;
+        d.st.last_heartbeat_ns = now;  // grace: the first heartbeat is one period away
+      }
+      break;
+    case OpAction::None: break;
+  }
+  ++d.op_next;
+}
+
+void Master::boot_poll(Drive& d, std::uint64_t now, FrameSink& out) {
+  DriveStatus& st = d.st;
+  switch (st.boot) {
+    case BootStep::Idle:
+      if (d.cfg.reset_communication && !d.booted) {
+        out.push(make_nmt(NmtCommand::ResetCommunication, d.cfg.node_id));
+      }
+      st.boot = BootStep::WaitBootUp;
+      d.deadline_ns = now + ns(cfg_.boot_timeout_ns);
+      [[fallthrough]];
+    case BootStep::WaitBootUp:
+      if (d.booted) {
+        if (!d.cfg.reset_communication && st.nmt_known && st.nmt != NmtState::PreOperational &&
+            st.nmt != NmtState::BootUp)
+          out.push(make_nmt(NmtCommand::PreOperational, d.cfg.node_id));
+        st.boot = BootStep::Sdo;
+        d.op_next = 0;
+        d.op_in_flight = false;
+      } else if (now >= d.deadline_ns) {
+        DriveError e;
+        e.kind = DriveErrorKind::NoBootUp;
+        e.time_ns = now;
+        fail(d, e);
+        return;
+      } else {
+        return;
+      }
+      [[fallthrough]];
+    case BootStep::Sdo:
+      while (auto r = d.sdo.take_result()) {
+        handle_result(d, *r, now);
+        if (st.boot != BootStep::Sdo) return;
+      }
+      if (!d.op_in_flight) {
+        if (d.op_next < d.op_count) {
+          if (d.sdo.submit(d.ops[d.op_next].req)) d.op_in_flight = true;
+        } else {
+          out.push(make_nmt(NmtCommand::Start, d.cfg.node_id));
+          st.boot = BootStep::WaitOperational;
+          d.deadline_ns = now + ns(cfg_.boot_timeout_ns);
+        }
+      }
+      return;
+    case BootStep::WaitOperational:
+      if (d.cfg.producer_heartbeat_ms == 0 || (st.nmt_known && st.nmt == NmtState::Operational)) {
+        st.boot = BootStep::Operational;
+      } else if (now >= d.deadline_ns) {
+        DriveError e;
+        e.kind = DriveErrorKind::NotOperational;
+        e.time_ns = now;
+        fail(d, e);
+      }
+      return;
+    case BootStep::Operational:
+    case BootStep::Failed:
+      while (d.sdo.take_result()) {
+      }  // results of caller-submitted transfers are taken with sdo(i)
+      return;
+  }
+}
+
+bool Master::enable(std::size_t i, std::uint64_t now_ns) {
+  if (i >= cfg_.drive_count || d_[i].st.boot != BootStep::Operational || d_[i].st.heartbeat_lost) return false;
+  d_[i].driver.enable(now_ns);
+  d_[i].st.enable_timed_out = false;
+  d_[i].st.dropped_out = false;
+  return true;
+}
+
+void Master::disable(std::size_t i) {
+  if (i < cfg_.drive_count) d_[i].driver.disable();
+}
+
+void Master::quick_stop(std::size_t i) {
+  if (i < cfg_.drive_count) d_[i].driver.quick_stop();
+}
+
+void Master::fault_reset(std::size_t i, std::uint64_t now_ns) {
+  if (i < cfg_.drive_count) d_[i].driver.fault_reset(now_ns);
+}
+
+bool Master::enable_all(std::uint64_t now_ns) {
+  bool ok = true;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) ok = enable(i, now_ns) && ok;
+  return ok;
+}
+
+void Master::quick_stop_all() {
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) quick_stop(i);
+}
+
+bool Master::all_operational() const {
+  if (!configured_) return false;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i)
+    if (d_[i].st.boot != BootStep::Operational) return false;
+  return true;
+}
+
+bool Master::all_enabled() const {
+  if (!configured_) return false;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i)
+    if (d_[i].st.state != cia402::State::OperationEnabled) return false;
+  return true;
+}
+
+std::int64_t Master::heartbeat_age_ns(std::size_t i, std::uint64_t now_ns) const {
+  if (i >= cfg_.drive_count || !d_[i].st.heartbeat_seen) return -1;
+  return static_cast<std::int64_t>(now_ns - d_[i].st.last_heartbeat_ns);
+}
+
+bool Master::set_setpoint(std::size_t i, const JointSetpoint& sp) {
+  if (i >= cfg_.drive_count) return false;
+  Drive& d = d_[i];
+  const Scaler& s = d.scaler;
+  bool sat = false;
+  switch (d.cfg.mode) {
+    case cia402::kModeCst: {
+      const auto t = s.torque_to_permille(sp.tau_Nm);
+      d.pv.target_torque = t.value;
+      sat = t.saturated;
+      break;
+    }
+    case cia402::kModeCsv: {
+      const auto v = s.velocity_to_device(sp.qd_rad_s);
+      const auto t = s.torque_offset_to_permille(sp.tau_Nm);
+      d.pv.target_velocity = v.value;
+      d.pv.torque_offset = t.value;
+      sat = v.saturated || t.saturated;
+      break;
+    }
+    default: {
+      const auto p = s.position_to_counts(sp.q_rad);
+      const auto v = s.velocity_to_device(sp.qd_rad_s);
+      const auto t = s.torque_offset_to_permille(sp.tau_Nm);
+      d.pv.target_position = p.value;
+      d.pv.velocity_offset = v.value;
+      d.pv.torque_offset = t.value;
+      sat = p.saturated || v.saturated || t.saturated;
+      break;
+    }
+  }
+  if (sat) ++d.st.saturations;
+  return !sat;
+}
+
+JointFeedback Master::feedback(std::size_t i) const {
+  JointFeedback fb;
+  if (i >= cfg_.drive_count) return fb;
+  const Drive& d = d_[i];
+  fb.q_rad = d.scaler.counts_to_position(d.pv.position_actual);
+  fb.qd_rad_s = d.scaler.device_to_velocity(d.pv.velocity_actual);
+  fb.tau_Nm = d.scaler.permille_to_torque(d.pv.torque_actual);
+  fb.statusword = d.pv.statusword;
+  fb.state = cia402::decode_state(d.pv.statusword);
+  fb.sync_count = d.tpdo_sync;
+  fb.fresh = d.st.tpdo_received > 0 && d.tpdo_sync == sync_count_;
+  return fb;
+}
+
+void Master::emit_cycle(std::uint64_t now, FrameSink& out) {
+  if (cfg_.sync_producer) out.push(make_sync());
+  ++sync_count_;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    Drive& d = d_[i];
+    if (d.st.boot != BootStep::Operational) continue;
+    d.pv.controlword = d.driver.update(d.pv.statusword, now);
+    d.st.controlword = d.pv.controlword;
+    if (d.driver.timed_out() && !d.st.enable_timed_out) {
+      d.st.enable_timed_out = true;
+      DriveError e;
+      e.kind = DriveErrorKind::EnableTimeout;
+      e.last_state = d.driver.last_state();
+      e.time_ns = now;
+      fail(d, e);
+    }
+    if (d.driver.fault_reset_failed() && d.st.error.kind != DriveErrorKind::FaultResetFailed) {
+      DriveError e;
+      e.kind = DriveErrorKind::FaultResetFailed;
+      e.last_state = d.driver.last_state();
+      e.time_ns = now;
+      fail(d, e);
+    }
+    d.st.dropped_out = d.driver.dropped_out();
+    ProcessValues pv = d.pv;
+    if (d.driver.state() != cia402::State::OperationEnabled ||
+        d.driver.request() != cia402::Request::Enabled) {
+      // Not (yet) driving: hold the actual position, no feedforward, no torque.
+      pv.target_position = d.pv.position_actual;
+      pv.velocity_offset = 0;
+      pv.torque_offset = 0;
+      pv.target_torque = 0;
+      pv.target_velocity = 0;
+    }
+    for (unsigned k = 0; k < 4; ++k) {
+      const PdoSlot& s = d.cfg.rpdo[k];
+      if (!s.enabled) continue;
+      CanFrame f;
+      f.id = pdo_cob_id(PdoDir::Rx, k + 1, d.cfg.node_id);
+      if (encode_pdo(s.map, pv, f) == PdoStatus::Ok) out.push(f);
+    }
+  }
+}
+
+PollResult Master::poll(std::uint64_t now, FrameSink& out) {
+  PollResult res;
+  if (!configured_) return res;
+  if (!started_) {
+    started_ = true;
+    next_sync_ns_ = now;
+    next_hb_ns_ = now;
+  }
+  // 1. the cycle: SYNC and RPDOs first, so their timing does not depend on housekeeping.
+  bool cycle = false;
+  if (cfg_.sync_producer) {
+    if (now >= next_sync_ns_) {
+      cycle = true;
+      next_sync_ns_ += ns(cfg_.cycle_period_ns);
+      if (next_sync_ns_ <= now) {  // late by a whole period or more: skip, count
+        ++sync_overruns_;
+        next_sync_ns_ = now + ns(cfg_.cycle_period_ns);
+      }
+    }
+  } else if (sync_pending_) {
+    cycle = true;
+    sync_pending_ = false;
+  }
+  if (cycle) emit_cycle(now, out);
+  res.cycle = cycle;
+  res.sync_count = sync_count_;
+
+  // 2. NMT commands queued by the caller.
+  for (std::size_t i = 0; i < nmt_n_; ++i) out.push(nmt_q_[i]);
+  nmt_n_ = 0;
+
+  // 3. master heartbeat.
+  if (cfg_.heartbeat_period_ms && now >= next_hb_ns_) {
+    out.push(make_heartbeat(cfg_.node_id, NmtState::Operational));
+    next_hb_ns_ += 1'000'000ull * cfg_.heartbeat_period_ms;
+    if (next_hb_ns_ <= now) next_hb_ns_ = now + 1'000'000ull * cfg_.heartbeat_period_ms;
+  }
+
+  // 4. per drive: boot, SDO, heartbeat consumer.
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    Drive& d = d_[i];
+    boot_poll(d, now, out);
+    if (auto f = d.sdo.poll(now)) out.push(*f);
+    DriveStatus& st = d.st;
+    if (st.heartbeat_monitored && !st.heartbeat_lost) {
+      const std::uint64_t timeout =
+          d.cfg.heartbeat_timeout_ns > 0 ? ns(d.cfg.heartbeat_timeout_ns) : 2'000'000ull * d.cfg.producer_heartbeat_ms;
+      if (now - st.last_heartbeat_ns > timeout) {
+        st.heartbeat_lost = true;
+        d.driver.disable();
+        DriveError e;
+        e.kind = DriveErrorKind::HeartbeatLost;
+        e.code = static_cast<std::uint32_t>((now - st.last_heartbeat_ns) / 1'000'000);
+        e.time_ns = now;
+        fail(d, e);
+      }
+    }
+  }
+  return res;
+}
+
+}  // namespace delta::canopen
