@@ -1,0 +1,180 @@
+#pragma once
+// The control cycle. Controller::step() runs once per SYNC period:
+//   pose for t(k+1) (bus, file or built-in) -> stream monitor -> IK, qd, qdd ->
+//   tau_ff -> control law -> supervisor (limits, NaN guard, fault reactions) ->
+//   per-drive setpoints and commands in SI units.
+// The CANopen master fills CycleInput from the TPDOs and heartbeats and converts
+// CycleOutput into RPDOs and controlwords. step() allocates nothing, takes no lock,
+// logs nothing and throws nothing: what happened is returned as event codes.
+#include <array>
+#include <atomic>
+#include <cstdint>
+
+#include "delta/canopen/cia402.hpp"
+#include "delta/control/control_law.hpp"
+#include "delta/control/events.hpp"
+#include "delta/control/limits.hpp"
+#include "delta/control/pose_frames.hpp"
+#include "delta/control/pose_monitor.hpp"
+#include "delta/control/pose_source.hpp"
+#include "delta/control/supervisor.hpp"
+#include "delta/model/dynamics.hpp"
+
+namespace delta::control {
+
+inline constexpr std::size_t kDrives = 4;  ///< three cranks and the fourth axis
+
+struct ControllerConfig {
+  double period = 2e-3;  ///< cycle period [s]
+  ControlMode mode = ControlMode::CspTorque;
+  model::Reduction reduction = model::Reduction::Full;
+  double payload = 0.0;  ///< initial payload belief [kg]; set_payload() changes it
+  PdGains pd;
+  CtGains ct;
+  Limits limits;
+  StopConfig stop;
+  PoseMonitorConfig monitor;  ///< its period and workspace are taken from above
+  std::uint32_t boot_timeout_cycles = 5000;
+  std::uint32_t enable_timeout_cycles = 1000;
+  std::uint32_t feedback_timeout_cycles = 3;  ///< cycles without fresh feedback -> disable
+  double start_position_tolerance = 2e-3;  ///< first pose vs. actual pose [m]
+  double start_phi_tolerance = 2e-2;       ///< [rad]
+  double start_speed_max = 0.1;            ///< first pose's speed [m/s]
+  double max_payload = 20.0;               ///< set_payload() refuses more [kg]
+};
+
+/// Checks a configuration (finite, positive values, consistent ranges). Returns a
+/// static description of the first problem, or nullptr if fine.
+const char* validate(const ControllerConfig& c);
+
+struct DriveFeedback {
+  canopen::cia402::State state = canopen::cia402::State::Unknown;
+  double position = 0.0;  ///< joint angle [rad]
+  double velocity = 0.0;  ///< [rad/s]
+  double torque = 0.0;    ///< [N m]
+  bool fresh = false;         ///< a feedback PDO arrived for this cycle
+  bool heartbeat_ok = true;   ///< the master's heartbeat consumer sees the drive
+};
+
+/// Operator requests; each acts in the cycle it is set (the caller clears them).
+struct Commands {
+  bool start = false;     ///< Idle -> Booting -> Enabling -> Running; Stopped -> Running
+  bool stop = false;      ///< Running -> controlled stop
+  bool shutdown = false;  ///< stop if moving, then disable and go Idle
+  bool reset = false;     ///< Fault -> fault reset -> Idle
+};
+
+struct CycleInput {
+  std::uint64_t sync_time_ns = 0;  ///< time of this cycle's SYNC (0 = unknown)
+  bool bus_ready = false;          ///< the master has booted and configured all drives
+  std::array<DriveFeedback, kDrives> drives{};
+  bool has_pose = false;           ///< a complete pose set arrived (bus input)
+  PoseMessage pose{};
+  std::uint64_t pose_rx_time_ns = 0;
+  Commands cmd{};
+};
+
+struct DriveSetpoint {
+  DriveCommand command = DriveCommand::None;
+  std::int8_t mode = canopen::cia402::kModeCsp;  ///< 8 CSP or 10 CST
+  double position = 0.0;         ///< target position [rad] (CSP)
+  double velocity_offset = 0.0;  ///< [rad/s] (CSP)
+  double torque_offset = 0.0;    ///< [N m] (CSP)
+  double torque = 0.0;           ///< target torque [N m] (CST)
+};
+
+/// Per-cycle values for telemetry.
+struct CycleDiagnostics {
+  model::CartesianSample desired{};  ///< Cartesian target used this cycle
+  JointTarget target{};              ///< q_d, qd_d, qdd_d, tau_ff
+  JointState actual{};               ///< measured q, qd
+  Vec4 tau_command{Vec4::Zero()};    ///< CST torque or CSP torque offset after the guard
+  std::uint16_t pose_flags = 0;      ///< PoseFlag bits of this cycle
+  GuardReport guard{};
+};
+
+struct CycleOutput {
+  std::array<DriveSetpoint, kDrives> drives{};
+  SupervisorState state = SupervisorState::Idle;
+  bool setpoints_active = false;  ///< drives are meant to follow (enabled and not faulted)
+  EventList events;
+  CycleDiagnostics diag;
+};
+
+struct ControllerStats {
+  std::uint64_t cycles = 0;
+  std::array<std::uint64_t, 32> event_counts{};  ///< indexed by EventCode
+  std::uint64_t guard_interventions = 0;
+};
+
+class Controller {
+ public:
+  /// Validates nothing: call validate(cfg) first. `P` must outlive the controller.
+  Controller(const model::Params& P, const ControllerConfig& cfg);
+
+  /// The pose source for file / built-in trajectories; nullptr (default) = bus input.
+  /// Set before start; not owned.
+  void set_pose_source(const PoseSource* src) { source_ = src; }
+
+  /// One cycle. No allocation, no lock, no exception, no logging.
+  void step(const CycleInput& in, CycleOutput& out) noexcept;
+
+  /// Payload belief used by the model [kg]; safe from any thread. Refuses
+  /// non-finite, negative or > max_payload values (returns false).
+  bool set_payload(double kg) noexcept;
+  [[nodiscard]] double payload() const noexcept { return payload_.load(std::memory_order_relaxed); }
+
+  [[nodiscard]] SupervisorState state() const { return state_; }
+  [[nodiscard]] const ControllerStats& stats() const { return stats_; }
+  [[nodiscard]] const PoseMonitor& monitor() const { return monitor_; }
+  [[nodiscard]] const ControllerConfig& config() const { return cfg_; }
+
+ private:
+  enum class Reaction : std::uint8_t { QuickStop, Disable };
+
+  void enter(SupervisorState s, CycleOutput& out);
+  void fault(Reaction r, CycleOutput& out);
+  void begin_stop(CycleOutput& out);
+  bool next_pose(const CycleInput& in, CycleOutput& out, model::CartesianSample& s);
+  bool hold_here(const JointState& a);
+  void emit(EventCode c, CycleOutput& out, int index = -1, double value = 0.0);
+  void emit_edge(EventCode c, std::uint32_t& active, std::uint32_t bit, bool now,
+                 CycleOutput& out, int index, double value);
+  bool follow(const model::CartesianSample& s, const JointState& a, CycleOutput& out,
+              LawOutput& law);
+  void disabled_outputs(const JointState& a, CycleOutput& out);
+
+  const model::Params& P_;
+  ControllerConfig cfg_;
+  std::atomic<double> payload_{0.0};
+  const PoseSource* source_ = nullptr;
+  PoseMonitor monitor_;
+  ControllerStats stats_{};
+
+  SupervisorState state_ = SupervisorState::Idle;
+  Reaction reaction_ = Reaction::Disable;
+  std::uint32_t state_cycles_ = 0;  ///< cycles spent in the current state
+  std::array<std::uint32_t, kDrives> stale_feedback_{};
+  bool shutdown_pending_ = false;
+  bool reset_sent_ = false;
+
+  // motion
+  bool have_first_pose_ = false;   ///< Running: a valid first pose was accepted
+  std::uint64_t source_index_ = 0;
+  model::CartesianSample last_cmd_{};  ///< last Cartesian target that passed all checks
+  model::CartesianSample hold_{};      ///< hold target (zero velocity)
+  model::CartesianSample stop_from_{};
+  double stop_t_ = 0.0;
+  model::CartesianSample prev_pose_{};  ///< for differentiating poses without velocity
+  model::CartesianSample prev_prev_pose_{};
+  std::uint32_t pose_history_ = 0;
+  Vec4 prev_position_{Vec4::Zero()};
+  model::KinData kd_des_{};
+  model::KinData kd_act_{};
+
+  // edge-triggered conditions
+  std::uint32_t limit_active_ = 0;
+  std::uint32_t pose_active_ = 0;
+};
+
+}  // namespace delta::control

@@ -1,0 +1,505 @@
+#include "delta/control/controller.hpp"
+
+#include <cmath>
+
+namespace delta::control {
+namespace {
+
+using canopen::cia402::State;
+
+bool finite_pos(double v) { return std::isfinite(v); }
+
+bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+// Bits of Controller::limit_active_ (edge detection of persistent conditions).
+constexpr std::uint32_t kVelBit = 0;
+constexpr std::uint32_t kTorqueBit = 4;
+constexpr std::uint32_t kStepBit = 8;
+constexpr std::uint32_t kPosBit = 12;
+constexpr std::uint32_t kNanBit = 16;
+constexpr std::uint32_t kStartBit = 20;
+constexpr std::uint32_t kActualBit = 21;
+constexpr std::uint32_t kEndBit = 22;
+
+/// Constant-acceleration prediction of a sample by dt.
+model::CartesianSample advance(const model::CartesianSample& s, double dt) {
+  model::CartesianSample o = s;
+  o.t = s.t + dt;
+  o.p = s.p + s.pd * dt + 0.5 * dt * dt * s.pdd;
+  o.pd = s.pd + s.pdd * dt;
+  o.phi = s.phi + s.phid * dt + 0.5 * dt * dt * s.phidd;
+  o.phid = s.phid + s.phidd * dt;
+  return o;
+}
+
+}  // namespace
+
+const char* validate(const ControllerConfig& c) {
+  if (!positive(c.period)) return "control period must be finite and > 0";
+  if (!std::isfinite(c.payload) || c.payload < 0.0 || c.payload > c.max_payload)
+    return "payload must be finite, >= 0 and <= max_payload";
+  const auto& L = c.limits.joint;
+  for (int j = 0; j < 4; ++j) {
+    if (!(finite_pos(L.q_min[j]) && finite_pos(L.q_max[j]) && L.q_min[j] < L.q_max[j]))
+      return "joint limits: q_min < q_max, both finite";
+    if (!positive(L.qd_max[j])) return "joint velocity limit must be finite and > 0";
+    if (!positive(L.tau_max[j])) return "torque limit must be finite and > 0";
+    if (!(c.pd.kp.allFinite() && c.pd.kd.allFinite() && c.ct.kp.allFinite() && c.ct.kd.allFinite()))
+      return "gains must be finite";
+    if (c.pd.kp[j] < 0 || c.pd.kd[j] < 0 || c.ct.kp[j] < 0 || c.ct.kd[j] < 0)
+      return "gains must be >= 0";
+  }
+  const auto& W = c.limits.workspace;
+  for (int i = 0; i < 3; ++i)
+    if (!(finite_pos(W.box_min[i]) && finite_pos(W.box_max[i]) && W.box_min[i] < W.box_max[i]))
+      return "workspace box: min < max, both finite";
+  if (!positive(W.radius)) return "workspace radius must be finite and > 0";
+  if (!(W.phi_min < W.phi_max)) return "workspace phi_min < phi_max";
+  if (!positive(c.stop.decel) || !positive(c.stop.phi_decel)) return "stop decelerations must be > 0";
+  if (c.stop.stale_cycles < 1) return "stale_cycles must be >= 1";
+  if (c.feedback_timeout_cycles < 1) return "feedback_timeout_cycles must be >= 1";
+  if (!positive(c.start_position_tolerance) || !positive(c.start_phi_tolerance) ||
+      !positive(c.start_speed_max))
+    return "start tolerances must be > 0";
+  const auto& M = c.monitor;
+  if (!positive(M.v_max) || !positive(M.a_max) || !positive(M.phid_max) || !positive(M.phidd_max))
+    return "pose stream bounds must be > 0";
+  if (M.counter_modulus != 256 && M.counter_modulus != 65536)
+    return "pose counter modulus must be 256 or 65536";
+  return nullptr;
+}
+
+Controller::Controller(const model::Params& P, const ControllerConfig& cfg) : P_(P), cfg_(cfg) {
+  cfg_.monitor.period = cfg_.period;
+  cfg_.monitor.workspace = cfg_.limits.workspace;
+  monitor_ = PoseMonitor(cfg_.monitor);
+  payload_.store(cfg_.payload, std::memory_order_relaxed);
+}
+
+bool Controller::set_payload(double kg) noexcept {
+  if (!std::isfinite(kg) || kg < 0.0 || kg > cfg_.max_payload) return false;
+  payload_.store(kg, std::memory_order_relaxed);
+  return true;
+}
+
+void Controller::emit(EventCode c, CycleOutput& out, int index, double value) {
+  out.events.push(c, index, value);
+  const auto i = static_cast<std::size_t>(c);
+  if (i < stats_.event_counts.size()) ++stats_.event_counts[i];
+}
+
+void Controller::emit_edge(EventCode c, std::uint32_t& active, std::uint32_t bit, bool now,
+                           CycleOutput& out, int index, double value) {
+  const std::uint32_t m = 1u << bit;
+  if (now && !(active & m)) emit(c, out, index, value);
+  if (now)
+    active |= m;
+  else
+    active &= ~m;
+}
+
+void Controller::enter(SupervisorState s, CycleOutput& out) {
+  if (s == state_) return;
+  emit(EventCode::StateChanged, out, static_cast<int>(state_), static_cast<double>(s));
+  state_ = s;
+  state_cycles_ = 0;
+}
+
+void Controller::fault(Reaction r, CycleOutput& out) {
+  // A Disable reaction (lost feedback) wins over a quick stop requested earlier.
+  if (state_ != SupervisorState::Fault || r == Reaction::Disable) reaction_ = r;
+  shutdown_pending_ = false;
+  enter(SupervisorState::Fault, out);
+}
+
+void Controller::begin_stop(CycleOutput& out) {
+  stop_from_ = last_cmd_;
+  stop_t_ = 0.0;
+  enter(SupervisorState::Stopping, out);
+}
+
+bool Controller::hold_here(const JointState& a) {
+  Vec3 p;
+  if (!model::forward_kinematics(P_, a.q.head<3>(), p).ok() || !std::isfinite(a.q[3])) return false;
+  hold_ = model::CartesianSample{};
+  hold_.p = p;
+  hold_.phi = a.q[3];
+  last_cmd_ = hold_;
+  return true;
+}
+
+bool Controller::next_pose(const CycleInput& in, CycleOutput& out, model::CartesianSample& s) {
+  PoseMessage src_msg;
+  const PoseMessage* msg = nullptr;
+  std::uint64_t rx = 0, sync = 0;
+  if (source_ != nullptr) {
+    const bool have = source_->sample(source_index_++, src_msg);
+    emit_edge(EventCode::TrajectoryEnd, limit_active_, kEndBit, !have, out, -1, 0.0);
+    if (have) msg = &src_msg;
+  } else if (in.has_pose) {
+    msg = &in.pose;
+    rx = in.pose_rx_time_ns;
+    sync = in.sync_time_ns;
+  }
+  const PoseCheck c = monitor_.check(msg, rx, sync);
+  out.diag.pose_flags = c.flags;
+  struct FlagEvent {
+    std::uint16_t flag;
+    EventCode code;
+  };
+  static constexpr FlagEvent kMap[] = {
+      {kPoseMissing, EventCode::PoseMissing},       {kPoseLate, EventCode::PoseLate},
+      {kPoseRepeated, EventCode::PoseRepeated},     {kPoseOutOfOrder, EventCode::PoseOutOfOrder},
+      {kPoseSkipped, EventCode::PoseSkipped},       {kPoseJump, EventCode::PoseJump},
+      {kPoseNonFinite, EventCode::PoseNonFinite},   {kPoseOutOfWorkspace, EventCode::PoseOutOfWorkspace},
+  };
+  for (std::uint32_t b = 0; b < sizeof(kMap) / sizeof(kMap[0]); ++b) {
+    const bool now = (c.flags & kMap[b].flag) != 0;
+    const double v = kMap[b].flag == kPoseLate      ? c.delay_s
+                     : kMap[b].flag == kPoseSkipped ? static_cast<double>(c.skipped)
+                                                    : 0.0;
+    emit_edge(kMap[b].code, pose_active_, b, now, out, -1, v);
+  }
+  if (!c.usable()) return false;
+
+  s = msg->sample;
+  const double dt = cfg_.period;
+  // Without derivatives on the stream: backward differences of the poses.
+  if (!msg->has_velocity) {
+    if (pose_history_ >= 1) {
+      s.pd = (s.p - prev_pose_.p) / dt;
+      s.phid = (s.phi - prev_pose_.phi) / dt;
+    } else {
+      s.pd.setZero();
+      s.phid = 0.0;
+    }
+  }
+  if (!msg->has_acceleration) {
+    if (pose_history_ >= 1) {
+      s.pdd = (s.pd - prev_pose_.pd) / dt;
+      s.phidd = (s.phid - prev_pose_.phid) / dt;
+    } else {
+      s.pdd.setZero();
+      s.phidd = 0.0;
+    }
+  }
+  prev_pose_ = s;
+  if (pose_history_ < 2) ++pose_history_;
+  return true;
+}
+
+void Controller::disabled_outputs(const JointState& a, CycleOutput& out) {
+  LawOutput law;
+  law.position = a.q;  // follow the measured position so enabling causes no step
+  const GuardReport g = guard_setpoints(cfg_.limits.joint, cfg_.period, a.q, law);
+  out.diag.guard = g;
+  prev_position_ = law.position;
+  for (std::size_t j = 0; j < kDrives; ++j) {
+    auto& d = out.drives[j];
+    const auto i = static_cast<Eigen::Index>(j);
+    d.mode = is_cst(cfg_.mode) ? canopen::cia402::kModeCst : canopen::cia402::kModeCsp;
+    d.position = law.position[i];
+    d.velocity_offset = 0.0;
+    d.torque_offset = 0.0;
+    d.torque = 0.0;
+  }
+}
+
+bool Controller::follow(const model::CartesianSample& s, const JointState& a, CycleOutput& out,
+                        LawOutput& law) {
+  out.diag.desired = s;
+  const double payload = payload_.load(std::memory_order_relaxed);
+  JointTarget jt;
+  const model::Status st = joint_target(P_, cfg_.reduction, payload, s, kd_des_, jt);
+  if (!st.ok()) {
+    const EventCode c = st.code == model::Code::Singular      ? EventCode::TargetSingular
+                        : st.code == model::Code::Unreachable ? EventCode::TargetUnreachable
+                                                              : EventCode::PoseNonFinite;
+    emit(c, out, st.chain, 0.0);
+    return false;
+  }
+  if (!in_workspace(cfg_.limits.workspace, s.p, s.phi)) {
+    emit(EventCode::PoseOutOfWorkspace, out, -1, 0.0);
+    return false;
+  }
+  const auto& L = cfg_.limits.joint;
+  for (int j = 0; j < 4; ++j) {
+    if (jt.q[j] < L.q_min[j] || jt.q[j] > L.q_max[j]) {
+      emit(EventCode::JointLimit, out, j, jt.q[j]);
+      return false;
+    }
+  }
+  out.diag.target = jt;
+
+  switch (cfg_.mode) {
+    case ControlMode::CspPosition:
+    case ControlMode::CspVelocity:
+    case ControlMode::CspTorque: csp_law(cfg_.mode, jt, law); break;
+    case ControlMode::CstPd: pd_law(cfg_.pd, jt, a, law); break;
+    case ControlMode::CstComputedTorque: {
+      Mat3 M;
+      Vec3 h;
+      const model::Status sa = actual_joint_model(P_, cfg_.reduction, payload, a, kd_act_, M, h);
+      emit_edge(EventCode::ActualStateInvalid, limit_active_, kActualBit, !sa.ok(), out, sa.chain, 0.0);
+      if (sa.ok()) {
+        const model::MassModel mm = model::mass_model(P_, cfg_.reduction, payload, s.p);
+        computed_torque_law(cfg_.ct, M, h, mm.Theta_Tphi, jt, a, law);
+      } else {
+        pd_law(cfg_.pd, jt, a, law);  // no valid model at the measured state this cycle
+      }
+      break;
+    }
+  }
+  return true;
+}
+
+void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
+  out.events.clear();
+  out.diag = CycleDiagnostics{};
+  ++stats_.cycles;
+  ++state_cycles_;
+
+  JointState a;
+  for (std::size_t j = 0; j < kDrives; ++j) {
+    const auto i = static_cast<Eigen::Index>(j);
+    a.q[i] = in.drives[j].position;
+    a.qd[i] = in.drives[j].velocity;
+  }
+  out.diag.actual = a;
+
+  // ---- watchdogs on the drives ---------------------------------------------------
+  const bool drives_on = state_ == SupervisorState::Enabling || state_ == SupervisorState::Running ||
+                         state_ == SupervisorState::Stopping || state_ == SupervisorState::Stopped;
+  const bool moving = state_ == SupervisorState::Running || state_ == SupervisorState::Stopping ||
+                      state_ == SupervisorState::Stopped;
+  bool quick = false, disable = false;
+  for (std::size_t j = 0; j < kDrives; ++j) {
+    const auto& d = in.drives[j];
+    const bool ok = d.fresh && std::isfinite(d.position) && std::isfinite(d.velocity);
+    stale_feedback_[j] = ok ? 0 : stale_feedback_[j] + 1;
+    if (!drives_on) continue;
+    const int idx = static_cast<int>(j);
+    if (d.state == State::Fault || d.state == State::FaultReactionActive) {
+      emit(EventCode::DriveFault, out, idx, static_cast<double>(d.state));
+      quick = true;
+    } else if (moving && d.state != State::OperationEnabled) {
+      emit(EventCode::DriveFault, out, idx, static_cast<double>(d.state));  // dropped out
+      quick = true;
+    }
+    if (!d.heartbeat_ok) {
+      emit(EventCode::HeartbeatLost, out, idx, 0.0);
+      quick = true;
+    }
+    if (stale_feedback_[j] > cfg_.feedback_timeout_cycles) {
+      emit(EventCode::FeedbackLost, out, idx, static_cast<double>(stale_feedback_[j]));
+      disable = true;
+    }
+  }
+  if (disable)
+    fault(Reaction::Disable, out);
+  else if (quick)
+    fault(Reaction::QuickStop, out);
+
+  // ---- state transitions on commands and progress --------------------------------
+  bool fault_reset = false;
+  switch (state_) {
+    case SupervisorState::Idle:
+      if (in.cmd.start) enter(SupervisorState::Booting, out);
+      break;
+    case SupervisorState::Booting:
+      if (in.cmd.shutdown) {
+        enter(SupervisorState::Idle, out);
+      } else if (in.bus_ready) {
+        enter(SupervisorState::Enabling, out);
+      } else if (state_cycles_ > cfg_.boot_timeout_cycles) {
+        emit(EventCode::BootTimeout, out);
+        fault(Reaction::Disable, out);
+      }
+      break;
+    case SupervisorState::Enabling: {
+      if (in.cmd.shutdown) {
+        enter(SupervisorState::Idle, out);
+        break;
+      }
+      int first_off = -1;
+      for (std::size_t j = 0; j < kDrives; ++j)
+        if (in.drives[j].state != State::OperationEnabled || stale_feedback_[j] != 0) {
+          first_off = static_cast<int>(j);
+          break;
+        }
+      if (first_off < 0) {
+        if (hold_here(a)) {
+          have_first_pose_ = false;
+          source_index_ = 0;
+          pose_history_ = 0;
+          monitor_.reset();
+          enter(SupervisorState::Running, out);
+        } else {
+          emit(EventCode::ActualStateInvalid, out);
+          fault(Reaction::QuickStop, out);
+        }
+      } else if (state_cycles_ > cfg_.enable_timeout_cycles) {
+        emit(EventCode::EnableTimeout, out, first_off, static_cast<double>(in.drives[static_cast<std::size_t>(first_off)].state));
+        fault(Reaction::Disable, out);
+      }
+      break;
+    }
+    case SupervisorState::Running:
+      if (in.cmd.shutdown) shutdown_pending_ = true;
+      if (in.cmd.stop || in.cmd.shutdown) begin_stop(out);
+      break;
+    case SupervisorState::Stopping:
+      if (in.cmd.shutdown) shutdown_pending_ = true;
+      break;
+    case SupervisorState::Stopped:
+      if (in.cmd.shutdown || shutdown_pending_) {
+        shutdown_pending_ = false;
+        enter(SupervisorState::Idle, out);
+      } else if (in.cmd.start) {
+        have_first_pose_ = false;
+        source_index_ = 0;
+        pose_history_ = 0;
+        monitor_.reset();
+        enter(SupervisorState::Running, out);
+      }
+      break;
+    case SupervisorState::Fault:
+      if (in.cmd.reset && !disable && !quick) {
+        fault_reset = true;
+        enter(SupervisorState::Idle, out);
+      }
+      break;
+  }
+
+  // ---- the target of this cycle --------------------------------------------------
+  model::CartesianSample target = hold_;
+  bool active = false;
+  bool stop_now = false;
+  if (state_ == SupervisorState::Running) {
+    active = true;
+    model::CartesianSample s;
+    const bool got = next_pose(in, out, s);
+    if (!have_first_pose_) {
+      target = hold_;
+      if (got) {
+        const double dist = (s.p - hold_.p).norm();
+        const bool ok = dist <= cfg_.start_position_tolerance &&
+                        std::abs(s.phi - hold_.phi) <= cfg_.start_phi_tolerance &&
+                        s.pd.norm() <= cfg_.start_speed_max;
+        emit_edge(EventCode::StartRejected, limit_active_, kStartBit, !ok, out, -1, dist);
+        if (ok) {
+          have_first_pose_ = true;
+          target = s;
+        }
+      }
+    } else if (got) {
+      target = s;
+    } else if ((out.diag.pose_flags & kPoseBad) != 0) {
+      stop_now = true;
+    } else if (monitor_.counters().consecutive_unusable >= cfg_.stop.stale_cycles) {
+      emit(EventCode::PoseStale, out, -1, static_cast<double>(monitor_.counters().consecutive_unusable));
+      stop_now = true;
+    } else {
+      target = advance(last_cmd_, cfg_.period);  // ride through a short gap
+    }
+    if (stop_now) begin_stop(out);
+  }
+  if (state_ == SupervisorState::Stopping) {
+    active = true;
+    stop_t_ += cfg_.period;
+    if (stop_sample(stop_from_, cfg_.stop, stop_t_, target)) {
+      hold_ = target;
+      emit(EventCode::StopComplete, out);
+      enter(SupervisorState::Stopped, out);
+    }
+  } else if (state_ == SupervisorState::Stopped) {
+    active = true;
+    target = hold_;
+  }
+
+  // ---- model, law, limits ----------------------------------------------------------
+  LawOutput law;
+  if (active) {
+    bool ok = follow(target, a, out, law);
+    if (!ok && state_ == SupervisorState::Running) {
+      begin_stop(out);
+      stop_t_ = cfg_.period;
+      stop_sample(stop_from_, cfg_.stop, stop_t_, target);
+      ok = follow(target, a, out, law);
+    }
+    if (!ok) {
+      emit(EventCode::StopFallback, out);
+      fault(Reaction::QuickStop, out);
+      active = false;
+    } else {
+      last_cmd_ = target;
+      if (state_ == SupervisorState::Running && !have_first_pose_) last_cmd_ = hold_;
+    }
+  }
+
+  if (active) {
+    const auto& L = cfg_.limits.joint;
+    bool limit_stop = false;
+    for (int j = 0; j < 4; ++j) {
+      const double qd = out.diag.target.qd[j];
+      const bool v_over = std::abs(qd) > L.qd_max[j];
+      emit_edge(EventCode::VelocityLimit, limit_active_, kVelBit + static_cast<std::uint32_t>(j), v_over,
+                out, j, qd);
+      if (v_over && L.velocity_action == LimitAction::Stop) limit_stop = true;
+      const double tau = is_cst(cfg_.mode) ? law.torque[j] : law.torque_offset[j];
+      const bool t_over = std::abs(tau) > L.tau_max[j];
+      emit_edge(EventCode::TorqueLimit, limit_active_, kTorqueBit + static_cast<std::uint32_t>(j), t_over,
+                out, j, tau);
+      if (t_over && L.torque_action == LimitAction::Stop) limit_stop = true;
+    }
+    if (limit_stop && state_ == SupervisorState::Running) begin_stop(out);
+
+    const GuardReport g = guard_setpoints(L, cfg_.period, prev_position_, law);
+    out.diag.guard = g;
+    if (g.any()) ++stats_.guard_interventions;
+    for (int j = 0; j < 4; ++j) {
+      const auto bit = static_cast<std::uint8_t>(1u << j);
+      const auto u = static_cast<std::uint32_t>(j);
+      emit_edge(EventCode::PositionStepLimit, limit_active_, kStepBit + u, (g.step & bit) != 0, out, j,
+                law.position[j]);
+      emit_edge(EventCode::JointLimit, limit_active_, kPosBit + u, (g.position & bit) != 0, out, j,
+                law.position[j]);
+      emit_edge(EventCode::NonFiniteOutput, limit_active_, kNanBit + u, (g.non_finite & bit) != 0, out,
+                j, 0.0);
+    }
+    prev_position_ = law.position;
+    for (std::size_t j = 0; j < kDrives; ++j) {
+      const auto i = static_cast<Eigen::Index>(j);
+      auto& d = out.drives[j];
+      d.mode = is_cst(cfg_.mode) ? canopen::cia402::kModeCst : canopen::cia402::kModeCsp;
+      d.position = law.position[i];
+      d.velocity_offset = law.velocity_offset[i];
+      d.torque_offset = law.torque_offset[i];
+      d.torque = law.torque[i];
+    }
+    out.diag.tau_command = is_cst(cfg_.mode) ? law.torque : law.torque_offset;
+    if (g.non_finite != 0) fault(Reaction::QuickStop, out);  // a bug upstream: stop
+  } else {
+    disabled_outputs(a, out);
+  }
+
+  // ---- drive commands --------------------------------------------------------------
+  DriveCommand cmd = DriveCommand::None;
+  switch (state_) {
+    case SupervisorState::Idle: cmd = fault_reset ? DriveCommand::FaultReset : DriveCommand::Disable; break;
+    case SupervisorState::Booting: cmd = DriveCommand::None; break;
+    case SupervisorState::Enabling:
+    case SupervisorState::Running:
+    case SupervisorState::Stopping:
+    case SupervisorState::Stopped: cmd = DriveCommand::Enable; break;
+    case SupervisorState::Fault:
+      cmd = reaction_ == Reaction::Disable ? DriveCommand::Disable : DriveCommand::QuickStop;
+      break;
+  }
+  for (auto& d : out.drives) d.command = cmd;
+  out.state = state_;
+  out.setpoints_active = state_ == SupervisorState::Running || state_ == SupervisorState::Stopping ||
+                         state_ == SupervisorState::Stopped;
+}
+
+}  // namespace delta::control
