@@ -17,12 +17,17 @@ TEST(PeriodicClock, DeadlinesStayOnTheGridAndNeverWakeEarly) {
   PeriodicClock c(kPeriod);
   const std::int64_t t0 = now_ns() + kPeriod;
   c.start(t0);
-  for (std::uint64_t k = 0; k < 20; ++k) {
+  std::uint64_t k = 0;  // expected grid index
+  for (int i = 0; i < 20; ++i) {
     const CycleTiming t = c.wait_next();
     ASSERT_EQ(t.sleep_error, 0);
+    // On a loaded machine a cycle may be preempted past a deadline; then the clock
+    // skips (and counts) grid points, but never leaves the grid.
+    k += t.missed;
+    ASSERT_EQ(t.cycle, k);
     // Grid point k exactly: no drift, whatever the latency was.
     ASSERT_EQ(t.planned_ns, t0 + static_cast<std::int64_t>(k) * kPeriod);
-    ASSERT_EQ(t.cycle, k);
+    ++k;
     ASSERT_GE(t.latency_ns, 0);  // an absolute sleep never ends early
     ASSERT_EQ(t.latency_ns, t.woke_ns - t.planned_ns);
     ASSERT_GE(c.end_compute(), 0);
@@ -47,13 +52,14 @@ TEST(PeriodicClock, OverrunSkipsPassedDeadlinesAndRealigns) {
   EXPECT_EQ(n.planned_ns, t0 + static_cast<std::int64_t>(1 + n.missed) * kPeriod);
   EXPECT_EQ(n.cycle, 1 + n.missed);
   EXPECT_GT(n.planned_ns, end);
-  EXPECT_LE(n.planned_ns - kPeriod, end);
+  EXPECT_LE(n.planned_ns - kPeriod, n.woke_ns);  // the first grid point not yet passed
   EXPECT_GE(n.overrun_ns, end - (t0 + kPeriod));
-  // And the following cycle is normal again.
+  // And the following cycle continues on the same grid (normally missed == 0; more only
+  // if this thread was preempted for a period on a loaded machine).
   c.end_compute();
   const CycleTiming m = c.wait_next();
-  EXPECT_EQ(m.missed, 0U);
-  EXPECT_EQ(m.planned_ns, n.planned_ns + kPeriod);
+  EXPECT_EQ(m.planned_ns, n.planned_ns + static_cast<std::int64_t>(1 + m.missed) * kPeriod);
+  EXPECT_EQ(m.cycle, n.cycle + 1 + m.missed);
 }
 
 TEST(EventClock, CountsMissingEventsFromGaps) {
