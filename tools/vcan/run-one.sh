@@ -1,0 +1,40 @@
+#!/bin/sh
+# run-one.sh RESULTS_DIR NAME TIMEOUT_S COMMAND [ARGS...]
+# Runs one vcan test in its own session and working directory (RESULTS_DIR/NAME.work),
+# output to RESULTS_DIR/NAME.log, exit status to RESULTS_DIR/NAME.rc. A test running
+# longer than TIMEOUT_S seconds is killed with everything it started (status 124).
+# Every process left behind by the test is killed afterwards. POSIX sh: runs under the
+# host's /bin/sh and busybox ash in the guest. COMMAND ending in .sh runs with sh.
+res=$1 name=$2 to=$3
+shift 3
+work="$res/$name.work"
+log="$res/$name.log"
+rm -rf "$work" "$res/$name.rc" "$res/$name.timedout"
+mkdir -p "$work"
+case "$1" in
+  *.sh) set -- sh "$@" ;;
+esac
+t0=$(cut -d' ' -f1 /proc/uptime)
+(cd "$work" && exec setsid "$@") >"$log" 2>&1 </dev/null &
+pid=$!
+(
+  sleep "$to"
+  if kill -0 "$pid" 2>/dev/null; then
+    : >"$res/$name.timedout"
+    kill -KILL -"$pid" 2>/dev/null
+  fi
+) &
+dog=$!
+wait "$pid"
+rc=$?
+kill "$dog" 2>/dev/null
+wait "$dog" 2>/dev/null
+# Leftovers of the test (background candump, receivers...) share its process group.
+kill -KILL -"$pid" 2>/dev/null
+t1=$(cut -d' ' -f1 /proc/uptime)
+if [ -f "$res/$name.timedout" ]; then
+  rc=124
+  echo "vcan test '$name' TIMED OUT after ${to} s and was killed" >>"$log"
+fi
+secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')
+echo "$rc $secs" >"$res/$name.rc"

@@ -1,0 +1,219 @@
+#!/usr/bin/env bash
+# run-suite.sh --manifest FILE --out DIR --build DIR --source DIR [--mode auto|native|guest]
+#
+# Runs the whole vcan test suite once and leaves, for each test NAME,
+#   DIR/tests/NAME.rc   "<exit status> <seconds>"
+#   DIR/tests/NAME.log  its output
+# plus DIR/summary.txt and, for a guest run, DIR/console.log (the guest's kernel console).
+# tools/vcan/report.sh turns one result into a CTest test.
+#
+# Mode auto: if this kernel can create a vcan interface, the tests run natively on two
+# fresh interfaces (names in $VCAN0, $VCAN1 (FD)); otherwise they run in a QEMU guest booted
+# from Debian's kernel (tools/vcan/kernel.sh, cached) with a busybox initramfs that holds the
+# build and source trees at their absolute paths (debug info stripped), the shared libraries
+# they need, can-utils and iproute2's tc. One boot runs all tests.
+#
+# Environment: DELTA_VCAN_MEM (MiB, 1024), DELTA_VCAN_SMP (2), DELTA_VCAN_BOOT_TIMEOUT
+# (s added to the sum of the test time-outs, 120).
+set -uo pipefail
+
+HERE=$(cd "$(dirname "$0")" && pwd)
+MODE=auto MANIFEST= OUT= BUILD= SOURCE=
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --manifest) MANIFEST=$2; shift 2 ;;
+    --out) OUT=$2; shift 2 ;;
+    --build) BUILD=$2; shift 2 ;;
+    --source) SOURCE=$2; shift 2 ;;
+    --mode) MODE=$2; shift 2 ;;
+    *) echo "run-suite: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+for v in MANIFEST OUT BUILD SOURCE; do
+  if [ -z "${!v}" ]; then echo "run-suite: --${v,,} is required" >&2; exit 2; fi
+done
+BUILD=$(cd "$BUILD" && pwd) SOURCE=$(cd "$SOURCE" && pwd)
+MANIFEST=$(cd "$(dirname "$MANIFEST")" && pwd)/$(basename "$MANIFEST")
+mkdir -p "$OUT"
+OUT=$(cd "$OUT" && pwd)
+rm -rf "$OUT/tests" "$OUT/summary.txt" "$OUT/console.log" "$OUT/serial.txt"
+mkdir -p "$OUT/tests"
+
+log() { echo "vcan: $*" >&2; }
+now() { date +%s.%N; }
+elapsed() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.2f", b - a }'; }
+
+# Sum of the test time-outs, and the test names, from the manifest.
+TOTAL_TIMEOUT=0
+NAMES=()
+vcan_test() { NAMES+=("$1"); TOTAL_TIMEOUT=$((TOTAL_TIMEOUT + $2)); }
+# shellcheck disable=SC1090
+. "$MANIFEST"
+unset -f vcan_test
+if [ ${#NAMES[@]} -eq 0 ]; then log "no vcan tests registered"; echo "tests 0" >"$OUT/summary.txt"; exit 0; fi
+
+ENV_LINES="export DELTA_BUILD_DIR='$BUILD' DELTA_SOURCE_DIR='$SOURCE' DELTA_VCAN_TOOLS='$HERE'"
+
+can_native() {
+  local probe="dvt$$"
+  probe=${probe:0:15}
+  if ip link add dev "$probe" type vcan 2>/dev/null; then
+    ip link del dev "$probe" 2>/dev/null
+    return 0
+  fi
+  return 1
+}
+
+run_native() {
+  local a="dv${$}a" b="dv${$}b"
+  a=${a:0:15} b=${b:0:15}
+  ip link add dev "$a" type vcan && ip link set "$a" up || { log "cannot create $a"; return 1; }
+  ip link add dev "$b" type vcan && ip link set "$b" mtu 72 && ip link set "$b" up || {
+    ip link del "$a"; log "cannot create $b"; return 1; }
+  local t0; t0=$(now)
+  (
+    export VCAN0=$a VCAN1=$b DELTA_VCAN_MODE=native
+    eval "$ENV_LINES"
+    vcan_test() { "$HERE/run-one.sh" "$OUT/tests" "$@"; }
+    # shellcheck disable=SC1090
+    . "$MANIFEST"
+  )
+  ip link del "$a"; ip link del "$b"
+  echo "mode native" >>"$OUT/summary.txt"
+  echo "suite_seconds $(elapsed "$t0")" >>"$OUT/summary.txt"
+}
+
+# Copy an ELF file (stripped of debug info) and the libraries it needs into the root $R.
+add_elf() {
+  local f=$1 dest="$R$1"
+  [ -e "$dest" ] && return 0
+  mkdir -p "$(dirname "$dest")"
+  objcopy --strip-debug "$f" "$dest" 2>/dev/null || cp -L "$f" "$dest"
+  chmod --reference="$f" "$dest"
+  local lib
+  while read -r lib; do
+    [ -n "$lib" ] && [ ! -e "$R$lib" ] && { mkdir -p "$R$(dirname "$lib")"; cp -L "$lib" "$R$lib"; }
+  done < <(ldd "$f" 2>/dev/null | awk '/=> \// {print $3} /^\t\/[^ ]+ \(/ {print $1}')
+}
+
+is_elf() { [ "$(head -c 4 "$1" 2>/dev/null | od -An -c | tr -d ' \n')" = "177ELF" ]; }
+
+build_initramfs() {
+  local kdir=$1
+  R="$OUT/rootfs"
+  rm -rf "$R"
+  mkdir -p "$R/bin" "$R/delta/modules" "$R/usr/bin" "$R/usr/sbin"
+  cp /bin/busybox "$R/bin/busybox"
+  cp "$HERE/guest-init.sh" "$R/init"
+  cp "$HERE/run-one.sh" "$R/delta/run-one.sh"
+  chmod +x "$R/init" "$R/delta/run-one.sh"
+  cp "$kdir"/*.ko "$kdir/modules.list" "$R/delta/modules/"
+  cp "$MANIFEST" "$R/delta/manifest.sh"
+  echo "$ENV_LINES" >"$R/delta/env.sh"
+  local t
+  for t in candump cansend cangen canbusload cansequence canplayer; do
+    [ -x "/usr/bin/$t" ] && add_elf "/usr/bin/$t"
+  done
+  [ -x /usr/sbin/tc ] && add_elf /usr/sbin/tc
+  # The source tree (without VCS data and build trees) and the build tree without
+  # objects, archives and CMake's bookkeeping, at the same absolute paths.
+  local f
+  while IFS= read -r -d '' f; do
+    mkdir -p "$R$(dirname "$f")"
+    cp -p "$f" "$R$f"
+  done < <(find "$SOURCE" \( -name .git -o -name 'build*' -o -path "$OUT" \) -prune -o -type f -print0)
+  while IFS= read -r -d '' f; do
+    if is_elf "$f"; then add_elf "$f"; else mkdir -p "$R$(dirname "$f")"; cp -p "$f" "$R$f"; fi
+  done < <(find "$BUILD" \( -name CMakeFiles -o -name Testing -o -name '.ninja*' -o -path "$OUT" -o -name '_deps' \) -prune \
+             -o -type f ! -name '*.o' ! -name '*.a' ! -name '*.d' -print0)
+  (cd "$R" && find . | busybox cpio -o -H newc 2>/dev/null) >"$OUT/initramfs.cpio"
+  rm -rf "$R"
+}
+
+# Split the guest's result stream into one .log/.rc per test.
+parse_serial() {
+  local line name cur=
+  : >"$OUT/guest-notes.txt"
+  while IFS= read -r line; do
+    line=${line%$'\r'}
+    case "$line" in
+      "@@DELTA-BEGIN "*) cur=${line#@@DELTA-BEGIN }; : >"$OUT/tests/$cur.b64" ;;
+      "@@DELTA-END "*)
+        set -- ${line#@@DELTA-END }
+        name=$1; shift
+        base64 -d <"$OUT/tests/$name.b64" >"$OUT/tests/$name.log" 2>/dev/null
+        rm -f "$OUT/tests/$name.b64"
+        echo "$*" >"$OUT/tests/$name.rc"
+        cur= ;;
+      "@@DELTA-BOOTED "*) echo "guest_uptime_at_boot ${line#@@DELTA-BOOTED }" >>"$OUT/summary.txt" ;;
+      "@@DELTA-DONE "*) echo "guest_uptime_at_done ${line#@@DELTA-DONE }" >>"$OUT/summary.txt" ;;
+      "@@DELTA-"*) echo "$line" >>"$OUT/guest-notes.txt" ;;
+      *) [ -n "$cur" ] && echo "$line" >>"$OUT/tests/$cur.b64" ;;
+    esac
+  done <"$OUT/serial.txt"
+}
+
+run_guest() {
+  local kdir
+  kdir=$("$HERE/kernel.sh") || { log "no guest kernel"; return 1; }
+  local t0; t0=$(now)
+  build_initramfs "$kdir" || { log "building the initramfs failed"; return 1; }
+  echo "initramfs_seconds $(elapsed "$t0")" >>"$OUT/summary.txt"
+  echo "initramfs_bytes $(stat -c %s "$OUT/initramfs.cpio")" >>"$OUT/summary.txt"
+  local limit=$((TOTAL_TIMEOUT + ${DELTA_VCAN_BOOT_TIMEOUT:-120}))
+  log "booting $(cat "$kdir/release") in QEMU (TCG), ${#NAMES[@]} tests, time limit ${limit} s"
+  local t1; t1=$(now)
+  : >"$OUT/serial.txt"
+  # Host-side boot time: until the guest reports that the buses are up.
+  (
+    while ! grep -q '^@@DELTA-BOOTED' "$OUT/serial.txt" 2>/dev/null; do
+      sleep 0.1
+      [ -f "$OUT/.qemu-exited" ] && exit 0
+    done
+    echo "boot_seconds $(elapsed "$t1")" >>"$OUT/summary.txt"
+  ) &
+  local watcher=$!
+  rm -f "$OUT/.qemu-exited"
+  timeout -k 5 "$limit" qemu-system-x86_64 -accel tcg -cpu max -m "${DELTA_VCAN_MEM:-1024}" -smp "${DELTA_VCAN_SMP:-2}" \
+    -kernel "$kdir/vmlinuz" -initrd "$OUT/initramfs.cpio" \
+    -append "console=ttyS0 panic=-1 oops=panic loglevel=4 rdinit=/init ${DELTA_VCAN_KERNEL_ARGS:-}" \
+    -display none -nodefaults -serial stdio -serial "file:$OUT/serial.txt" -no-reboot \
+    </dev/null >"$OUT/console.log" 2>&1
+  local qrc=$?
+  : >"$OUT/.qemu-exited"
+  wait "$watcher" 2>/dev/null
+  rm -f "$OUT/.qemu-exited"
+  echo "qemu_seconds $(elapsed "$t1")" >>"$OUT/summary.txt"
+  echo "qemu_status $qrc" >>"$OUT/summary.txt"
+  rm -f "$OUT/initramfs.cpio"
+  parse_serial
+  if [ $qrc -eq 124 ] || [ $qrc -eq 137 ]; then
+    log "the guest did not finish within ${limit} s and was killed"
+    echo "guest_killed timeout ${limit}" >>"$OUT/summary.txt"
+  fi
+  if grep -q "Kernel panic" "$OUT/console.log"; then
+    log "the guest kernel panicked:"; grep -A3 "Kernel panic" "$OUT/console.log" | head -5 >&2
+    echo "guest_panic 1" >>"$OUT/summary.txt"
+  fi
+  grep -q '^guest_uptime_at_done' "$OUT/summary.txt" || { log "the guest ended before finishing the suite (see $OUT/console.log)"; return 1; }
+  return 0
+}
+
+case "$MODE" in
+  auto) if can_native; then MODE=native; else MODE=guest; fi ;;
+  native|guest) ;;
+  *) log "unknown mode $MODE"; exit 2 ;;
+esac
+T0=$(now)
+if [ "$MODE" = native ]; then run_native; st=$?; else run_guest; st=$?; fi
+echo "mode $MODE" >>"$OUT/summary.txt"
+echo "total_seconds $(elapsed "$T0")" >>"$OUT/summary.txt"
+pass=0 fail=0 missing=0
+for n in "${NAMES[@]}"; do
+  if [ -f "$OUT/tests/$n.rc" ]; then
+    if [ "$(cut -d' ' -f1 "$OUT/tests/$n.rc")" = 0 ]; then pass=$((pass + 1)); else fail=$((fail + 1)); fi
+  else missing=$((missing + 1)); fi
+done
+echo "tests ${#NAMES[@]} passed $pass failed $fail missing $missing" >>"$OUT/summary.txt"
+cat "$OUT/summary.txt" >&2
+exit $st
