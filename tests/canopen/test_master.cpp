@@ -1,0 +1,434 @@
+// The master against simulated CiA 402 devices on the in-process loopback bus, with a
+// simulated clock (1 ms steps): boot, PDO configuration, cycle, heartbeats, faults, errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "delta/canopen/master.hpp"
+#include "delta/io/loopback.hpp"
+#include "fake_drive.hpp"
+
+using namespace delta::canopen;
+using delta::canopen::test::FakeDrive;
+
+namespace {
+constexpr std::uint64_t kMs = 1'000'000;
+
+DriveScaling scaling() {
+  DriveScaling s;
+  s.gear_ratio = 10.0;
+  s.counts_per_rev = 131072.0;
+  s.direction = 1;
+  s.zero_offset_rad = 0.0;
+  s.torque_limit_Nm = 30.0;
+  return s;  // rated torque: read from 0x6076
+}
+
+MasterConfig config(std::int8_t mode, std::size_t drives = 4) {
+  MasterConfig c;
+  c.cycle_period_ns = 4 * kMs;  // 250 Hz: four CSP drives with offsets fit classic CAN
+  c.heartbeat_period_ms = 50;
+  c.sdo_timeout_ns = 20 * kMs;
+  c.boot_timeout_ns = 200 * kMs;
+  c.enable_timeout_ns = 100 * kMs;
+  c.bus = {1'000'000, 0};
+  c.drive_count = drives;
+  for (std::size_t i = 0; i < drives; ++i) {
+    c.drives[i] = default_drive_config(static_cast<std::uint8_t>(i + 1), mode);
+    c.drives[i].scaling = scaling();
+    c.drives[i].producer_heartbeat_ms = 20;
+    c.drives[i].heartbeat_timeout_ns = 50 * kMs;
+  }
+  return c;
+}
+
+std::string err(const Master& m, std::size_t i) {
+  char buf[256];
+  format_drive_error(m.status(i).node, m.status(i).error, buf, sizeof buf);
+  return buf;
+}
+
+struct Rig {
+  delta::io::LoopbackBus bus{2, 1024};
+  std::unique_ptr<Master> m = std::make_unique<Master>();
+  std::vector<FakeDrive> drives;
+  FrameSink sink;
+  std::uint64_t t = 0;
+  std::vector<CanFrame> sent;  ///< everything the master put on the bus
+
+  explicit Rig(std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) drives.emplace_back(static_cast<std::uint8_t>(i + 1));
+  }
+
+  void step(std::uint64_t dt = kMs) {
+    t += dt;
+    auto& dp = bus.port(1);
+    auto send = [&](const CanFrame& f) { dp.send(f); };
+    CanFrame buf[64];
+    for (std::size_t n; (n = dp.receive(buf, 64)) > 0;)
+      for (std::size_t k = 0; k < n; ++k)
+        for (auto& d : drives) d.on_frame(buf[k], send);
+    for (auto& d : drives) d.tick(t, send);
+    auto& mp = bus.port(0);
+    for (std::size_t n; (n = mp.receive(buf, 64)) > 0;)
+      for (std::size_t k = 0; k < n; ++k) m->on_frame(buf[k], t);
+    sink.clear();
+    m->poll(t, sink);
+    for (const CanFrame& f : sink) {
+      mp.send(f);
+      sent.push_back(f);
+    }
+  }
+  template <typename Pred>
+  bool run_until(Pred p, std::uint64_t max_ms) {
+    for (std::uint64_t k = 0; k < max_ms; ++k) {
+      if (p()) return true;
+      step();
+    }
+    return p();
+  }
+};
+}  // namespace
+
+TEST(Master, RefusesBadConfigurations) {
+  Master m;
+  MasterConfig c = config(cia402::kModeCsp);
+  c.drives[1].node_id = 1;
+  EXPECT_FALSE(m.configure(c));
+  EXPECT_NE(std::string(m.error_text()).find("used twice"), std::string::npos) << m.error_text();
+
+  c = config(cia402::kModeCsp);
+  c.drives[2].tpdo[0].enabled = false;
+  EXPECT_FALSE(m.configure(c));
+  EXPECT_NE(std::string(m.error_text()).find("statusword"), std::string::npos) << m.error_text();
+
+  c = config(cia402::kModeCsp);
+  c.drives[0].scaling.gear_ratio = 0.0;
+  EXPECT_FALSE(m.configure(c));
+  EXPECT_NE(std::string(m.error_text()).find("gear ratio"), std::string::npos) << m.error_text();
+
+  c = config(cia402::kModeCsp);
+  c.drives[0].rpdo[0].map = default_rpdo1(cia402::kModeCst);  // CSP without target position
+  EXPECT_FALSE(m.configure(c));
+  EXPECT_NE(std::string(m.error_text()).find("0x607A"), std::string::npos) << m.error_text();
+
+  c = config(cia402::kModeCsp);
+  c.drives[0].rpdo[0].map.fd = true;
+  EXPECT_FALSE(m.configure(c));
+  EXPECT_NE(std::string(m.error_text()).find("classic bus"), std::string::npos) << m.error_text();
+}
+
+TEST(Master, RefusesBusOverloadWithTheFigure) {
+  Master m;
+  MasterConfig c = config(cia402::kModeCsp);
+  c.cycle_period_ns = 1 * kMs;  // 1 kHz, four drives, classic 1 Mbit/s: does not fit
+  ASSERT_FALSE(m.configure(c));
+  const std::string e = m.error_text();
+  EXPECT_NE(e.find("bus load"), std::string::npos) << e;
+  EXPECT_NE(e.find("exceeds the ceiling of 80.0 %"), std::string::npos) << e;
+  // 500 Hz: 16 six-byte PDOs + SYNC + heartbeats = 1923.6 us worst case of 2000 us.
+  c.cycle_period_ns = 2 * kMs;
+  ASSERT_FALSE(m.configure(c));
+  EXPECT_NE(std::string(m.error_text()).find("bus load 96.2 % (1923.6 us of the 2000.0 us cycle)"),
+            std::string::npos)
+      << m.error_text();
+  // CST (no RPDO2) at 500 Hz fits, and so does CSP at 250 Hz.
+  MasterConfig cst = config(cia402::kModeCst);
+  cst.cycle_period_ns = 2 * kMs;
+  EXPECT_TRUE(m.configure(cst)) << m.error_text();
+  EXPECT_LT(m.load().load, 0.8);
+  c.cycle_period_ns = 4 * kMs;
+  EXPECT_TRUE(m.configure(c)) << m.error_text();
+  // SYNC 55 bits, 16 PDOs of 6 bytes at 115 bits, heartbeats (1 byte, 65 bits) of the master
+  // every 50 ms and of four drives every 20 ms, at 1 bit/us, per 4000 us.
+  EXPECT_NEAR(m.load().load, (55.0 + 16.0 * 115.0 + (4.0 / 50.0 + 4.0 * 4.0 / 20.0) * 65.0) / 4000.0, 1e-12);
+}
+
+TEST(Master, BootsFourDrivesAndConfiguresTheirPdos) {
+  Rig r(4);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp))) << r.m->error_text();
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const DriveStatus& s = r.m->status(i);
+    EXPECT_EQ(s.boot, BootStep::Operational);
+    EXPECT_EQ(s.error.kind, DriveErrorKind::None) << err(*r.m, i);
+    EXPECT_EQ(s.identity.vendor, 0x29Au);
+    EXPECT_EQ(s.identity.product, 0x1234u);
+    EXPECT_EQ(s.identity.serial, 0xC0FFEEu);
+    EXPECT_DOUBLE_EQ(s.rated_torque_mNm, 1270.0);
+    const FakeDrive& d = r.drives[i];
+    EXPECT_EQ(d.nmt(), NmtState::Operational);
+    EXPECT_EQ(d.od_.at({0x6060, 0}), 8u);
+    EXPECT_EQ(d.od_.at({0x1017, 0}), 20u);
+    EXPECT_EQ(d.od_.at({0x1016, 1}), (127u << 16) | 300u);
+    // RPDO1: enabled, synchronous, controlword + target position.
+    EXPECT_EQ(d.od_.at({0x1400, 1}), 0x200u + d.node());
+    EXPECT_EQ(d.od_.at({0x1400, 2}), 1u);
+    EXPECT_EQ(d.od_.at({0x1600, 0}), 2u);
+    EXPECT_EQ(d.od_.at({0x1600, 2}), 0x607A0020u);
+    EXPECT_EQ(d.od_.at({0x1A01, 1}), 0x606C0020u);
+    // Unused PDOs disabled.
+    EXPECT_TRUE(d.od_.at({0x1402, 1}) & 0x80000000u);
+    EXPECT_TRUE(d.od_.at({0x1803, 1}) & 0x80000000u);
+  }
+  // NMT reset communication went out before anything else for each node.
+  ASSERT_FALSE(r.sent.empty());
+  bool reset_seen = false;
+  for (const CanFrame& f : r.sent)
+    if (auto n = parse_nmt(f); n && n->cmd == NmtCommand::ResetCommunication) reset_seen = true;
+  EXPECT_TRUE(reset_seen);
+}
+
+TEST(Master, CspCycleEnablesStreamsAndScales) {
+  Rig r(4);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  r.drives[2].set_position(5000);
+  r.step();
+  r.step();
+  r.step();
+  ASSERT_TRUE(r.m->enable_all(r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100)) << cia402::state_name(r.m->status(0).state);
+  // While enabling, the master held the drive's actual position: no jump.
+  EXPECT_EQ(r.drives[2].last_rx.target_position, 5000);
+  for (std::size_t i = 0; i < 4; ++i) {
+    JointSetpoint sp;
+    sp.q_rad = 0.1 * static_cast<double>(i + 1);
+    sp.qd_rad_s = 0.5;
+    sp.tau_Nm = 2.54;  // 0.254 N m at the motor = 200 per mille of 1.27 N m
+    EXPECT_TRUE(r.m->set_setpoint(i, sp));
+  }
+  for (int k = 0; k < 16; ++k) r.step();  // setpoint -> RPDO after the next SYNC -> applied at the one after
+  const double counts_per_rad = 10.0 * 131072.0 / (2.0 * 3.14159265358979323846);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const FakeDrive& d = r.drives[i];
+    EXPECT_EQ(d.last_rx.controlword, cia402::kCwEnableOperation);
+    EXPECT_EQ(d.last_rx.target_position, static_cast<std::int32_t>(std::lround(0.1 * static_cast<double>(i + 1) * counts_per_rad)));
+    EXPECT_EQ(d.last_rx.torque_offset, 200);
+    EXPECT_EQ(d.last_rx.velocity_offset, static_cast<std::int32_t>(std::lround(0.5 * counts_per_rad)));
+    const JointFeedback fb = r.m->feedback(i);
+    EXPECT_NEAR(fb.q_rad, 0.1 * static_cast<double>(i + 1), 1.0 / counts_per_rad);
+    EXPECT_NEAR(fb.tau_Nm, 2.54, 1e-12);
+    EXPECT_EQ(fb.state, cia402::State::OperationEnabled);
+  }
+  // Cycle order on the wire: each SYNC is followed by this cycle's RPDOs.
+  std::size_t sync_at = 0;
+  for (std::size_t k = r.sent.size(); k-- > 0;)
+    if (r.sent[k].id == kSyncId) {
+      sync_at = k;
+      break;
+    }
+  ASSERT_GT(sync_at, 0u);
+  ASSERT_LT(sync_at + 8, r.sent.size() + 1);
+  for (std::size_t k = 1; k <= 8; ++k) {
+    const std::uint32_t fn = r.sent[sync_at + k].id & 0x780;
+    EXPECT_TRUE(fn == 0x200 || fn == 0x300) << std::hex << r.sent[sync_at + k].id;
+  }
+  // SYNC period: one every 2 ms.
+  EXPECT_GE(r.drives[0].syncs, 3u);
+}
+
+TEST(Master, CstModeSendsTargetTorque) {
+  Rig r(4);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCst)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  EXPECT_EQ(r.drives[0].od_.at({0x6060, 0}), 10u);
+  EXPECT_TRUE(r.drives[0].od_.at({0x1401, 1}) & 0x80000000u);  // no RPDO2 in CST
+  ASSERT_TRUE(r.m->enable_all(r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+  JointSetpoint sp;
+  sp.tau_Nm = -6.35;  // -500 per mille
+  r.m->set_setpoint(1, sp);
+  sp.tau_Nm = 100.0;  // beyond the 30 N m limit
+  EXPECT_FALSE(r.m->set_setpoint(2, sp));
+  EXPECT_EQ(r.m->status(2).saturations, 1u);
+  for (int k = 0; k < 16; ++k) r.step();  // setpoint -> RPDO after the next SYNC -> applied at the one after
+  EXPECT_EQ(r.drives[1].last_rx.target_torque, -500);
+  EXPECT_EQ(r.drives[2].last_rx.target_torque, static_cast<std::int16_t>(std::lround(3.0 * 1e6 / 1270.0)));
+  EXPECT_NEAR(r.m->feedback(1).tau_Nm, -6.35, 1e-12);
+}
+
+TEST(Master, UnsupportedModeIsRefusedAndNothingEnabled) {
+  Rig r(2);
+  r.drives[1].od_[{cia402::kSupportedModes, 0}] = cia402::supported_bit(cia402::kModeCsp);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCst, 2)));
+  r.run_until([&] { return r.m->status(1).boot == BootStep::Failed && r.m->status(0).boot == BootStep::Operational; },
+              1000);
+  ASSERT_EQ(r.m->status(1).boot, BootStep::Failed);
+  EXPECT_EQ(r.m->status(1).error.kind, DriveErrorKind::ModeUnsupported);
+  EXPECT_EQ(err(*r.m, 1),
+            "node 2: mode 10 (CST) not supported (0x6502 supported modes = 0x00000080); nothing enabled");
+  // Nothing was written to the refusing drive after the read: mode untouched, PDOs off.
+  EXPECT_TRUE(r.drives[1].writes.empty());
+  EXPECT_FALSE(r.m->enable(1, r.t));
+  for (int k = 0; k < 20; ++k) r.step();
+  EXPECT_EQ(r.drives[1].nmt(), NmtState::PreOperational);
+  EXPECT_EQ(r.drives[1].state(), cia402::State::SwitchOnDisabled);
+  // The other drive booted normally.
+  EXPECT_EQ(r.m->status(0).boot, BootStep::Operational);
+}
+
+TEST(Master, SdoAbortDuringBootNamesNodeObjectAndCode) {
+  Rig r(1);
+  r.drives[0].abort_index = 0x1A01;
+  r.drives[0].abort_code = kAbortNoMap;
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  r.run_until([&] { return r.m->status(0).boot == BootStep::Failed; }, 1000);
+  ASSERT_EQ(r.m->status(0).error.kind, DriveErrorKind::SdoAbort);
+  EXPECT_EQ(err(*r.m, 0), "node 1: SDO write 0x1A01:00 aborted: 0x06040041 object cannot be mapped to the PDO");
+  EXPECT_NE(r.drives[0].nmt(), NmtState::Operational);
+}
+
+TEST(Master, SdoTimeoutDuringBoot) {
+  Rig r(1);
+  r.drives[0].silent_index = 0x6502;
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  r.run_until([&] { return r.m->status(0).boot == BootStep::Failed; }, 1000);
+  ASSERT_EQ(r.m->status(0).error.kind, DriveErrorKind::SdoTimeout);
+  EXPECT_EQ(err(*r.m, 0), "node 1: SDO read 0x6502:00 timed out (0x05040000 SDO protocol timed out)");
+}
+
+TEST(Master, NoBootUpFromADeadNode) {
+  Rig r(1);
+  r.drives[0].answer_nmt = false;
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  r.run_until([&] { return r.m->status(0).boot == BootStep::Failed; }, 1000);
+  EXPECT_EQ(r.m->status(0).error.kind, DriveErrorKind::NoBootUp);
+  EXPECT_GE(r.t, 200 * kMs);  // not before the boot time-out
+}
+
+TEST(Master, LostHeartbeatIsReportedWithinTheTimeout) {
+  Rig r(2);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 2)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  for (int k = 0; k < 100; ++k) r.step();
+  EXPECT_FALSE(r.m->status(0).heartbeat_lost);
+  EXPECT_LE(r.m->heartbeat_age_ns(0, r.t), static_cast<std::int64_t>(21 * kMs));
+  r.drives[0].heartbeat_enabled = false;
+  const std::uint64_t stop = r.t;
+  ASSERT_TRUE(r.run_until([&] { return r.m->status(0).heartbeat_lost; }, 200));
+  // The last heartbeat came at most one period (20 ms) before `stop`; the 50 ms time-out
+  // must fire no later than 50 ms after that heartbeat plus one poll.
+  EXPECT_LE(r.t - stop, 51 * kMs);
+  EXPECT_GE(r.t - stop, 30 * kMs);
+  EXPECT_EQ(r.m->status(0).error.kind, DriveErrorKind::HeartbeatLost);
+  EXPECT_NE(err(*r.m, 0).find("node 1: heartbeat lost"), std::string::npos);
+  EXPECT_FALSE(r.m->status(1).heartbeat_lost);
+  EXPECT_FALSE(r.m->enable(0, r.t));
+}
+
+TEST(Master, EmcyFaultIsReportedAndResetOnRisingEdge) {
+  Rig r(1);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  ASSERT_TRUE(r.m->enable(0, r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+  r.drives[0].fault(0x8611, 0x20, [&](const CanFrame& f) { r.bus.port(1).send(f); });
+  ASSERT_TRUE(r.run_until([&] { return r.m->status(0).state == cia402::State::Fault; }, 20));
+  const DriveStatus& s = r.m->status(0);
+  ASSERT_TRUE(s.has_emcy);
+  char buf[128];
+  format_emcy(s.last_emcy, buf, sizeof buf);
+  EXPECT_STREQ(buf, "node 1: EMCY 0x8611 following error (register 0x20)");
+  // The next cycle sees the drop-out and stops asking for operation enabled.
+  ASSERT_TRUE(r.run_until([&] { return r.m->status(0).dropped_out; }, 8));
+  r.m->fault_reset(0, r.t);
+  ASSERT_TRUE(r.run_until([&] { return r.m->status(0).state != cia402::State::Fault; }, 20));
+  ASSERT_TRUE(r.m->enable(0, r.t));
+  EXPECT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+}
+
+TEST(Master, EnableTimeoutNamesTheLastState) {
+  Rig r(1);
+  r.drives[0].never_enable = true;
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  ASSERT_TRUE(r.m->enable(0, r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->status(0).enable_timed_out; }, 200));
+  EXPECT_EQ(err(*r.m, 0), "node 1: did not reach operation enabled in time (last state: ready to switch on)");
+}
+
+TEST(Master, ExternalSyncDrivesTheCycle) {
+  Rig r(1);
+  MasterConfig c = config(cia402::kModeCsp, 1);
+  c.sync_producer = false;
+  ASSERT_TRUE(r.m->configure(c));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  for (const CanFrame& f : r.sent) EXPECT_NE(f.id, kSyncId);  // the master never sends SYNC
+  EXPECT_EQ(r.m->sync_count(), 0u);
+  // A SYNC from another node: the master serves one cycle (its RPDOs) in the next poll.
+  r.m->on_frame(make_sync(), r.t);
+  EXPECT_TRUE(r.m->cycle_pending());
+  FrameSink out;
+  const PollResult pr = r.m->poll(r.t, out);
+  EXPECT_TRUE(pr.cycle);
+  EXPECT_EQ(r.m->sync_count(), 1u);
+  ASSERT_GE(out.size(), 2u);
+  EXPECT_EQ(out[0].id, 0x201u);
+  EXPECT_EQ(out[1].id, 0x301u);
+  FrameSink again;
+  EXPECT_FALSE(r.m->poll(r.t, again).cycle);  // one SYNC, one cycle
+}
+
+TEST(Master, GarbageFramesChangeNothing) {
+  Rig r(1);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  ASSERT_TRUE(r.m->enable(0, r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+  const DriveStatus before = r.m->status(0);
+  const ProcessValues pv = r.m->process_values(0);
+  // Unknown ids, wrong DLCs, RTRs, TPDOs too short, SDO responses nobody asked for.
+  std::vector<CanFrame> junk;
+  CanFrame f;
+  f.id = 0x123;
+  f.len = 8;
+  junk.push_back(f);
+  f.id = 0x181;  // TPDO1 of node 1 with DLC 2
+  f.len = 2;
+  junk.push_back(f);
+  f.id = 0x701;  // heartbeat with DLC 3
+  f.len = 3;
+  junk.push_back(f);
+  f.id = 0x181;
+  f.len = 6;
+  f.flags = CanFrame::kRtr;
+  junk.push_back(f);
+  f.flags = 0;
+  f.id = 0x081;  // EMCY with DLC 4
+  f.len = 4;
+  junk.push_back(f);
+  junk.push_back(make_sdo_upload_response(1, 0x6041, 0, 0, 2));
+  f.id = 0x1FFFFFF;
+  f.flags = CanFrame::kExt;
+  f.len = 8;
+  junk.push_back(f);
+  for (const auto& j : junk) r.m->on_frame(j, r.t);
+  const DriveStatus after = r.m->status(0);
+  EXPECT_EQ(after.tpdo_errors, before.tpdo_errors + 1);  // the short TPDO1 is counted
+  EXPECT_EQ(after.emcy_count, before.emcy_count);
+  EXPECT_EQ(after.state, cia402::State::OperationEnabled);
+  EXPECT_EQ(r.m->process_values(0).position_actual, pv.position_actual);
+  EXPECT_EQ(after.error.kind, DriveErrorKind::None);
+  EXPECT_GE(r.m->frames_ignored(), 5u);
+  for (int k = 0; k < 10; ++k) r.step();
+  EXPECT_TRUE(r.m->all_enabled());
+}
+
+TEST(Master, DriveRestartIsDetectedAndRebooted) {
+  Rig r(1);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  // The drive resets itself: boot-up message, PDO configuration lost.
+  r.drives[0] = FakeDrive(1);
+  r.bus.port(1).send(make_heartbeat(1, NmtState::BootUp));
+  r.step();
+  r.step();
+  EXPECT_EQ(r.m->status(0).error.kind, DriveErrorKind::UnexpectedBootUp);
+  EXPECT_NE(r.m->status(0).boot, BootStep::Operational);
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  EXPECT_EQ(r.drives[0].od_.at({0x1600, 0}), 2u);  // configured again
+}
