@@ -109,7 +109,7 @@ int main(int argc, char** argv) {
   };
   std::printf("Test trajectory (50)-(52), %.3g s, full model, no payload; tau in N m.\n\n", duration);
   std::printf("| estimator | rate | quantum | delay [ms] | RMS tau err @t_out | max tau err @t_out |"
-              " max err / max|tau| | max tau err @t |\n");
+              " max err / peak tau | max tau err @t |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const Variant& v : variants) {
     for (double rate : {1000.0, 4000.0}) {
