@@ -12,6 +12,15 @@ constexpr std::uint16_t kFollowingErrorActual = 0x60F4;
 
 // Little-endian bit packing: bit k of the payload is bit (k % 8) of byte k / 8.
 void put_bits(std::uint8_t* data, unsigned offset, unsigned bits, std::uint32_t value) {
+  if (offset % 8 == 0) {  // byte-aligned fast path
+    std::uint8_t* p = data + offset / 8;
+    switch (bits) {
+      case 8: p[0] = static_cast<std::uint8_t>(value); return;
+      case 16: put_u16(p, static_cast<std::uint16_t>(value)); return;
+      case 32: put_u32(p, value); return;
+      default: break;
+    }
+  }
   for (unsigned i = 0; i < bits; ++i) {
     const unsigned b = offset + i;
     const auto mask = static_cast<std::uint8_t>(1u << (b % 8));
