@@ -375,7 +375,9 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
   model::CartesianSample target = hold_;
   bool active = false;
   bool stop_now = false;
-  if (state_ == SupervisorState::Running) {
+  if (state_ == SupervisorState::Running && state_cycles_ == 0) {
+    active = true;  // the cycle that entered Running holds; poses are read from the next
+  } else if (state_ == SupervisorState::Running) {
     active = true;
     model::CartesianSample s;
     const bool got = next_pose(in, out, s);
