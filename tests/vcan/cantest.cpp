@@ -6,7 +6,7 @@
 //   recv  --if I [--filter ID/MASK]... [--no-kernel-filter] --ready FILE --end ID
 //         --expect ID,ID,... [--expect-filtered K]
 //                                           receive until frame ID `end`, compare
-//   flood --if I --count N [--sndbuf BYTES] [--expect-full]
+//   flood --if I --count N [--sndbuf BYTES] [--expect-full] [--expect-errno E]
 //                                           send N frames back to back, count QueueFull
 //   count --if I --ready FILE --idle-ms T    count frames until the bus is idle for T ms
 //   errors --if I --fd-if J --down-if K      open()/send() refusals with their messages
@@ -33,6 +33,7 @@ struct Args {
   std::string cmd, ifname, fd_if, down_if, ready;
   bool fd = false, kernel_filters = true, expect_full = false;
   long count = 0, idle_ms = 500, expect_filtered = -1;
+  int expect_errno = 0;
   int sndbuf = 0;
   std::uint32_t end_id = 0x7FE;
   std::vector<CanFilter> filters;
@@ -82,6 +83,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--end") a.end_id = parse_u32(val());
     else if (k == "--no-kernel-filter") a.kernel_filters = false;
     else if (k == "--expect-full") a.expect_full = true;
+    else if (k == "--expect-errno") a.expect_errno = std::stoi(val());
     else if (k == "--expect-filtered") a.expect_filtered = std::stol(val());
     else if (k == "--filter") {
       const std::string v = val();
@@ -291,6 +293,8 @@ int cmd_flood(const Args& a) {
   if (static_cast<std::uint64_t>(full) != t->stats().tx_dropped) fail("flood: tx_dropped differs from QueueFull count");
   if (static_cast<std::uint64_t>(ok) != t->stats().tx_frames) fail("flood: tx_frames differs from Ok count");
   if (a.expect_full && full == 0) fail("flood: the transmit queue never filled");
+  if (a.expect_errno != 0 && t->last_errno() != a.expect_errno)
+    fail("flood: last errno %d, expected %d", t->last_errno(), a.expect_errno);
   std::printf("flood_ok %ld\n", ok);
   return failures ? 1 : 0;
 }

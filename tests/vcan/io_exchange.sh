@@ -23,9 +23,10 @@ echo "candump: $sent ping frames, $echoed echo frames on $IF"
 [ "$sent" -eq $N ] || { echo "FAIL: candump saw $sent ping frames, expected $N"; rc=1; }
 [ "$echoed" -eq $N ] || { echo "FAIL: candump saw $echoed echo frames, expected $N"; rc=1; }
 if [ "$kind" = fd ]; then
-  # candump writes FD frames as ID##<flags><data>; ping sends BRS on odd frames.
+  # candump writes FD frames as ID##<flags nibble><data>, BRS = bit 0 of the nibble
+  # (CANFD_FDF, 4, may be set too); ping sends BRS on odd frames.
   fdn=$(grep -c " $IF 1[0-7][02468ACE]##" bus.log)
-  brs=$(grep -c " $IF 1[0-7][02468ACE]##1" bus.log)
+  brs=$(grep -c " $IF 1[0-7][02468ACE]##[13579BDF]" bus.log)
   echo "candump: $fdn FD ping frames, $brs with bit-rate switch"
   [ "$fdn" -eq $N ] || { echo "FAIL: $fdn of $N ping frames were FD on the bus"; rc=1; }
   [ "$brs" -eq $((N / 2)) ] || { echo "FAIL: $brs BRS frames, expected $((N / 2))"; rc=1; }

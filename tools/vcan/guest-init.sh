@@ -23,7 +23,9 @@ for m in $(cat /delta/modules/modules.list); do
   insmod /delta/modules/$m || say "@@DELTA-ERROR insmod $m failed"
 done
 ip link set lo up
-ip link add dev vcan0 type vcan && ip link set vcan0 up || say "@@DELTA-ERROR vcan0 setup failed"
+# vcan defaults to the CAN FD MTU: make vcan0 a classic bus explicitly.
+ip link add dev vcan0 type vcan && ip link set vcan0 mtu 16 && ip link set vcan0 up ||
+  say "@@DELTA-ERROR vcan0 setup failed"
 ip link add dev vcan1 type vcan && ip link set vcan1 mtu 72 && ip link set vcan1 up ||
   say "@@DELTA-ERROR vcan1 setup failed"
 export VCAN0=vcan0 VCAN1=vcan1 DELTA_VCAN_MODE=guest

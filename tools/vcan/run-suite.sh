@@ -67,7 +67,7 @@ can_native() {
 run_native() {
   local a="dv${$}a" b="dv${$}b"
   a=${a:0:15} b=${b:0:15}
-  ip link add dev "$a" type vcan && ip link set "$a" up || { log "cannot create $a"; return 1; }
+  ip link add dev "$a" type vcan && ip link set "$a" mtu 16 && ip link set "$a" up || { log "cannot create $a"; return 1; }
   ip link add dev "$b" type vcan && ip link set "$b" mtu 72 && ip link set "$b" up || {
     ip link del "$a"; log "cannot create $b"; return 1; }
   local t0; t0=$(now)
