@@ -16,10 +16,17 @@ using namespace delta::canopen;
 
 namespace {
 
+enum class Layout { Default, Packed12, Packed8 };
+
 struct Variant {
   const char* name;
   std::int8_t mode;
-  bool packed;  ///< FD only: one RPDO and one TPDO carrying everything
+  /// Default: the layout of pdo.hpp. Packed12 (FD only): one RPDO (controlword, target
+  /// position, velocity and torque offsets) and one TPDO (statusword, position, velocity and
+  /// torque actual), 12 bytes each. Packed8: one 8-byte RPDO (controlword, target position,
+  /// torque offset) and one 8-byte TPDO (statusword, position and torque actual): no velocity
+  /// offset and no velocity feedback.
+  Layout layout;
 };
 
 MasterConfig make_config(const Variant& v, bool fd, std::uint32_t data_bps, unsigned hz, unsigned drives,
@@ -35,7 +42,17 @@ MasterConfig make_config(const Variant& v, bool fd, std::uint32_t data_bps, unsi
   for (unsigned i = 0; i < drives; ++i) {
     DriveConfig d = default_drive_config(static_cast<std::uint8_t>(i + 1), v.mode, fd);
     d.producer_heartbeat_ms = static_cast<std::uint16_t>(hb_ms);
-    if (v.packed) {
+    if (v.layout == Layout::Packed8) {
+      PdoMapping rx = d.rpdo[0].map;
+      rx.add(0x60B2, 0, 16);
+      PdoMapping tx = d.tpdo[0].map;
+      tx.add(0x6077, 0, 16);
+      d.rpdo[0].map = rx;
+      d.rpdo[1].enabled = false;
+      d.tpdo[0].map = tx;
+      d.tpdo[1].enabled = false;
+    }
+    if (v.layout == Layout::Packed12) {
       PdoMapping rx = d.rpdo[0].map;  // controlword + target
       if (v.mode != 10) {
         rx.add(0x60B1, 0, 32);
@@ -77,7 +94,10 @@ int main(int argc, char** argv) {
     std::uint32_t data_bps;
   };
   const Bus buses[] = {{"classic 1 Mbit/s", false, 0}, {"FD 1/5 Mbit/s", true, 5'000'000}};
-  const Variant variants[] = {{"CSP+offsets", 8, false}, {"CST", 10, false}, {"CSP+offsets packed", 8, true}};
+  const Variant variants[] = {{"CSP+offsets", 8, Layout::Default},
+                              {"CST", 10, Layout::Default},
+                              {"CSP+torque off. 8 B", 8, Layout::Packed8},
+                              {"CSP+offsets 12 B", 8, Layout::Packed12}};
 
   if (markdown) {
     std::printf("| bus | layout | rate [Hz] | frames/cycle | bits nominal | bits data | busy [us] | cycle [us] | load [%%] | fits %.0f %% |\n",
@@ -89,7 +109,7 @@ int main(int argc, char** argv) {
   }
   for (const Bus& b : buses)
     for (const Variant& v : variants) {
-      if (v.packed && !b.fd) continue;  // 12-byte PDOs need FD
+      if (v.layout == Layout::Packed12 && !b.fd) continue;  // 12-byte PDOs need FD
       for (unsigned hz : rates) {
         if (hz == 0) continue;
         const MasterConfig c = make_config(v, b.fd, b.data_bps, hz, drives, interp, interp_len, hb_ms);
