@@ -17,10 +17,12 @@ inline Vec3 axis_dir(const Params& P, int i) { return {P.cos_theta[i], P.sin_the
 //   Lambda_qi = (Theta_AB + (m_BC2 + m_BC1/4) l_a^2) qdd_i + m_BC1/4 pdd . b_i
 //               - g cos q_i (m_BC1 l_a / 2 + m_BC2 l_a + m_AB l_AB)
 // where b_i = dB_i/dq_i = -e_i and a_B,i = qdd_i b_i + qd_i^2 db_i/dq_i.
+// With bias = false the gravity and velocity terms are left out: only the part linear in
+// (pdd, qdd) remains, which gives the mass matrix without cancellation against h.
 bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const Vec3& pdd,
-                   const Vec3& qdd, Vec3& tau) {
+                   const Vec3& qdd, Vec3& tau, bool bias = true) {
   const double la = P.raw.geometry.l_a;
-  const double g = P.raw.gravity;
+  const double g = bias ? P.raw.gravity : 0.0;
   const double M_lin = m.m_plat + 3.0 * m.m_BC2 + m.m_T2 + 0.25 * m.m_T1 + 0.75 * m.m_BC1;
   const double g_lin = g * (m.m_plat + m.m_T2 + 0.5 * m.m_T1 + 1.5 * m.m_BC1 + 3.0 * m.m_BC2);
   const double Theta_q = m.Theta_AB + (m.m_BC2 + 0.25 * m.m_BC1) * la * la;
@@ -34,7 +36,7 @@ bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const
     lambda_q[i] = Theta_q * qdd[i] - g_q * kd.cq[i];
     if (m.m_BC1 != 0.0) {
       const Vec3 b_q = -la * (kd.cq[i] * axis_dir(P, i) - Vec3(0.0, 0.0, kd.sq[i]));
-      const double qd = kd.qd[i];
+      const double qd = bias ? kd.qd[i] : 0.0;
       lambda_p += 0.25 * m.m_BC1 * (qdd[i] * b + qd * qd * b_q);
       lambda_q[i] += 0.25 * m.m_BC1 * pdd.dot(b);
     }
@@ -104,13 +106,16 @@ Status joint_space_model(const Params& P, const MassModel& m, const KinData& kd,
     de[i] = d.dot(e);
   }
   const Eigen::PartialPivLU<Mat3> DT(kd.D.transpose());
-  auto pdd_of = [&](const Vec3& qdd) -> Vec3 { return DT.solve(-(de.cwiseProduct(qdd) + w)); };
-  if (!crank_torques(P, m, kd, pdd_of(Vec3::Zero()), Vec3::Zero(), h)) return {Code::Singular, -1};
+  // h: the torques at qdd = 0 (pdd from the velocity terms alone); column j of M: the
+  // linear part alone at qdd = e_j (pdd = -D^-T (d_j . e_j) e_j), so that M is not the
+  // difference of two large numbers.
+  if (!crank_torques(P, m, kd, DT.solve(-w), Vec3::Zero(), h)) return {Code::Singular, -1};
   for (int j = 0; j < 3; ++j) {
     const Vec3 unit = Vec3::Unit(j);
     Vec3 col;
-    if (!crank_torques(P, m, kd, pdd_of(unit), unit, col)) return {Code::Singular, -1};
-    M.col(j) = col - h;
+    if (!crank_torques(P, m, kd, DT.solve(-de.cwiseProduct(unit)), unit, col, false))
+      return {Code::Singular, -1};
+    M.col(j) = col;
   }
   return {};
 }

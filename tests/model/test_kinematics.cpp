@@ -36,7 +36,7 @@ Vec3 ik_q(const Vec3& p) {
 
 }  // namespace
 
-TEST(Kinematics, ConstraintResidualAndRoundTripOverWorkspaceGrid) {
+TEST(ModelKinematics, ConstraintResidualAndRoundTripOverWorkspaceGrid) {
   const auto& P = params();
   const double lb = P.raw.geometry.l_b;
   int reachable = 0, singular = 0, unreachable = 0;
@@ -73,7 +73,7 @@ TEST(Kinematics, ConstraintResidualAndRoundTripOverWorkspaceGrid) {
   EXPECT_LE(max_rod, 1e-12);
 }
 
-TEST(Kinematics, HomePoseIsKneeOut) {
+TEST(ModelKinematics, HomePoseIsKneeOut) {
   KinData kd;
   ASSERT_TRUE(dm::inverse_kinematics(params(), Vec3(0.0, 0.0, -0.7556), kd).ok());
   for (int i = 0; i < 3; ++i) {
@@ -94,7 +94,7 @@ TEST(Kinematics, HomePoseIsKneeOut) {
   EXPECT_GT(std::cos(q_out), std::cos(q_in));
 }
 
-TEST(Kinematics, InverseOfForwardAtRandomJointAngles) {
+TEST(ModelKinematics, InverseOfForwardAtRandomJointAngles) {
   const auto& P = params();
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> uq(-0.6, 1.2);
@@ -118,7 +118,7 @@ TEST(Kinematics, InverseOfForwardAtRandomJointAngles) {
   EXPECT_GT(used, 5000);
 }
 
-TEST(Kinematics, JacobianMatchesFiniteDifferencesOfInverseKinematics) {
+TEST(ModelKinematics, JacobianMatchesFiniteDifferencesOfInverseKinematics) {
   // Five-point differences of the IK with steps h and 2h. Their truncation error scales as
   // h^4, so |J_fd(2h) - J_fd(h)| / 15 estimates the error of J_fd(h); near the workspace
   // boundary the higher derivatives of q(p) grow and so does that estimate. Roundoff of
@@ -172,7 +172,7 @@ TEST(Kinematics, JacobianMatchesFiniteDifferencesOfInverseKinematics) {
   EXPECT_LE(worst_wc, 1e-9);
 }
 
-TEST(Kinematics, PlatformVelocityInvertsTheJacobian) {
+TEST(ModelKinematics, PlatformVelocityInvertsTheJacobian) {
   const auto& P = params();
   KinData kd;
   ASSERT_TRUE(dm::inverse_kinematics(P, Vec3(0.12, -0.2, -0.9), kd).ok());
@@ -234,17 +234,17 @@ void check_derivatives_along(const Traj& traj, double t0, double t1, int samples
 
 }  // namespace
 
-TEST(Kinematics, VelocityAndAccelerationAlongTestTrajectory) {
+TEST(ModelKinematics, VelocityAndAccelerationAlongTestTrajectory) {
   check_derivatives_along(dm::test_trajectory, 0.0, dm::kTestTrajectoryDuration, 2000,
                           "test trajectory (50)-(52)");
 }
 
-TEST(Kinematics, VelocityAndAccelerationAlongRandomSmoothTrajectory) {
+TEST(ModelKinematics, VelocityAndAccelerationAlongRandomSmoothTrajectory) {
   const dt::RandomSmoothTrajectory traj(2024);
   check_derivatives_along(traj, 0.0, 5.0, 1000, "random smooth trajectory");
 }
 
-TEST(Kinematics, UnreachablePosesNameTheFirstChainThatCannotReach) {
+TEST(ModelKinematics, UnreachablePosesNameTheFirstChainThatCannotReach) {
   const auto& P = params();
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> ux(-1.6, 1.6), uz(-2.0, 0.6);
@@ -281,7 +281,7 @@ TEST(Kinematics, UnreachablePosesNameTheFirstChainThatCannotReach) {
   EXPECT_EQ(st.chain, 0);
 }
 
-TEST(Kinematics, NonFiniteInputs) {
+TEST(ModelKinematics, NonFiniteInputs) {
   const auto& P = params();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
@@ -304,7 +304,7 @@ TEST(Kinematics, NonFiniteInputs) {
   }
 }
 
-TEST(Kinematics, NearTheWorkspaceBoundaryIsSingularNotNaN) {
+TEST(ModelKinematics, NearTheWorkspaceBoundaryIsSingularNotNaN) {
   // Bisect along rays from a reachable pose to an unreachable one. Where the rod becomes
   // tangent to the crank circle, df_i/dq_i -> 0: the last poses before "unreachable" must be
   // reported singular (with the chain), never as Ok with huge Jacobians or as NaN.

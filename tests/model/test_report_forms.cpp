@@ -46,7 +46,7 @@ double min_abs_Cx(const Vec3& p) {
 
 }  // namespace
 
-TEST(ReportForms, InverseKinematicsElevenToFourteenOverGrid) {
+TEST(ModelReportForms, InverseKinematicsElevenToFourteenOverGrid) {
   const auto& P = params();
   int n = 0;
   double worst = 0.0;
@@ -65,7 +65,7 @@ TEST(ReportForms, InverseKinematicsElevenToFourteenOverGrid) {
   EXPECT_LE(worst, 1e-12);
 }
 
-TEST(ReportForms, PrintedGammaIsWrong) {
+TEST(ModelReportForms, PrintedGammaIsWrong) {
   // The printed final form of (12), arctan((r_b - x')/z'), along the test trajectory.
   const auto& P = params();
   double worst_q = 0.0, worst_fixed = 0.0, worst_f = 0.0, worst_gamma = 0.0;
@@ -92,7 +92,7 @@ TEST(ReportForms, PrintedGammaIsWrong) {
   EXPECT_LE(worst_fixed, 1e-12);
 }
 
-TEST(ReportForms, JacobianElementsTwentyOneToTwentySix) {
+TEST(ModelReportForms, JacobianElementsTwentyOneToTwentySix) {
   const auto& P = params();
   int n = 0;
   double worst = 0.0;
@@ -115,7 +115,7 @@ TEST(ReportForms, JacobianElementsTwentyOneToTwentySix) {
   EXPECT_LE(worst, 1e-12);
 }
 
-TEST(ReportForms, JacobianAlongTestTrajectory) {
+TEST(ModelReportForms, JacobianAlongTestTrajectory) {
   const auto& P = params();
   double worst = 0.0;
   for (int n = 0; n <= 10000; ++n) {
@@ -130,7 +130,7 @@ TEST(ReportForms, JacobianAlongTestTrajectory) {
   EXPECT_LE(worst, 1e-12);
 }
 
-TEST(ReportForms, VelocityAndAccelerationFifteenSixteen) {
+TEST(ModelReportForms, VelocityAndAccelerationFifteenSixteen) {
   const auto& P = params();
   double worst_qd = 0.0, worst_qdd = 0.0;
   for (int n = 0; n <= 10000; ++n) {
@@ -150,7 +150,7 @@ TEST(ReportForms, VelocityAndAccelerationFifteenSixteen) {
   EXPECT_LE(worst_qdd, 1e-12);
 }
 
-TEST(ReportForms, ConstraintGradientsFiftyFiveToFiftyEight) {
+TEST(ModelReportForms, ConstraintGradientsFiftyFiveToFiftyEight) {
   const auto& P = params();
   const double la = P.raw.geometry.l_a, r = P.r;
   for (const Vec3& p : {Vec3(0, 0, -0.7556), Vec3(0.2, -0.1, -0.9), Vec3(-0.25, 0.2, -0.6)}) {
