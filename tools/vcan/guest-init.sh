@@ -3,6 +3,7 @@
 # vcan0 (classic) and vcan1 (CAN FD, MTU 72), runs every test of /delta/manifest.sh
 # with run-one.sh, and writes each result to the second serial port (ttyS1):
 #   @@DELTA-BOOTED <uptime s>
+#   @@DELTA-START <name>      before the test runs
 #   @@DELTA-BEGIN <name>      then the test log, base64
 #   @@DELTA-END <name> <rc> <seconds>
 #   @@DELTA-DONE <uptime s>
@@ -36,6 +37,7 @@ RES=/tmp/vcan-results
 mkdir -p $RES
 vcan_test() {
   n=$1
+  say "@@DELTA-START $n"
   /delta/run-one.sh $RES "$@"
   say "@@DELTA-BEGIN $n"
   base64 <$RES/$n.log >$OUT

@@ -6,7 +6,10 @@ rc_file="$out/tests/$name.rc"
 if [ ! -f "$rc_file" ]; then
   echo "vcan test '$name' has no result: the suite run did not reach it."
   [ -f "$out/summary.txt" ] && { echo "--- $out/summary.txt"; cat "$out/summary.txt"; }
-  if [ -f "$out/console.log" ]; then echo "--- last lines of $out/console.log"; tail -n 25 "$out/console.log"; fi
+  if [ -f "$out/console.log" ]; then
+    grep -A6 -E "Kernel panic|Oops|BUG:" "$out/console.log" | head -n 20
+    echo "--- last lines of $out/console.log"; tail -n 15 "$out/console.log"
+  fi
   exit 1
 fi
 read -r rc secs <"$rc_file"

@@ -132,12 +132,13 @@ build_initramfs() {
 
 # Split the guest's result stream into one .log/.rc per test.
 parse_serial() {
-  local line name cur=
+  local line name cur= running=
   : >"$OUT/guest-notes.txt"
   while IFS= read -r line; do
     line=${line%$'\r'}
     case "$line" in
-      "@@DELTA-BEGIN "*) cur=${line#@@DELTA-BEGIN }; : >"$OUT/tests/$cur.b64" ;;
+      "@@DELTA-START "*) running=${line#@@DELTA-START } ;;
+      "@@DELTA-BEGIN "*) cur=${line#@@DELTA-BEGIN }; running=; : >"$OUT/tests/$cur.b64" ;;
       "@@DELTA-END "*)
         set -- ${line#@@DELTA-END }
         name=$1; shift
@@ -151,6 +152,15 @@ parse_serial() {
       *) [ -n "$cur" ] && echo "$line" >>"$OUT/tests/$cur.b64" ;;
     esac
   done <"$OUT/serial.txt"
+  if [ -n "$running" ]; then
+    # The guest ended while this test ran: it fails, with what the kernel said.
+    {
+      echo "the guest ended while vcan test '$running' was running (kernel panic, oops or time-out)."
+      grep -A12 -E "Kernel panic|Oops|BUG:" "$OUT/console.log" | head -n 30
+      echo "--- last lines of $OUT/console.log"; tail -n 15 "$OUT/console.log"
+    } >"$OUT/tests/$running.log"
+    echo "125 ?" >"$OUT/tests/$running.rc"
+  fi
 }
 
 run_guest() {
@@ -195,7 +205,10 @@ run_guest() {
     log "the guest kernel panicked:"; grep -A3 "Kernel panic" "$OUT/console.log" | head -5 >&2
     echo "guest_panic 1" >>"$OUT/summary.txt"
   fi
-  grep -q '^guest_uptime_at_done' "$OUT/summary.txt" || { log "the guest ended before finishing the suite (see $OUT/console.log)"; return 1; }
+  grep -q '^guest_uptime_at_done' "$OUT/summary.txt" || log "the guest ended before finishing the suite (see $OUT/console.log)"
+  # The suite itself fails only when no test could start; a test the guest did not reach
+  # fails on its own, with the reason.
+  grep -q '^guest_uptime_at_boot' "$OUT/summary.txt" || { log "the guest did not boot (see $OUT/console.log)"; return 1; }
   return 0
 }
 
