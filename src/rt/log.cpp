@@ -1,5 +1,7 @@
 #include "delta/rt/log.hpp"
 
+#include "delta/rt/setup.hpp"
+
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/sinks/systemd_sink.h>
 #include <spdlog/spdlog.h>
@@ -102,6 +104,7 @@ LogDrain::~LogDrain() { stop(); }
 void LogDrain::start() {
   if (run_.exchange(true)) return;
   thread_ = std::thread([this] {
+    make_thread_non_realtime();  // formatting and I/O never compete with the cycle
     while (run_.load(std::memory_order_acquire)) {
       drain_once();
       std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms_));

@@ -169,6 +169,12 @@ __attribute__((noinline)) std::size_t prefault_stack(std::size_t kib) noexcept {
   return kib;
 }
 
+bool make_thread_non_realtime() noexcept {
+  sched_param sp{};
+  sp.sched_priority = 0;
+  return pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp) == 0;
+}
+
 void apply_thread_setup(const RtConfig& cfg, RtReport& report) {
   validate(cfg, report);
   if (!report.errors.empty()) return;

@@ -193,3 +193,17 @@ TEST(RtSetup, ProcessSetupLocksMemoryAndPrefaultsHeap) {
   EXPECT_NE(r.describe().find("heap prefaulted: 1024 KiB"), std::string::npos);
   munlockall();
 }
+
+TEST(RtSetup, HelperThreadsCanLeaveFifo) {
+  int before = -1, after = -1;
+  std::thread th([&] {
+    sched_param sp{};
+    sp.sched_priority = 5;
+    pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);  // may be refused in CI
+    before = thread_policy();
+    EXPECT_TRUE(make_thread_non_realtime());
+    after = thread_policy();
+  });
+  th.join();
+  EXPECT_EQ(after, SCHED_OTHER) << "was " << before;
+}

@@ -63,6 +63,11 @@ void apply_process_setup(const RtConfig& cfg, RtReport& report);
 /// SCHED_FIFO, affinity and stack prefault for the calling thread.
 void apply_thread_setup(const RtConfig& cfg, RtReport& report);
 
+/// Puts the calling thread back to SCHED_OTHER (always permitted). For helper threads
+/// (log drain, watchdog, status) of a process started under SCHED_FIFO by systemd.
+/// Returns false if the kernel refused.
+bool make_thread_non_realtime() noexcept;
+
 /// Touches `kib` KiB of stack below the caller's frame (one write per page).
 /// Returns the number of KiB touched (0 if it does not fit the thread's stack).
 std::size_t prefault_stack(std::size_t kib) noexcept;
