@@ -155,7 +155,7 @@ TEST(CycleProof, NoAllocationAndNoSystemCallButIoAndSleep) {
   LoopHealth health;
   PeriodicClock clock(500'000);  // 2 kHz
   std::atomic<bool> running{true};
-  std::uint64_t cycles = 0, frames = 0;
+  std::uint64_t cycles = 0, frames = 0, runs = 0, logged = 0;
 
   const GuardedRun r = run_guarded(can_io_syscalls(), [&] {
     LoopOptions opt;
@@ -173,7 +173,8 @@ TEST(CycleProof, NoAllocationAndNoSystemCallButIoAndSleep) {
       std::uint8_t in[16];
       if (read(sv[1], in, sizeof(in)) == 16) ++frames;
       if (recv(sv[1], in, sizeof(in), MSG_DONTWAIT) == 16) ++frames;
-      if (t.cycle % 10 == 0) rt_log(*logq, LogLevel::Debug, 1, "cycle {} latency {} ns", t.cycle, t.latency_ns);
+      if (++runs % 10 == 0 && rt_log(*logq, LogLevel::Debug, 1, "cycle {} latency {} ns", t.cycle, t.latency_ns))
+        ++logged;
     });
   });
   ASSERT_TRUE(r.installed) << r.error;
@@ -185,7 +186,9 @@ TEST(CycleProof, NoAllocationAndNoSystemCallButIoAndSleep) {
   StatsSnapshot* snap = new StatsSnapshot;
   stats->snapshot(*snap);
   EXPECT_EQ(snap->cycles, 40U);
-  EXPECT_EQ(logq->size(), 4U + reporter.records_pushed());
+  EXPECT_EQ(logged, 4U);
+  // Plus an overrun record if the loaded machine preempted the test thread past a deadline.
+  EXPECT_EQ(logq->size(), logged + reporter.records_pushed());
   delete snap;
   close(sv[0]);
   close(sv[1]);
@@ -199,8 +202,9 @@ TEST(CycleProof, AForbiddenCallInTheCycleIsCaught) {
   const GuardedRun r = run_guarded(can_io_syscalls(), [&] {
     LoopOptions opt;
     opt.max_cycles = 5;
-    run_periodic(clock, *stats, running, opt, [&](const CycleTiming& t) {
-      if (t.cycle == 3) (void)syscall(SYS_gettid);
+    int runs = 0;
+    run_periodic(clock, *stats, running, opt, [&](const CycleTiming&) {
+      if (++runs == 3) (void)syscall(SYS_gettid);
     });
   });
   ASSERT_TRUE(r.installed) << r.error;
