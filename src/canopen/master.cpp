@@ -510,9 +510,7 @@ void Master::boot_poll(Drive& d, std::uint64_t now, FrameSink& out) {
       return;
     case BootStep::Operational:
     case BootStep::Failed:
-      while (d.sdo.take_result()) {
-      }  // results of caller-submitted transfers are taken with sdo(i)
-      return;
+      return;  // results of transfers the caller submits with sdo(i) are taken there
   }
 }
 

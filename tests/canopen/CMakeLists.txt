@@ -3,3 +3,8 @@ delta_add_test(test_canopen
   SOURCES test_cia301.cpp test_pdo.cpp test_sdo_client.cpp test_cia402_driver.cpp
           test_scaling.cpp test_busload.cpp test_master.cpp
   LIBS delta_canopen delta_io)
+
+# The cyclic path under the allocation hooks (they replace operator new / malloc process-wide).
+delta_add_test(test_canopen_noalloc
+  SOURCES test_master_noalloc.cpp
+  LIBS delta_canopen delta_rt delta_rt_alloc_hooks)

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -431,4 +432,41 @@ TEST(Master, DriveRestartIsDetectedAndRebooted) {
   EXPECT_NE(r.m->status(0).boot, BootStep::Operational);
   ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
   EXPECT_EQ(r.drives[0].od_.at({0x1600, 0}), 2u);  // configured again
+}
+
+TEST(Master, BootWithoutResetAcceptsARunningDrive) {
+  Rig r(1);
+  r.drives[0].od_[{0x1017, 0}] = 20;  // already producing heartbeats, operational
+  r.drives[0].on_frame(make_nmt(NmtCommand::Start, 1), [](const CanFrame&) {});
+  MasterConfig c = config(cia402::kModeCsp, 1);
+  c.drives[0].reset_communication = false;
+  ASSERT_TRUE(r.m->configure(c));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+  bool reset = false, preop = false;
+  for (const CanFrame& f : r.sent)
+    if (auto n = parse_nmt(f)) {
+      reset = reset || n->cmd == NmtCommand::ResetCommunication;
+      preop = preop || n->cmd == NmtCommand::PreOperational;
+    }
+  EXPECT_FALSE(reset);
+  EXPECT_TRUE(preop);  // taken to pre-operational before its PDOs are reconfigured
+  EXPECT_EQ(r.drives[0].nmt(), NmtState::Operational);
+}
+
+TEST(Master, NmtCommandsAndUserSdoAfterBoot) {
+  Rig r(2);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 2)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  r.m->nmt(NmtCommand::Stop, 2);
+  r.step();
+  r.step();
+  EXPECT_EQ(r.drives[1].nmt(), NmtState::Stopped);
+  EXPECT_EQ(r.drives[0].nmt(), NmtState::Operational);
+  // A transfer the caller submits is answered to the caller, not swallowed by the master.
+  ASSERT_TRUE(r.m->sdo(0).read(0x1018, 4, 77));
+  std::optional<SdoResult> res;
+  ASSERT_TRUE(r.run_until([&] { return (res = r.m->sdo(0).take_result()).has_value(); }, 10));
+  EXPECT_EQ(res->status, SdoStatus::Ok);
+  EXPECT_EQ(res->value, 0xC0FFEEu);
+  EXPECT_EQ(res->tag, 77u);
 }
