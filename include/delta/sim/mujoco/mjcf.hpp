@@ -73,6 +73,12 @@ struct RigidOptions {
   double shaft_axial_inertia = 2.0e-6;   ///< shaft about its own axis [kg m^2]
 };
 
+/// Default regularisation (ModelSpec::tiny_inertia, tiny_mass): MuJoCo refuses moving
+/// bodies with a mass or principal inertia below mjMINVAL = 1e-15, and a forward
+/// simulation needs the rod spins to have some inertia.
+inline constexpr double kTinyInertia = 1e-10;  ///< [kg m^2]
+inline constexpr double kTinyMass = 1e-10;     ///< [kg]
+
 /// Everything that defines one generated MJCF.
 struct ModelSpec {
   BodyModel kind = BodyModel::PointMass;
@@ -87,12 +93,6 @@ struct ModelSpec {
   double tiny_inertia = kTinyInertia;  ///< [kg m^2]
   double tiny_mass = kTinyMass;        ///< [kg]
 };
-
-/// Default regularisation (ModelSpec::tiny_inertia, tiny_mass): MuJoCo refuses moving
-/// bodies with a mass or principal inertia below mjMINVAL = 1e-15, and a forward
-/// simulation needs the rod spins to have some inertia.
-inline constexpr double kTinyInertia = 1e-10;  ///< [kg m^2]
-inline constexpr double kTinyMass = 1e-10;     ///< [kg]
 
 /// Constraint softness written into every equality (stiff: see the platform notes).
 inline constexpr const char* kEqualitySolref = "0.002 1";
