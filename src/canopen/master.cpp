@@ -211,7 +211,6 @@ bool Master::configure(const MasterConfig& c) {
     d.st.node = d.cfg.node_id;
     d.st.rated_torque_mNm = d.cfg.scaling.rated_torque_mNm;
     d.pv.mode = d.cfg.mode;
-    d.has_rpdo = true;
     if (!build_boot_ops(d)) return set_error("node %u: boot sequence exceeds %zu SDO transfers", d.cfg.node_id, kMaxBootOps);
   }
   nmt_n_ = 0;

@@ -470,3 +470,34 @@ TEST(Master, NmtCommandsAndUserSdoAfterBoot) {
   EXPECT_EQ(res->value, 0xC0FFEEu);
   EXPECT_EQ(res->tag, 77u);
 }
+
+TEST(Master, IdentityMismatchAndZeroRatedTorqueAreRefused) {
+  {
+    Rig r(1);
+    MasterConfig c = config(cia402::kModeCsp, 1);
+    c.drives[0].expected.vendor = 0x0000029A;
+    c.drives[0].expected.product = 0x00005678;
+    ASSERT_TRUE(r.m->configure(c));
+    r.run_until([&] { return r.m->status(0).boot == BootStep::Failed; }, 1000);
+    EXPECT_EQ(err(*r.m, 0), "node 1: identity 0x1018:02 is 0x00001234, expected 0x00005678");
+    EXPECT_TRUE(r.drives[0].writes.empty());
+  }
+  {
+    Rig r(1);
+    r.drives[0].od_[{cia402::kRatedTorque, 0}] = 0;
+    ASSERT_TRUE(r.m->configure(config(cia402::kModeCst, 1)));
+    r.run_until([&] { return r.m->status(0).boot == BootStep::Failed; }, 1000);
+    EXPECT_EQ(r.m->status(0).error.kind, DriveErrorKind::RatedTorqueZero);
+    EXPECT_NE(r.drives[0].nmt(), NmtState::Operational);
+  }
+  {
+    // A configured rated torque is used as given and 0x6076 is not read.
+    Rig r(1);
+    r.drives[0].abort_index = cia402::kRatedTorque;
+    MasterConfig c = config(cia402::kModeCst, 1);
+    c.drives[0].scaling.rated_torque_mNm = 2000.0;
+    ASSERT_TRUE(r.m->configure(c));
+    ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+    EXPECT_DOUBLE_EQ(r.m->status(0).rated_torque_mNm, 2000.0);
+  }
+}

@@ -209,6 +209,8 @@ struct PollResult {
   std::uint64_t sync_count = 0;
 };
 
+/// The master holds all its state inline (about 50 kB for kMaxDrives drives): create it
+/// once at start, statically or on the heap, not on a small thread stack.
 class Master {
  public:
   /// Validate and take the configuration; resets all drives to Idle. On error returns
@@ -275,7 +277,6 @@ class Master {
     bool booted = false;  ///< boot-up / heartbeat seen in WaitBootUp
     std::uint64_t deadline_ns = 0;
     std::uint64_t tpdo_sync = 0;
-    bool has_rpdo = false;
   };
 
   bool build_boot_ops(Drive& d);
