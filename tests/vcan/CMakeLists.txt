@@ -12,6 +12,7 @@ delta_add_vcan_test(NAME io_classic COMMAND ${T}/io_exchange.sh $<TARGET_FILE:vc
 delta_add_vcan_test(NAME io_fd COMMAND ${T}/io_exchange.sh $<TARGET_FILE:vcan_cantest> fd TIMEOUT 120)
 delta_add_vcan_test(NAME io_filters COMMAND ${T}/io_filters.sh $<TARGET_FILE:vcan_cantest> TIMEOUT 60)
 delta_add_vcan_test(NAME io_flood COMMAND ${T}/io_flood.sh $<TARGET_FILE:vcan_cantest> TIMEOUT 60)
+delta_add_vcan_test(NAME io_overrun COMMAND ${T}/io_overrun.sh $<TARGET_FILE:vcan_cantest> TIMEOUT 60)
 delta_add_vcan_test(NAME io_open_errors COMMAND ${T}/io_open_errors.sh $<TARGET_FILE:vcan_cantest> TIMEOUT 30)
 
 file(GLOB DELTA_VCAN_PARTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
@@ -24,3 +25,8 @@ foreach(dir IN LISTS DELTA_VCAN_DIRS)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The harness's per-test runner, natively (no CAN needed).
+add_test(NAME vcan_harness.run_one COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/harness_selftest.sh
+         ${PROJECT_SOURCE_DIR}/tools/vcan/run-one.sh)
+set_tests_properties(vcan_harness.run_one PROPERTIES LABELS native TIMEOUT 60)

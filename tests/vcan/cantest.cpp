@@ -8,7 +8,8 @@
 //                                           receive until frame ID `end`, compare
 //   flood --if I --count N [--sndbuf BYTES] [--expect-full] [--expect-errno E]
 //                                           send N frames back to back, count QueueFull
-//   count --if I --ready FILE --idle-ms T    count frames until the bus is idle for T ms
+//   count --if I --ready FILE --idle-ms T [--rcvbuf B --sleep-ms S --expect-total N]
+//                                           count frames until the bus is idle for T ms
 //   errors --if I --fd-if J --down-if K      open()/send() refusals with their messages
 // Exit status 0 when every check holds; each failed check prints one line saying why.
 #include <algorithm>
@@ -20,6 +21,8 @@
 #include <fstream>
 #include <string>
 #include <vector>
+
+#include <time.h>
 
 #include "delta/io/loopback.hpp"  // monotonic_ns
 #include "delta/io/socketcan.hpp"
@@ -34,7 +37,8 @@ struct Args {
   bool fd = false, kernel_filters = true, expect_full = false;
   long count = 0, idle_ms = 500, expect_filtered = -1;
   int expect_errno = 0;
-  int sndbuf = 0;
+  int sndbuf = 0, rcvbuf = 0;
+  long sleep_ms = 0, expect_total = -1;
   std::uint32_t end_id = 0x7FE;
   std::vector<CanFilter> filters;
   std::vector<std::uint32_t> expect;
@@ -79,6 +83,9 @@ Args parse(int argc, char** argv) {
     else if (k == "--count") a.count = std::stol(val());
     else if (k == "--idle-ms") a.idle_ms = std::stol(val());
     else if (k == "--sndbuf") a.sndbuf = std::stoi(val());
+    else if (k == "--rcvbuf") a.rcvbuf = std::stoi(val());
+    else if (k == "--sleep-ms") a.sleep_ms = std::stol(val());
+    else if (k == "--expect-total") a.expect_total = std::stol(val());
     else if (k == "--ready") a.ready = val();
     else if (k == "--end") a.end_id = parse_u32(val());
     else if (k == "--no-kernel-filter") a.kernel_filters = false;
@@ -114,6 +121,7 @@ std::unique_ptr<SocketCanTransport> open_or_die(const Args& a) {
   if (!a.filters.empty()) o.filters = a.filters;
   o.kernel_filters = a.kernel_filters;
   o.send_buffer_bytes = a.sndbuf;
+  o.receive_buffer_bytes = a.rcvbuf;
   std::string err;
   auto t = SocketCanTransport::open(o, err);
   if (!t) {
@@ -304,6 +312,10 @@ int cmd_count(const Args& a) {
   touch(a.ready);
   CanFrame buf[32];
   long n = 0;
+  if (a.sleep_ms > 0) {  // let the socket's receive queue overflow
+    timespec ts{a.sleep_ms / 1000, (a.sleep_ms % 1000) * 1'000'000L};
+    nanosleep(&ts, nullptr);
+  }
   // Wait up to 30 s for the first frame, then until the bus is idle.
   if (t->wait_readable(30'000'000'000LL)) {
     do {
@@ -313,7 +325,13 @@ int cmd_count(const Args& a) {
   }
   std::printf("count %ld\n", n);
   print_stats("count", t->stats());
-  return 0;
+  if (a.expect_total >= 0) {
+    // Every frame sent is either received or counted as dropped by the kernel.
+    const auto lost = static_cast<long>(t->stats().rx_overflow);
+    if (lost == 0) fail("count: expected the receive queue to overflow, rx_overflow is 0");
+    if (n + lost != a.expect_total) fail("count: %ld received + %ld dropped != %ld sent", n, lost, a.expect_total);
+  }
+  return failures ? 1 : 0;
 }
 
 void expect_open_error(SocketCanOptions o, const char* must_contain) {

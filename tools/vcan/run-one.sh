@@ -15,13 +15,18 @@ case "$1" in
   *.sh) set -- sh "$@" ;;
 esac
 t0=$(cut -d' ' -f1 /proc/uptime)
-(cd "$work" && exec setsid "$@") >"$log" 2>&1 </dev/null &
+# The test runs as the leader of a new session; it writes its pid (= its process group id)
+# first, since shells may put a wrapper process between $! and the test.
+pgfile="$res/$name.pgid"
+rm -f "$pgfile"
+(cd "$work" && exec setsid sh -c 'echo $$ >"$0"; exec "$@"' "$pgfile" "$@") >"$log" 2>&1 </dev/null &
 pid=$!
 (
   sleep "$to"
   if kill -0 "$pid" 2>/dev/null; then
     : >"$res/$name.timedout"
-    kill -KILL -"$pid" 2>/dev/null
+    [ -s "$pgfile" ] && kill -KILL -"$(cat "$pgfile")" 2>/dev/null
+    kill -KILL "$pid" 2>/dev/null
   fi
 ) &
 dog=$!
@@ -30,7 +35,8 @@ rc=$?
 kill "$dog" 2>/dev/null
 wait "$dog" 2>/dev/null
 # Leftovers of the test (background candump, receivers...) share its process group.
-kill -KILL -"$pid" 2>/dev/null
+[ -s "$pgfile" ] && kill -KILL -"$(cat "$pgfile")" 2>/dev/null
+rm -f "$pgfile"
 t1=$(cut -d' ' -f1 /proc/uptime)
 if [ -f "$res/$name.timedout" ]; then
   rc=124

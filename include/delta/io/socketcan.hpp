@@ -14,7 +14,8 @@
 //   the clocks is read at each receive call), so they compare with the cycle clock.
 // - send() never blocks (MSG_DONTWAIT): ENOBUFS/EAGAIN (queue full) -> QueueFull, counted
 //   in tx_dropped. receive() takes a batch with one recvmmsg(MSG_DONTWAIT) per up to 32
-//   frames. Kernel receive-queue drops (SO_RXQ_OVFL) are added to rx_overflow.
+//   frames. Kernel receive-queue drops (SO_RXQ_OVFL) are added to rx_overflow; the kernel
+//   reports them with the next frame it queues, so a loss shows when traffic resumes.
 // - No allocation after open(); open() itself allocates and returns clear errors.
 #include <linux/can.h>
 
