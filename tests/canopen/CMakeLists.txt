@@ -8,3 +8,10 @@ delta_add_test(test_canopen
 delta_add_test(test_canopen_noalloc
   SOURCES test_master_noalloc.cpp
   LIBS delta_canopen delta_rt delta_rt_alloc_hooks)
+
+# The master against the sim layer's CiA 402 drives, when that layer is built.
+if(TARGET delta_sim_drives)
+  delta_add_test(test_canopen_simdrive
+    SOURCES test_master_simdrive.cpp
+    LIBS delta_canopen delta_io delta_sim_drives)
+endif()
