@@ -259,11 +259,18 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
   ++stats_.cycles;
   ++state_cycles_;
 
+  // Measured state; a drive without fresh, finite feedback keeps its last good value
+  // (the feedback watchdog below decides when that has lasted too long).
   JointState a;
   for (std::size_t j = 0; j < kDrives; ++j) {
     const auto i = static_cast<Eigen::Index>(j);
-    a.q[i] = in.drives[j].position;
-    a.qd[i] = in.drives[j].velocity;
+    const auto& d = in.drives[j];
+    if (d.fresh && std::isfinite(d.position) && std::isfinite(d.velocity)) {
+      last_actual_.q[i] = d.position;
+      last_actual_.qd[i] = d.velocity;
+    }
+    a.q[i] = last_actual_.q[i];
+    a.qd[i] = last_actual_.qd[i];
   }
   out.diag.actual = a;
 
@@ -311,7 +318,7 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
         enter(SupervisorState::Idle, out);
       } else if (in.bus_ready) {
         enter(SupervisorState::Enabling, out);
-      } else if (state_cycles_ > cfg_.boot_timeout_cycles) {
+      } else if (state_cycles_ >= cfg_.boot_timeout_cycles) {
         emit(EventCode::BootTimeout, out);
         fault(Reaction::Disable, out);
       }
@@ -338,7 +345,7 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
           emit(EventCode::ActualStateInvalid, out);
           fault(Reaction::QuickStop, out);
         }
-      } else if (state_cycles_ > cfg_.enable_timeout_cycles) {
+      } else if (state_cycles_ >= cfg_.enable_timeout_cycles) {
         emit(EventCode::EnableTimeout, out, first_off, static_cast<double>(in.drives[static_cast<std::size_t>(first_off)].state));
         fault(Reaction::Disable, out);
       }
@@ -480,7 +487,10 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
       d.torque = law.torque[i];
     }
     out.diag.tau_command = is_cst(cfg_.mode) ? law.torque : law.torque_offset;
-    if (g.non_finite != 0) fault(Reaction::QuickStop, out);  // a bug upstream: stop
+    if (g.non_finite != 0) {  // cannot happen with finite inputs: stop, output nothing live
+      fault(Reaction::QuickStop, out);
+      disabled_outputs(a, out);
+    }
   } else {
     disabled_outputs(a, out);
   }

@@ -169,6 +169,7 @@ class Controller {
   model::CartesianSample prev_prev_pose_{};
   std::uint32_t pose_history_ = 0;
   Vec4 prev_position_{Vec4::Zero()};
+  JointState last_actual_{};  ///< last fresh, finite feedback per drive
   model::KinData kd_des_{};
   model::KinData kd_act_{};
 

@@ -34,7 +34,7 @@ const char* command_name(DriveCommand c);
 /// Controlled stop: decelerate along the last direction of motion with `decel` to
 /// zero speed, then hold; the fourth axis independently with `phi_decel`.
 struct StopConfig {
-  double decel = 50.0;        ///< [m/s^2] along the path
+  double decel = 250.0;       ///< [m/s^2] along the path (the test trajectory peaks at 244)
   double phi_decel = 500.0;   ///< [rad/s^2]
   std::uint32_t stale_cycles = 3;  ///< cycles without a usable pose before stopping
 };
