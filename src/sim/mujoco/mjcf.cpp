@@ -29,6 +29,12 @@ std::string xyaxes(const Mat3& Rp, const Mat3& R) {
 /// MuJoCo refuses moving bodies with mass or inertia below mjMINVAL (1e-15).
 double at_least_tiny(double v, double tiny) { return v > tiny ? v : tiny; }
 
+/// Principal inertias of an axisymmetric body: transverse t, axial at most 2 t (the
+/// triangle inequality MuJoCo checks; a thin rod has axial << transverse).
+Vec3 axisymmetric(double transverse, double axial) {
+  return {transverse, transverse, axial < 2.0 * transverse ? axial : 2.0 * transverse};
+}
+
 std::string inertial(const ModelSpec& spec, const Vec3& pos, double mass, const Vec3& diag) {
   const double ti = spec.tiny_inertia;
   return "<inertial pos=\"" + vec(pos) + "\" mass=\"" + num(at_least_tiny(mass, spec.tiny_mass)) +
@@ -131,7 +137,7 @@ bool make_mjcf(const model::Params& P, const ModelSpec& spec, std::string& xml, 
     for (int j = 0; j < nrod; ++j) {
       const double off = rigid ? (j == 0 ? -0.5 : 0.5) * spec.rigid.parallelogram_width : 0.0;
       const double mass = rigid ? in.m_BC : model::mass_model(P, spec.reduction, 0.0, p0).m_BC1;
-      const Vec3 diag = rigid ? Vec3(in.Theta_BC, in.Theta_BC, spec.rigid.rod_axial_inertia)
+      const Vec3 diag = rigid ? axisymmetric(in.Theta_BC, spec.rigid.rod_axial_inertia)
                               : Vec3::Constant(spec.tiny_inertia);
       x += "      <body name=\"" + rod_name(i, j, rigid) + "\" pos=\"" + vec(Vec3(g.l_a, off, 0.0)) +
            "\" xyaxes=\"" + xyaxes(Rc, Rr) + "\">\n";
@@ -158,7 +164,7 @@ bool make_mjcf(const model::Params& P, const ModelSpec& spec, std::string& xml, 
     x += "        <joint name=\"shaft_com_slide\" type=\"slide\" axis=\"0 0 1\" ref=\"" +
          num(0.5 * L0) + "\"/>\n";
     x += "        " +
-         inertial(spec, Vec3::Zero(), in.m_T, Vec3(in.Theta_T, in.Theta_T, spec.rigid.shaft_axial_inertia)) +
+         inertial(spec, Vec3::Zero(), in.m_T, axisymmetric(in.Theta_T, spec.rigid.shaft_axial_inertia)) +
          "\n";
     x += "      </body>\n";
     x += "      <body name=\"" + std::string(Names::shaft_tip) + "\" pos=\"" + vec(Vec3(0.0, 0.0, L0)) +
