@@ -8,3 +8,6 @@ endforeach()
 # The DBC file the frame test parses.
 target_compile_definitions(control_pose_frames PRIVATE
   DELTA_POSE_DBC="${PROJECT_SOURCE_DIR}/config/pose_frames.dbc")
+# This binary replaces the global operator new/delete with malloc/free to count
+# allocations; GCC's -Wmismatched-new-delete flags the (correct) free() in them.
+target_compile_options(control_step_alloc PRIVATE -Wno-mismatched-new-delete)
