@@ -113,4 +113,13 @@ void run(DriveSet& set, const std::atomic<bool>& stop, void (*on_poll)(DriveSet&
   }
 }
 
+DriveSetThread::DriveSetThread(DriveSet& set) : th_([this, &set] { run(set, stop_); }) {}
+
+DriveSetThread::~DriveSetThread() { stop(); }
+
+void DriveSetThread::stop() {
+  stop_.store(true);
+  if (th_.joinable()) th_.join();
+}
+
 }  // namespace delta::sim::drives

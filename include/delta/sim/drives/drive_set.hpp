@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "delta/io/transport.hpp"
@@ -95,5 +96,21 @@ std::int64_t monotonic_ns() noexcept;
 /// start() first. `on_poll`, if given, runs after each poll (logging, outside the set).
 void run(DriveSet& set, const std::atomic<bool>& stop, void (*on_poll)(DriveSet&, void*) = nullptr,
          void* user = nullptr);
+
+/// run() on a thread of its own, for processes that host the drives next to other code
+/// (e.g. a master on another loopback port). Stops and joins in the destructor. The
+/// drive set must not be touched by other threads while it runs; read it after stop().
+class DriveSetThread {
+ public:
+  explicit DriveSetThread(DriveSet& set);
+  ~DriveSetThread();
+  DriveSetThread(const DriveSetThread&) = delete;
+  DriveSetThread& operator=(const DriveSetThread&) = delete;
+  void stop();
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread th_;
+};
 
 }  // namespace delta::sim::drives
