@@ -8,8 +8,8 @@
 //                                           receive until frame ID `end`, compare
 //   flood --if I --count N [--sndbuf BYTES] [--expect-full] [--expect-errno E]
 //                                           send N frames back to back, count QueueFull
-//   count --if I --ready FILE --idle-ms T [--rcvbuf B --sleep-ms S --expect-total N]
-//                                           count frames until the bus is idle for T ms
+//   count --if I --ready FILE --idle-ms T [--end ID] [--rcvbuf B --sleep-ms S --reading FILE
+//         --expect-total N]             count frames until idle for T ms (or frame ID)
 //   errors --if I --fd-if J --down-if K      open()/send() refusals with their messages
 // Exit status 0 when every check holds; each failed check prints one line saying why.
 #include <algorithm>
@@ -33,7 +33,8 @@ using namespace delta::io;
 namespace {
 
 struct Args {
-  std::string cmd, ifname, fd_if, down_if, ready;
+  std::string cmd, ifname, fd_if, down_if, ready, reading;
+  bool has_end = false;
   bool fd = false, kernel_filters = true, expect_full = false;
   long count = 0, idle_ms = 500, expect_filtered = -1;
   int expect_errno = 0;
@@ -87,7 +88,10 @@ Args parse(int argc, char** argv) {
     else if (k == "--sleep-ms") a.sleep_ms = std::stol(val());
     else if (k == "--expect-total") a.expect_total = std::stol(val());
     else if (k == "--ready") a.ready = val();
-    else if (k == "--end") a.end_id = parse_u32(val());
+    else if (k == "--end") {
+      a.end_id = parse_u32(val());
+      a.has_end = true;
+    } else if (k == "--reading") a.reading = val();
     else if (k == "--no-kernel-filter") a.kernel_filters = false;
     else if (k == "--expect-full") a.expect_full = true;
     else if (k == "--expect-errno") a.expect_errno = std::stoi(val());
@@ -316,13 +320,19 @@ int cmd_count(const Args& a) {
     timespec ts{a.sleep_ms / 1000, (a.sleep_ms % 1000) * 1'000'000L};
     nanosleep(&ts, nullptr);
   }
-  // Wait up to 30 s for the first frame, then until the bus is idle.
+  touch(a.reading);
+  // Wait up to 30 s for the first frame, then until the bus is idle (or the end frame).
+  bool end = false;
   if (t->wait_readable(30'000'000'000LL)) {
     do {
       std::size_t k;
-      while ((k = t->receive(buf, 32)) > 0) n += static_cast<long>(k);
-    } while (t->wait_readable(a.idle_ms * 1'000'000LL));
+      while ((k = t->receive(buf, 32)) > 0) {
+        n += static_cast<long>(k);
+        for (std::size_t i = 0; i < k; ++i) end = end || (a.has_end && buf[i].id == a.end_id);
+      }
+    } while (!end && t->wait_readable((a.has_end ? 20'000 : a.idle_ms) * 1'000'000LL));
   }
+  if (a.has_end && !end) fail("count: end frame 0x%03x not seen", a.end_id);
   std::printf("count %ld\n", n);
   print_stats("count", t->stats());
   if (a.expect_total >= 0) {

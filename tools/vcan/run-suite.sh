@@ -13,12 +13,13 @@
 # build and source trees at their absolute paths (debug info stripped), the shared libraries
 # they need, can-utils and iproute2's tc. One boot runs all tests.
 #
-# Environment: DELTA_VCAN_MEM (MiB, 1024), DELTA_VCAN_SMP (2), DELTA_VCAN_BOOT_TIMEOUT
+# Environment: DELTA_VCAN_MODE (default for --mode), DELTA_VCAN_MEM (MiB, at least 1024 and
+# twice the initramfs), DELTA_VCAN_SMP (2), DELTA_VCAN_BOOT_TIMEOUT
 # (s added to the sum of the test time-outs, 120).
 set -uo pipefail
 
 HERE=$(cd "$(dirname "$0")" && pwd)
-MODE=auto MANIFEST= OUT= BUILD= SOURCE=
+MODE=${DELTA_VCAN_MODE:-auto} MANIFEST= OUT= BUILD= SOURCE=
 while [ $# -gt 0 ]; do
   case "$1" in
     --manifest) MANIFEST=$2; shift 2 ;;
@@ -121,7 +122,7 @@ build_initramfs() {
   while IFS= read -r -d '' f; do
     mkdir -p "$R$(dirname "$f")"
     cp -p "$f" "$R$f"
-  done < <(find "$SOURCE" \( -name .git -o -name 'build*' -o -path "$OUT" \) -prune -o -type f -print0)
+  done < <(find "$SOURCE" \( -path "$SOURCE/.git" -o -path "$SOURCE/build*" -o -path "$OUT" \) -prune -o -type f -print0)
   while IFS= read -r -d '' f; do
     if is_elf "$f"; then add_elf "$f"; else mkdir -p "$R$(dirname "$f")"; cp -p "$f" "$R$f"; fi
   done < <(find "$BUILD" \( -name CMakeFiles -o -name Testing -o -name '.ninja*' -o -path "$OUT" -o -name '_deps' \) -prune \
@@ -171,6 +172,9 @@ run_guest() {
   echo "initramfs_seconds $(elapsed "$t0")" >>"$OUT/summary.txt"
   echo "initramfs_bytes $(stat -c %s "$OUT/initramfs.cpio")" >>"$OUT/summary.txt"
   local limit=$((TOTAL_TIMEOUT + ${DELTA_VCAN_BOOT_TIMEOUT:-120}))
+  # The initramfs is unpacked into guest RAM: leave room for it and the tests.
+  local mem=${DELTA_VCAN_MEM:-1024} need=$(($(stat -c %s "$OUT/initramfs.cpio") / 1048576 * 2 + 512))
+  [ "$mem" -ge "$need" ] || mem=$need
   log "booting $(cat "$kdir/release") in QEMU (TCG), ${#NAMES[@]} tests, time limit ${limit} s"
   local t1; t1=$(now)
   : >"$OUT/serial.txt"
@@ -184,7 +188,7 @@ run_guest() {
   ) &
   local watcher=$!
   rm -f "$OUT/.qemu-exited"
-  timeout -k 5 "$limit" qemu-system-x86_64 -accel tcg -cpu max -m "${DELTA_VCAN_MEM:-1024}" -smp "${DELTA_VCAN_SMP:-2}" \
+  timeout -k 5 "$limit" qemu-system-x86_64 -accel tcg -cpu max -m "$mem" -smp "${DELTA_VCAN_SMP:-2}" \
     -kernel "$kdir/vmlinuz" -initrd "$OUT/initramfs.cpio" \
     -append "console=ttyS0 panic=-1 oops=panic loglevel=4 rdinit=/init ${DELTA_VCAN_KERNEL_ARGS:-}" \
     -display none -nodefaults -serial stdio -serial "file:$OUT/serial.txt" -no-reboot \
