@@ -5,8 +5,10 @@
 // Units and sign conventions on the bus (they must match the master's scaling):
 //   joint angle q [rad] (the crank, after the gear) and motor angle theta [rad]:
 //       theta = direction * gear_ratio * q
-//   position 0x6064 / 0x607A [counts, motor side]:
+//   position 0x6064 / 0x607A [counts, motor side, INT32, wraps modulo 2^32]:
 //       counts = zero_offset_counts + theta * counts_per_rev / (2 pi)
+//       (the master's zero offset q0 [rad], the joint angle at 0 counts, corresponds to
+//       zero_offset_counts = -direction * q0 * gear_ratio * counts_per_rev / (2 pi))
 //   velocity 0x606C / 0x60B1 [counts/s, motor side]: d(counts)/dt
 //   torque 0x6071 / 0x6072 / 0x6077 [per mille of the rated motor torque 0x6076 in mN m]:
 //       T_motor [N m] = permille / 1000 * rated_torque_mNm / 1000

@@ -18,7 +18,10 @@
 //    arrived later. The communication timers (heartbeat producer and consumer, event
 //    timers, fault injection) still use the `now_ns` given to poll(); tests pass a
 //    simulated clock for full determinism, the tool passes the monotonic clock so that
-//    heartbeats keep flowing while the master boots.
+//    heartbeats keep flowing while the master boots. Consequence: when the master (and
+//    with it the SYNC) goes away, a heartbeat time-out is still detected and reported,
+//    but the quick stop ramp only runs in real-time mode; in lock-step the motion stays
+//    frozen where the last SYNC left it.
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
