@@ -22,13 +22,17 @@ rm -f "$pgfile"
 (cd "$work" && exec setsid sh -c 'echo $$ >"$0"; exec "$@"' "$pgfile" "$@") >"$log" 2>&1 </dev/null &
 pid=$!
 (
-  sleep "$to"
+  # Killed when the test ends first: take the sleep along, leave nothing behind.
+  trap 'kill "$s" 2>/dev/null; exit 0' TERM
+  sleep "$to" &
+  s=$!
+  wait "$s"
   if kill -0 "$pid" 2>/dev/null; then
     : >"$res/$name.timedout"
     [ -s "$pgfile" ] && kill -KILL -"$(cat "$pgfile")" 2>/dev/null
     kill -KILL "$pid" 2>/dev/null
   fi
-) &
+) >/dev/null 2>&1 </dev/null &
 dog=$!
 wait "$pid"
 rc=$?

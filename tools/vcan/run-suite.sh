@@ -80,7 +80,6 @@ run_native() {
     . "$MANIFEST"
   )
   ip link del "$a"; ip link del "$b"
-  echo "mode native" >>"$OUT/summary.txt"
   echo "suite_seconds $(elapsed "$t0")" >>"$OUT/summary.txt"
 }
 
