@@ -30,11 +30,12 @@ target_compile_options(delta_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshado
 if(DELTA_WERROR)
   target_compile_options(delta_warnings INTERFACE -Werror)
 endif()
+include(cmake/Sanitizers.cmake)
 
 set(DELTA_INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
 # Layers, each using only the layers listed before it.
-foreach(layer model config canopen io rt control sim app)
+foreach(layer model config canopen io rt control node sim app)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${layer}/CMakeLists.txt)
     add_subdirectory(src/${layer})
   endif()

@@ -1,0 +1,3 @@
+robot:
+  geometry: {r_a: [1, 2
+  l_a: :
