@@ -31,22 +31,31 @@ bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const
   Vec3 lambda_p = M_lin * pdd;
   lambda_p.z() += g_lin;
   Vec3 lambda_q;
+  const double qm = 0.25 * m.m_BC1;
   for (int i = 0; i < 3; ++i) {
-    const Vec3 b = -kd.E.col(i);
     lambda_q[i] = Theta_q * qdd[i] - g_q * kd.cq[i];
-    if (m.m_BC1 != 0.0) {
-      const Vec3 b_q = -la * (kd.cq[i] * axis_dir(P, i) - Vec3(0.0, 0.0, kd.sq[i]));
-      const double qd = bias ? kd.qd[i] : 0.0;
-      lambda_p += 0.25 * m.m_BC1 * (qdd[i] * b + qd * qd * b_q);
-      lambda_q[i] += 0.25 * m.m_BC1 * pdd.dot(b);
+    if (qm != 0.0) {
+      // b_i = -e_i = -l_a (sin q_i u_i + cos q_i z), db_i/dq_i = -l_a (cos q_i u_i - sin q_i z)
+      const double qd2 = bias ? kd.qd[i] * kd.qd[i] : 0.0;
+      const double bu = -la * (qdd[i] * kd.sq[i] + qd2 * kd.cq[i]);  // along u_i
+      const double bz = -la * (qdd[i] * kd.cq[i] - qd2 * kd.sq[i]);  // along z
+      lambda_p.x() += qm * bu * P.cos_theta[i];
+      lambda_p.y() += qm * bu * P.sin_theta[i];
+      lambda_p.z() += qm * bz;
+      lambda_q[i] -= qm * pdd.dot(kd.E.col(i));
     }
   }
-  // grad_p f_i = 2 d_i: solve (2 D) mu = Lambda_p.
-  const Mat3 G = 2.0 * kd.D;
-  const double det = G.determinant();
-  if (!(std::fabs(det) > 1e-14 * std::pow(2.0 * P.raw.geometry.l_b, 3))) return false;
-  const Vec3 mu = G.inverse() * lambda_p;
-  tau = lambda_q - mu.cwiseProduct(kd.fq);
+  // grad_p f_i = 2 d_i: solve (2 D) mu = Lambda_p by Cramer's rule with the cross
+  // products of the rod vectors, mu_i = Lambda_p . (d_j x d_k) / (2 det D), (i, j, k) cyclic.
+  const Vec3 d0 = kd.D.col(0), d1 = kd.D.col(1), d2 = kd.D.col(2);
+  const Vec3 c0 = d1.cross(d2), c1 = d2.cross(d0), c2 = d0.cross(d1);
+  const double det = d0.dot(c0);
+  const double lb = P.raw.geometry.l_b;
+  if (!(std::fabs(det) > 1e-14 * lb * lb * lb)) return false;  // det(2D) > 1e-14 (2 l_b)^3
+  const double s = 0.5 / det;
+  tau[0] = lambda_q[0] - s * lambda_p.dot(c0) * kd.fq[0];
+  tau[1] = lambda_q[1] - s * lambda_p.dot(c1) * kd.fq[1];
+  tau[2] = lambda_q[2] - s * lambda_p.dot(c2) * kd.fq[2];
   return std::isfinite(tau[0]) && std::isfinite(tau[1]) && std::isfinite(tau[2]);
 }
 
