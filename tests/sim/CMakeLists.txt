@@ -1,6 +1,6 @@
 # Simulated CiA 402 drives on the loopback bus.
 delta_add_test(test_sim_drives
-  SOURCES test_sim_sdo_nmt.cpp test_sim_pdo.cpp test_sim_state.cpp test_sim_motion.cpp test_sim_scaling.cpp
+  SOURCES test_sim_sdo_nmt.cpp test_sim_pdo.cpp test_sim_state.cpp test_sim_motion.cpp test_sim_scaling.cpp test_sim_master.cpp
   LIBS delta_sim_drives delta_io)
 
 # delta-simdrive on a real kernel bus (vcan), checked with candump (see cmake/DeltaVcan.cmake).
