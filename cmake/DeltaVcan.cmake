@@ -12,6 +12,8 @@
 # path there, ash prefers its own applets). Environment:
 #   VCAN0             classic CAN interface, up        VCAN1   CAN FD interface (MTU 72), up
 #   DELTA_BUILD_DIR   DELTA_SOURCE_DIR   DELTA_VCAN_TOOLS   DELTA_VCAN_MODE (guest|native)
+# tools/vcan/lib.sh has helpers (. "$DELTA_VCAN_TOOLS/lib.sh"): vcan_start_candump waits until
+# candump really listens, vcan_wait_receivers until N sockets are bound to an interface.
 # Tests run one after another; whatever a test leaves running is killed after it. TIMEOUT
 # (default 60 s) kills the test. COMMAND and args may use generator expressions such as
 # $<TARGET_FILE:tgt>.

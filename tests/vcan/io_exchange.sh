@@ -5,17 +5,14 @@
 set -u
 T=$1 kind=$2 N=400
 if [ "$kind" = fd ]; then IF=$VCAN1 FD=--fd; else IF=$VCAN0 FD=; fi
-candump -L "$IF" >bus.log 2>candump.err &
-dump=$!
-sleep 0.5
+. "$DELTA_VCAN_TOOLS/lib.sh"
+vcan_start_candump "$IF" bus.log || exit 1
 $T echo --if "$IF" $FD --count $N &
 echo_pid=$!
 $T ping --if "$IF" $FD --count $N
 rc=$?
 wait $echo_pid || rc=1
-sleep 0.3
-kill $dump 2>/dev/null
-wait $dump 2>/dev/null
+vcan_stop_candump
 # Frames of the sequence: ids 0x100 + 2k (ping) and +1 (echo); start-up probes 0x010/0x011.
 sent=$(grep -c " $IF 1[0-7][02468ACE]#" bus.log)
 echoed=$(grep -c " $IF 1[0-7][13579BDF]#" bus.log)

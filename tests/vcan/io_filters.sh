@@ -4,8 +4,8 @@
 # the same frames and count the refused ones, and candump shows every frame was on the bus.
 set -u
 T=$1 IF=$VCAN0
-candump -L "$IF" >bus.log 2>candump.err &
-dump=$!
+. "$DELTA_VCAN_TOOLS/lib.sh"
+vcan_start_candump "$IF" bus.log || exit 1
 F="--filter 180/780 --filter 703/7FF --filter 7FE/7FF"
 EXPECT=181,1FF,703,185
 $T recv --if "$IF" $F --ready kernel.ready --end 7FE --expect $EXPECT --expect-filtered 0 >kernel.out 2>&1 &
@@ -22,9 +22,7 @@ for f in 181#01 281#02 1FF#03 703#05 704#06 080# 00000181#07 185#08 7FE#; do can
 rc=0
 wait $k || rc=1
 wait $c || rc=1
-sleep 0.3
-kill $dump 2>/dev/null
-wait $dump 2>/dev/null
+vcan_stop_candump
 echo "--- kernel filters"; cat kernel.out
 echo "--- filters in code only"; cat code.out
 echo "--- candump"; cat bus.log
