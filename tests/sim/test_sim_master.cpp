@@ -17,16 +17,17 @@ constexpr double kT = 0.004;
 
 struct System {
   explicit System(std::vector<sd::DriveParams> params, std::int8_t mode = c4::kModeCsp,
-                  std::int8_t mode_of_node3 = 0)
+                  std::int8_t mode_of_node3 = 0, bool fd = false)
       : bus(2, 1024), plant(axes(params.size()).data(), params.size()),
         set(bus.port(1), plant, params.data(), params.size(), sd::Advance::LockStep),
         master(std::make_unique<co::Master>()) {
     co::MasterConfig mc;
     mc.cycle_period_ns = static_cast<std::int64_t>(kT * 1e9);
+    mc.fd = fd;
     mc.drive_count = params.size();
     for (std::size_t i = 0; i < params.size(); ++i) {
       const std::int8_t m = (i == 2 && mode_of_node3 != 0) ? mode_of_node3 : mode;
-      mc.drives[i] = co::default_drive_config(params[i].node_id, m);
+      mc.drives[i] = co::default_drive_config(params[i].node_id, m, fd);
       mc.drives[i].scaling.gear_ratio = params[i].gear_ratio;
       mc.drives[i].scaling.counts_per_rev = params[i].counts_per_rev;
       mc.drives[i].scaling.rated_torque_mNm = 0;  // read 0x6076 at boot
@@ -187,4 +188,23 @@ TEST(SimWithMaster, DrivesQuickStopWhenTheMasterGoesSilent) {
   ASSERT_EQ(s.emcys.size(), 4u);
   for (const auto& e : s.emcys) EXPECT_EQ(co::parse_emcy(e)->error_code, 0x8130);
   for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(s.set.drive(i).state(), c4::State::QuickStopActive);
+}
+
+TEST(SimWithMaster, CanFdPdosInCst) {
+  auto p = four();
+  for (auto& d : p) d.fd_pdos = true;
+  System s(p, c4::kModeCst, 0, true);
+  ASSERT_TRUE(s.configured) << s.master->error_text();
+  ASSERT_TRUE(s.run_until([&] { return s.master->all_operational(); }, 4000));
+  ASSERT_TRUE(s.master->enable_all(s.now));
+  ASSERT_TRUE(s.run_until([&] { return s.master->all_enabled(); }, 4000));
+  for (std::size_t i = 0; i < 4; ++i) s.master->set_setpoint(i, co::JointSetpoint{0, 0, 4.0 + static_cast<double>(i)});
+  s.run_until([] { return false; }, 40);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(s.set.drive(i).mode_display(), c4::kModeCst);
+    // 4..7 N m at the crank, quantised to 1 per mille of 3.2 N m at the motor (0.032 N m)
+    EXPECT_NEAR(s.plant.applied_torque(i), 4.0 + static_cast<double>(i), 0.016 + 1e-12);
+    EXPECT_NEAR(s.master->feedback(i).tau_Nm, 4.0 + static_cast<double>(i), 0.016 + 1e-12);
+    EXPECT_EQ(s.master->status(i).tpdo_errors, 0u);
+  }
 }

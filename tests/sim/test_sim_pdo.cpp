@@ -156,3 +156,25 @@ TEST(SimPdo, EventTimerTpdo) {
   EXPECT_EQ(n, 10u);
   EXPECT_TRUE(b.sync().empty());  // not a synchronous PDO any more
 }
+
+TEST(SimPdo, FdPdosOnRequest) {
+  auto p = default_drive(1);
+  p.fd_pdos = true;
+  Bench b({p});
+  b.map_standard(1);
+  b.nmt(co::NmtCommand::Start);
+  // An FD RPDO is taken like a classic one.
+  CanFrame r = Bench::rpdo1(1, c4::kCwShutdown, 0);
+  r.flags = CanFrame::kFd | CanFrame::kBrs;
+  b.exchange({r});
+  const auto f = b.sync();
+  const CanFrame* t1 = Bench::find(f, 0x181);
+  ASSERT_NE(t1, nullptr);
+  EXPECT_TRUE(t1->fd());
+  EXPECT_NE(t1->flags & CanFrame::kBrs, 0);
+  EXPECT_EQ(t1->len, 6);
+  EXPECT_EQ(b.set.drive(0).state(), c4::State::ReadyToSwitchOn);
+  // Everything else stays classic.
+  std::uint32_t v = 0;
+  EXPECT_EQ(b.read(1, 0x1000, 0, v), 0u);
+}

@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
   app.add_option("--nodes", nodes_s, "node ids, comma separated")->capture_default_str();
   app.add_option("--mode-support", modes_s, "modes in 0x6502 (csp,cst)")->capture_default_str();
   app.add_flag("--lockstep", lockstep, "advance the motion one cycle per SYNC instead of in real time");
-  app.add_flag("--fd", fd, "accept and send CAN FD frames");
+  app.add_flag("--fd", fd, "CAN FD bus: accept FD frames, send TPDOs as FD frames");
   app.add_option("--fault-at", fault_at, "N:T[:CODE] node N faults T s after start with EMCY CODE (0x2310)");
   app.add_option("--stop-heartbeat", stop_hb, "N:T node N stops its heartbeat T s after start");
   app.add_option("--reject-mode", reject, "N:MODE node N does not support MODE (csp, cst)");
@@ -185,6 +185,7 @@ int main(int argc, char** argv) {
       p.rated_torque_mNm = rated;
       p.following_error_window = window;
       p.sync_timeout_periods = sync_timeout;
+      p.fd_pdos = fd;
       p.interpolation = ip;
       // loop gains scaled to the reflected inertia (velocity loop about 160 Hz)
       p.kv_velocity = 1000.0 * inertia / (gear * gear);

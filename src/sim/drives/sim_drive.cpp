@@ -516,7 +516,8 @@ void SimDrive::send_tpdo(std::size_t n, FrameSink& out, bool only_if_changed) no
     const std::uint32_t v = load(od_, e);
     for (std::size_t b = 0; b < e.size && pos < 8; ++b) f.data[pos++] = static_cast<std::uint8_t>(v >> (8 * b));
   }
-  f.len = static_cast<std::uint8_t>(pos);
+  f.len = static_cast<std::uint8_t>(pos);  // 0..8: valid for classic and FD frames
+  if (p_.fd_pdos) f.flags = CanFrame::kFd | CanFrame::kBrs;
   if (only_if_changed && tpdo_sent_once_[n] &&
       std::memcmp(tpdo_last_[n].data(), f.data.data(), pos) == 0)
     return;

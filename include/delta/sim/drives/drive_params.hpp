@@ -51,6 +51,9 @@ struct DriveParams {
                                   canopen::cia402::supported_bit(canopen::cia402::kModeCst);  ///< 0x6502
   std::uint16_t heartbeat_producer_ms = 0;  ///< initial 0x1017 (0 = off until written)
   double cycle_period_s = 0.002;            ///< initial 0x1006, the SYNC period
+  bool fd_pdos = false;                     ///< send TPDOs as CAN FD frames (with bit-rate switch),
+                                            ///< as a master with FD PDO mappings expects; NMT,
+                                            ///< SDO, EMCY and heartbeat stay classic
   double sync_timeout_periods = 0.0;        ///< > 0: fault 0x8700 when SYNC is missing this long in
                                             ///< operation enabled; 0 = SYNC loss not detected
 
