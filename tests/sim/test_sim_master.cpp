@@ -190,7 +190,10 @@ TEST(SimWithMaster, DrivesQuickStopWhenTheMasterGoesSilent) {
   for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(s.set.drive(i).state(), c4::State::QuickStopActive);
 }
 
-TEST(SimWithMaster, CanFdPdosInCst) {
+// CST through the master configured for a CAN FD bus, drives answering with FD TPDOs
+// (the master also takes classic frames for FD mappings, so this checks the CST path and
+// the FD configuration, not the frame type; SimPdo.FdPdosOnRequest checks that).
+TEST(SimWithMaster, CstOnAnFdConfiguration) {
   auto p = four();
   for (auto& d : p) d.fd_pdos = true;
   System s(p, c4::kModeCst, 0, true);
