@@ -135,7 +135,7 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "robot configuration (YAML)")->required();
   app.add_option("--out", out_dir, "output directory for the CSV files")->required();
   app.add_option("--rate", rate, "sampling rate along the 10 s trajectory [Hz]")->check(CLI::Range(1.0, 1e5));
-  app.add_option("--payload", payload, "payload of the loaded case [kg]")->check(CLI::Range(0.0, 100.0));
+  app.add_option("--payload", payload, "payload of the loaded case [kg], > 0")->check(CLI::Range(1e-6, 100.0));
   app.add_option("--misparam", misparam, "payload the misparameterised model assumes [kg]")
       ->check(CLI::Range(0.0, 100.0));
   CLI11_PARSE(app, argc, argv);
@@ -175,6 +175,7 @@ int main(int argc, char** argv) {
     }
 
     std::vector<Row> rows;
+    Row mis_row{};
     double worst_residual = 0.0, worst_violation = 0.0;
     for (const double m : {0.0, payload}) {
       const std::string tag = std::to_string(static_cast<long>(std::lround(m * 1000.0))) + "g";
@@ -208,8 +209,8 @@ int main(int argc, char** argv) {
           const auto e_mr = mj::error_series(mis, rigid);
           er.add("E_point_mis", e_mp);
           er.add("E_rigid_mis", e_mr);
-          rows.push_back({"level 0, misparam.", misparam, m, mj::error_stats(e_mp, t),
-                          mj::error_stats(e_mr, t), true});
+          mis_row = Row{"level 0, misparam.", misparam, m, mj::error_stats(e_mp, t),
+                        mj::error_stats(e_mr, t), true};
         }
       }
       add_torques(tq, "mj_rigid", rigid);
@@ -217,6 +218,7 @@ int main(int argc, char** argv) {
       er.write();
     }
 
+    if (payload > 0.0) rows.push_back(mis_row);
     Csv sum(dir / "summary.csv");
     std::vector<double> lvl, pm, pt, pmax, prms, rmax, rrms;
     std::printf("E(t) = sum_i |tau_i - tau_i,n| / max|tau_n| on the test trajectory, %g s at %g Hz\n",
