@@ -10,7 +10,7 @@
 
 namespace delta::config {
 
-inline constexpr std::array<std::string_view, 9> kTopLevelSections = {
+inline constexpr std::array<std::string_view, 11> kTopLevelSections = {
     "robot",       // geometry, inertia, gravity           (config/robot.hpp)
     "model",       // reduction level                       (config/robot.hpp)
     "bus",         // CAN interface, SYNC, bit rates
@@ -20,6 +20,8 @@ inline constexpr std::array<std::string_view, 9> kTopLevelSections = {
     "pose_input",  // where the Cartesian poses come from
     "logging",
     "telemetry",
+    "status",      // status socket of the daemon           (node/config.hpp)
+    "rt",          // real-time scheduling and memory       (node/config.hpp)
 };
 
 }  // namespace delta::config

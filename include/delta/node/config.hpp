@@ -1,0 +1,77 @@
+#pragma once
+// The node's configuration: one YAML file (config/delta.yaml documents every key with
+// its unit and default) read into the structs the layers below take.
+//
+//   robot, model   -> config::RobotConfig (the config layer's own reader)
+//   bus, drives    -> canopen::MasterConfig (exactly four drives: cranks 1..3, then phi)
+//   control, limits-> control::ControllerConfig
+//   pose_input     -> PoseInputConfig
+//   logging, telemetry, status, rt -> the daemon's side settings
+//
+// Every error is a config::ConfigError with a one-line "FILE:LINE: KEY: reason"
+// message: unknown keys, a missing or short drives list, duplicate node ids, drive
+// modes that do not fit the control mode, and a bus load above the ceiling (the message
+// gives the load figure from canopen::bus_load) are all refused here, before anything
+// starts. Load time only: allocates and throws.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "delta/canopen/master.hpp"
+#include "delta/config/robot.hpp"
+#include "delta/config/yaml.hpp"
+#include "delta/control/controller.hpp"
+#include "delta/control/pose_frames.hpp"
+#include "delta/rt/setup.hpp"
+
+namespace delta::node {
+
+inline constexpr std::size_t kDriveCount = control::kDrives;  ///< 3 cranks + the fourth axis
+
+enum class PoseInputKind : std::uint8_t { Bus, File, TestTrajectory };
+const char* pose_input_name(PoseInputKind k);
+
+struct PoseInputConfig {
+  PoseInputKind source = PoseInputKind::TestTrajectory;
+  control::PoseFrameLayout layout{};  ///< bus: base identifier and classic / FD frames
+  std::string file;                   ///< file: trajectory CSV (config/trajectory_csv.hpp)
+  double t0 = 0.0;                    ///< test_trajectory: start time in the trajectory [s]
+  double duration = model::kTestTrajectoryDuration;  ///< test_trajectory: length [s]
+};
+
+enum class LogLevelName : std::uint8_t { Trace, Debug, Info, Warn, Error, Critical };
+
+struct TelemetryConfig {
+  std::string path;              ///< CSV file; empty = no telemetry
+  std::uint32_t decimation = 1;  ///< record every n-th cycle
+  std::uint32_t capacity = 8192; ///< records buffered between the cycle and the writer
+};
+
+struct StatusConfig {
+  std::string socket;  ///< unix socket path; empty = no status socket
+};
+
+struct NodeConfig {
+  std::string file;
+  config::RobotConfig robot;
+  canopen::MasterConfig master;          ///< bus and the four drives
+  std::string interface = "can0";        ///< SocketCAN interface
+  std::array<std::string, kDriveCount> drive_names{};
+  control::ControllerConfig control;
+  PoseInputConfig pose;
+  LogLevelName log_level = LogLevelName::Info;
+  TelemetryConfig telemetry;
+  StatusConfig status;
+  rt::RtConfig rt;
+};
+
+/// Reads and validates a whole document (throws config::ConfigError).
+NodeConfig read_node_config(const config::Node& root);
+/// load_file(path) + read_node_config.
+NodeConfig load_node_config(const std::string& path);
+
+/// Re-checks the bus load of `c.master` (e.g. after a command-line override) and throws
+/// a ConfigError naming `bus` with the figure if it exceeds the ceiling.
+void check_bus_load(const NodeConfig& c);
+
+}  // namespace delta::node

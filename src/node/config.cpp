@@ -1,0 +1,368 @@
+#include "delta/node/config.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <set>
+
+#include "delta/config/sections.hpp"
+
+namespace delta::node {
+namespace {
+
+using config::Node;
+using config::Range;
+
+constexpr std::int64_t kNsPerMs = 1'000'000;
+
+/// Throws a ConfigError for child `key` of `n`: at the child's line if it is written,
+/// else at the mapping's line.
+[[noreturn]] void fail_at(const Node& n, std::string_view key, const std::string& reason) {
+  if (auto c = n.find(key)) c->fail(reason);
+  throw config::ConfigError(n.file(), n.line(), n.child_path(key), reason);
+}
+
+/// An identifier or code written as a decimal integer or as a "0x..." string.
+std::uint32_t get_id(const Node& n, std::string_view key, std::uint32_t fallback, std::uint32_t max) {
+  auto v = n.find(key);
+  if (!v) return fallback;
+  const std::string s = v->as<std::string>();
+  char* end = nullptr;
+  const bool hex = s.size() > 2 && s[0] == '0' && (s[1] == 'x' || s[1] == 'X');
+  const unsigned long long x = std::strtoull(s.c_str(), &end, hex ? 16 : 10);
+  if (s.empty() || s[0] == '-' || end == nullptr || *end != '\0')
+    v->fail("'" + s + "' is not an integer (expected decimal or 0x hexadecimal)");
+  if (x > max) v->fail(s + " out of range (expected at most " + std::to_string(max) + ")");
+  return static_cast<std::uint32_t>(x);
+}
+
+model::Vec4 get_vec4(const Node& n, std::string_view key, const model::Vec4& fallback,
+                     const Range& r = Range{}) {
+  auto v = n.find(key);
+  if (!v) return fallback;
+  const auto a = v->as_array<double, 4>(r);
+  return model::Vec4(a[0], a[1], a[2], a[3]);
+}
+
+model::Vec3 get_vec3(const Node& n, std::string_view key, const model::Vec3& fallback) {
+  auto v = n.find(key);
+  if (!v) return fallback;
+  const auto a = v->as_array<double, 3>();
+  return model::Vec3(a[0], a[1], a[2]);
+}
+
+std::uint32_t ms_to_cycles(double ms, double period_s) {
+  return static_cast<std::uint32_t>(std::ceil(ms * 1e-3 / period_s));
+}
+
+void read_bus(const Node& b, NodeConfig& out) {
+  b.only_keys({"interface", "fd", "bitrate", "data_bitrate", "sync", "period_us", "master_node_id",
+               "heartbeat_ms", "boot_timeout_ms", "sdo_timeout_ms", "enable_timeout_ms",
+               "bus_load_ceiling"});
+  canopen::MasterConfig& m = out.master;
+  out.interface = b.get_or<std::string>("interface", "can0");
+  if (out.interface.empty() || out.interface.size() > 15)
+    fail_at(b, "interface", "'" + out.interface + "' (expected a network interface name of 1 to 15 characters)");
+  m.fd = b.get_or<bool>("fd", false);
+  m.bus.nominal_bps = static_cast<std::uint32_t>(
+      b.get_or<long>("bitrate", 1'000'000, Range::between(10'000, 1'000'000)));
+  m.bus.data_bps = static_cast<std::uint32_t>(b.get_or<long>("data_bitrate", 0, Range::between(0, 16'000'000)));
+  if (m.fd && m.bus.data_bps != 0 && m.bus.data_bps < m.bus.nominal_bps)
+    fail_at(b, "data_bitrate", "below the nominal bitrate (expected 0 or >= bitrate)");
+  m.sync_producer = b.get_enum_or<bool>("sync", true, {{"producer", true}, {"consumer", false}});
+  const long period_us = b.get_or<long>("period_us", 4000, Range::between(100, 100'000));
+  m.cycle_period_ns = period_us * 1000;
+  m.node_id = static_cast<std::uint8_t>(b.get_or<int>("master_node_id", 127, Range::between(1, 127)));
+  m.heartbeat_period_ms = static_cast<std::uint16_t>(b.get_or<int>("heartbeat_ms", 100, Range::between(0, 65535)));
+  m.boot_timeout_ns = b.get_or<long>("boot_timeout_ms", 3000, Range::between(1, 600'000)) * kNsPerMs;
+  m.sdo_timeout_ns = b.get_or<long>("sdo_timeout_ms", 100, Range::between(1, 60'000)) * kNsPerMs;
+  m.enable_timeout_ns = b.get_or<long>("enable_timeout_ms", 1000, Range::between(1, 60'000)) * kNsPerMs;
+  m.bus_load_ceiling = b.get_or<double>("bus_load_ceiling", 0.8, {0.0, 1.0, true, false});
+}
+
+void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_default) {
+  d.only_keys({"name", "node_id", "mode", "gear_ratio", "counts_per_rev", "direction", "zero_offset",
+               "rated_torque", "torque_offset_reference", "torque_limit", "velocity_units_per_count_s",
+               "heartbeat_ms", "consumer_heartbeat_ms", "heartbeat_timeout_ms", "reset_communication",
+               "vendor_id", "product_code"});
+  static const char* const kNames[] = {"crank1", "crank2", "crank3", "phi"};
+  out.drive_names[i] = d.get_or<std::string>("name", kNames[i]);
+  const auto node = static_cast<std::uint8_t>(d.get<int>("node_id", Range::between(1, 127)));
+  const std::int8_t mode = d.get_enum_or<std::int8_t>(
+      "mode", mode_default, {{"csp", canopen::cia402::kModeCsp}, {"cst", canopen::cia402::kModeCst}});
+  if (mode != mode_default)
+    fail_at(d, "mode", std::string("'") + (mode == canopen::cia402::kModeCst ? "cst" : "csp") +
+                           "' does not fit control.mode " +
+                           control::mode_name(out.control.mode) + " (expected " +
+                           (mode_default == canopen::cia402::kModeCst ? "cst" : "csp") + ")");
+  canopen::DriveConfig c = canopen::default_drive_config(node, mode, out.master.fd);
+  canopen::DriveScaling& s = c.scaling;
+  s.gear_ratio = d.get_or<double>("gear_ratio", 1.0, Range::positive());
+  s.counts_per_rev = d.get_or<double>("counts_per_rev", 131072.0, Range::positive());
+  s.direction = d.get_or<int>("direction", 1, Range::between(-1, 1));
+  if (s.direction == 0) fail_at(d, "direction", "0 (expected 1 or -1)");
+  s.zero_offset_rad = d.get_or<double>("zero_offset", 0.0);
+  s.rated_torque_mNm = d.get_or<double>("rated_torque", 0.0, Range::non_negative());
+  s.torque_offset_reference_mNm = d.get_or<double>("torque_offset_reference", 0.0, Range::non_negative());
+  s.torque_limit_Nm = d.get_or<double>("torque_limit", 0.0, Range::non_negative());
+  s.velocity_units_per_count_s = d.get_or<double>("velocity_units_per_count_s", 1.0, Range::positive());
+  c.producer_heartbeat_ms = static_cast<std::uint16_t>(d.get_or<int>("heartbeat_ms", 100, Range::between(0, 65535)));
+  c.consumer_heartbeat_ms =
+      static_cast<std::uint16_t>(d.get_or<int>("consumer_heartbeat_ms", 300, Range::between(0, 65535)));
+  c.heartbeat_timeout_ns = d.get_or<long>("heartbeat_timeout_ms", 0, Range::between(0, 60'000)) * kNsPerMs;
+  c.reset_communication = d.get_or<bool>("reset_communication", true);
+  c.expected.vendor = get_id(d, "vendor_id", 0, 0xFFFFFFFFu);
+  c.expected.product = get_id(d, "product_code", 0, 0xFFFFFFFFu);
+  out.master.drives[i] = c;
+}
+
+void read_drives(const Node& root, NodeConfig& out) {
+  if (!root.has("drives"))
+    fail_at(root, "drives", "missing (expected a list of 4 drives: crank1, crank2, crank3, phi)");
+  const Node list = root.at("drives");
+  if (!list.is_sequence() || list.size() != kDriveCount)
+    list.fail("got " + std::string(list.is_sequence() ? std::to_string(list.size()) + " entries" : "no list") +
+              " (expected a list of 4 drives: crank1, crank2, crank3, phi)");
+  const std::int8_t mode = control::is_cst(out.control.mode) ? canopen::cia402::kModeCst
+                                                             : canopen::cia402::kModeCsp;
+  std::set<int> ids;
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < kDriveCount; ++i) {
+    const Node d = list[i];
+    if (!d.is_map()) d.fail("expected a mapping (name, node_id, ...)");
+    read_drive(d, i, out, mode);
+    const int id = out.master.drives[i].node_id;
+    if (!ids.insert(id).second) fail_at(d, "node_id", std::to_string(id) + " used by another drive (expected unique node ids)");
+    if (id == out.master.node_id)
+      fail_at(d, "node_id", std::to_string(id) + " is the master's own node id (bus.master_node_id)");
+    if (!names.insert(out.drive_names[i]).second)
+      fail_at(d, "name", "'" + out.drive_names[i] + "' used twice (expected unique names)");
+  }
+  out.master.drive_count = kDriveCount;
+}
+
+void read_control(const Node& c, NodeConfig& out) {
+  c.only_keys({"mode", "payload", "max_payload", "pd", "computed_torque", "stop", "start", "monitor",
+               "feedback_timeout_cycles", "boot_timeout_ms", "enable_timeout_ms"});
+  control::ControllerConfig& k = out.control;
+  k.mode = c.get_enum_or<control::ControlMode>("mode", control::ControlMode::CspTorque,
+                                               {{"csp_none", control::ControlMode::CspPosition},
+                                                {"csp_velocity", control::ControlMode::CspVelocity},
+                                                {"csp_torque", control::ControlMode::CspTorque},
+                                                {"cst_pd", control::ControlMode::CstPd},
+                                                {"cst_computed_torque", control::ControlMode::CstComputedTorque}});
+  k.max_payload = c.get_or<double>("max_payload", 20.0, Range::non_negative());
+  k.payload = c.get_or<double>("payload", out.robot.params.raw.inertia.payload, Range::between(0.0, k.max_payload));
+  if (auto pd = c.find_map("pd")) {
+    pd->only_keys({"kp", "kd"});
+    k.pd.kp = get_vec4(*pd, "kp", k.pd.kp, Range::non_negative());
+    k.pd.kd = get_vec4(*pd, "kd", k.pd.kd, Range::non_negative());
+  }
+  if (auto ct = c.find_map("computed_torque")) {
+    ct->only_keys({"kp", "kd"});
+    k.ct.kp = get_vec4(*ct, "kp", k.ct.kp, Range::non_negative());
+    k.ct.kd = get_vec4(*ct, "kd", k.ct.kd, Range::non_negative());
+  }
+  if (auto st = c.find_map("stop")) {
+    st->only_keys({"decel", "phi_decel", "stale_cycles"});
+    k.stop.decel = st->get_or<double>("decel", k.stop.decel, Range::positive());
+    k.stop.phi_decel = st->get_or<double>("phi_decel", k.stop.phi_decel, Range::positive());
+    k.stop.stale_cycles = st->get_or<unsigned>("stale_cycles", k.stop.stale_cycles, Range::between(1, 1000));
+  }
+  if (auto s = c.find_map("start")) {
+    s->only_keys({"position_tolerance", "phi_tolerance", "speed_max"});
+    k.start_position_tolerance = s->get_or<double>("position_tolerance", k.start_position_tolerance, Range::positive());
+    k.start_phi_tolerance = s->get_or<double>("phi_tolerance", k.start_phi_tolerance, Range::positive());
+    k.start_speed_max = s->get_or<double>("speed_max", k.start_speed_max, Range::positive());
+  }
+  if (auto m = c.find_map("monitor")) {
+    m->only_keys({"v_max", "a_max", "phid_max", "phidd_max", "position_tolerance", "velocity_tolerance", "late_us"});
+    auto& M = k.monitor;
+    M.v_max = m->get_or<double>("v_max", M.v_max, Range::positive());
+    M.a_max = m->get_or<double>("a_max", M.a_max, Range::positive());
+    M.phid_max = m->get_or<double>("phid_max", M.phid_max, Range::positive());
+    M.phidd_max = m->get_or<double>("phidd_max", M.phidd_max, Range::positive());
+    M.position_tolerance = m->get_or<double>("position_tolerance", M.position_tolerance, Range::non_negative());
+    M.velocity_tolerance = m->get_or<double>("velocity_tolerance", M.velocity_tolerance, Range::non_negative());
+    M.late_ns = static_cast<std::uint64_t>(m->get_or<long>("late_us", 500, Range::between(0, 1'000'000))) * 1000u;
+  }
+  k.feedback_timeout_cycles = c.get_or<unsigned>("feedback_timeout_cycles", 3, Range::between(1, 1000));
+  // Cycle counts are derived once the period is known (bus.period_us): see read_node_config().
+  out.control.boot_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("boot_timeout_ms", 0, Range::non_negative()));
+  out.control.enable_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("enable_timeout_ms", 0, Range::non_negative()));
+}
+
+void read_limits(const Node& l, NodeConfig& out) {
+  l.only_keys({"workspace", "joint", "velocity", "torque", "reaction", "velocity_reaction", "torque_reaction"});
+  control::Limits& L = out.control.limits;
+  if (auto w = l.find_map("workspace")) {
+    w->only_keys({"box_min", "box_max", "radius", "phi_min", "phi_max"});
+    L.workspace.box_min = get_vec3(*w, "box_min", L.workspace.box_min);
+    L.workspace.box_max = get_vec3(*w, "box_max", L.workspace.box_max);
+    for (int i = 0; i < 3; ++i)
+      if (!(L.workspace.box_min[i] < L.workspace.box_max[i])) fail_at(*w, "box_max", "not above box_min in every axis");
+    L.workspace.radius = w->get_or<double>("radius", L.workspace.radius, Range::positive());
+    L.workspace.phi_min = w->get_or<double>("phi_min", L.workspace.phi_min);
+    L.workspace.phi_max = w->get_or<double>("phi_max", L.workspace.phi_max);
+    if (!(L.workspace.phi_min < L.workspace.phi_max)) fail_at(*w, "phi_max", "not above phi_min");
+  }
+  if (auto j = l.find_map("joint")) {
+    j->only_keys({"q_min", "q_max"});
+    L.joint.q_min = get_vec4(*j, "q_min", L.joint.q_min);
+    L.joint.q_max = get_vec4(*j, "q_max", L.joint.q_max);
+    for (int i = 0; i < 4; ++i)
+      if (!(L.joint.q_min[i] < L.joint.q_max[i])) fail_at(*j, "q_max", "not above q_min for every joint");
+  }
+  L.joint.qd_max = get_vec4(l, "velocity", L.joint.qd_max, Range::positive());
+  L.joint.tau_max = get_vec4(l, "torque", L.joint.tau_max, Range::positive());
+  const std::initializer_list<config::EnumEntry<control::LimitAction>> actions = {
+      {"saturate", control::LimitAction::Saturate}, {"stop", control::LimitAction::Stop}};
+  const control::LimitAction both = l.get_enum_or("reaction", control::LimitAction::Saturate, actions);
+  L.joint.velocity_action = l.get_enum_or("velocity_reaction", both, actions);
+  L.joint.torque_action = l.get_enum_or("torque_reaction", both, actions);
+}
+
+void read_pose_input(const Node& p, NodeConfig& out) {
+  p.only_keys({"source", "base_id", "fd", "file", "t0", "duration"});
+  PoseInputConfig& c = out.pose;
+  c.source = p.get_enum_or<PoseInputKind>("source", PoseInputKind::TestTrajectory,
+                                          {{"bus", PoseInputKind::Bus},
+                                           {"file", PoseInputKind::File},
+                                           {"test_trajectory", PoseInputKind::TestTrajectory}});
+  c.layout.base_id = get_id(p, "base_id", 0x1F0, 0x7FF);
+  c.layout.format = p.get_or<bool>("fd", false) ? control::PoseFrameFormat::Fd : control::PoseFrameFormat::Classic;
+  c.file = p.get_or<std::string>("file", "");
+  if (c.source == PoseInputKind::File && c.file.empty()) fail_at(p, "file", "missing (source: file needs a trajectory CSV path)");
+  c.t0 = p.get_or<double>("t0", 0.0, Range::non_negative());
+  c.duration = p.get_or<double>("duration", model::kTestTrajectoryDuration, Range::positive());
+  if (c.source == PoseInputKind::Bus) {
+    if (c.layout.format == control::PoseFrameFormat::Fd && !out.master.fd)
+      fail_at(p, "fd", "true on a classic bus (bus.fd: false)");
+    std::array<std::uint8_t, kDriveCount> ids{};
+    for (std::size_t i = 0; i < kDriveCount; ++i) ids[i] = out.master.drives[i].node_id;
+    std::uint32_t bad = 0;
+    if (!control::pose_ids_valid(c.layout, ids.data(), ids.size(), bad)) {
+      char b[96];
+      std::snprintf(b, sizeof b, "pose frame identifier 0x%03X collides with CiA 301 identifiers", bad);
+      fail_at(p, "base_id", b);
+    }
+    // The interpolator's frames share the bus: count them in the budget (worst case
+    // with the acceleration frame).
+    const bool fd = c.layout.format == control::PoseFrameFormat::Fd;
+    out.master.interpolator_frames = fd ? 1 : 5;
+    out.master.interpolator_len = fd ? 64 : 8;
+  }
+  out.control.monitor.counter_modulus = control::counter_modulus(c.layout.format);
+}
+
+void read_logging(const Node& l, NodeConfig& out) {
+  l.only_keys({"level"});
+  out.log_level = l.get_enum_or<LogLevelName>("level", LogLevelName::Info,
+                                              {{"trace", LogLevelName::Trace}, {"debug", LogLevelName::Debug},
+                                               {"info", LogLevelName::Info}, {"warn", LogLevelName::Warn},
+                                               {"error", LogLevelName::Error}, {"critical", LogLevelName::Critical}});
+}
+
+void read_telemetry(const Node& t, NodeConfig& out) {
+  t.only_keys({"path", "decimation", "capacity"});
+  out.telemetry.path = t.get_or<std::string>("path", "");
+  out.telemetry.decimation = t.get_or<unsigned>("decimation", 1, Range::between(1, 100000));
+  out.telemetry.capacity = t.get_or<unsigned>("capacity", 8192, Range::between(16, 1u << 22));
+}
+
+void read_status(const Node& s, NodeConfig& out) {
+  s.only_keys({"socket"});
+  out.status.socket = s.get_or<std::string>("socket", "");
+  if (out.status.socket.size() >= 108) fail_at(s, "socket", "path longer than 107 characters");
+}
+
+void read_rt(const Node& r, NodeConfig& out) {
+  r.only_keys({"priority", "require_fifo", "cpus", "lock_memory", "require_lock", "stack_prefault_kib",
+               "heap_prefault_kib"});
+  rt::RtConfig& c = out.rt;
+  c.priority = r.get_or<int>("priority", 80, Range::between(0, 99));
+  c.require_fifo = r.get_or<bool>("require_fifo", false);
+  if (auto cpus = r.find("cpus")) {
+    std::string err;
+    if (!rt::parse_cpu_list(cpus->as<std::string>(), c.cpus, err)) cpus->fail(err);
+  }
+  c.lock_memory = r.get_or<bool>("lock_memory", true);
+  c.require_lock = r.get_or<bool>("require_lock", false);
+  c.stack_prefault_kib = r.get_or<unsigned>("stack_prefault_kib", 256, Range::between(0, 65536));
+  c.heap_prefault_kib = r.get_or<unsigned>("heap_prefault_kib", 4096, Range::between(0, 1u << 20));
+}
+
+/// True (and the message) if the bus load of `m` exceeds its ceiling.
+bool bus_load_error(const canopen::MasterConfig& m, std::string& msg) {
+  const canopen::BusLoad load = canopen::bus_load(m);
+  char b[200];
+  if (canopen::check_bus_load(load, m.bus_load_ceiling, b, sizeof b)) return false;
+  msg = b;
+  msg += " with " + std::to_string(m.drive_count) + " drives every " + std::to_string(m.cycle_period_ns / 1000) +
+         " us on " + (m.fd ? "CAN FD" : "classic CAN") +
+         " (expected a longer period_us, CAN FD or a higher bitrate)";
+  return true;
+}
+
+}  // namespace
+
+const char* pose_input_name(PoseInputKind k) {
+  switch (k) {
+    case PoseInputKind::Bus: return "bus";
+    case PoseInputKind::File: return "file";
+    case PoseInputKind::TestTrajectory: return "test_trajectory";
+  }
+  return "?";
+}
+
+void check_bus_load(const NodeConfig& c) {
+  std::string m;
+  if (bus_load_error(c.master, m)) throw config::ConfigError(c.file, 0, "bus", m);
+}
+
+NodeConfig read_node_config(const config::Node& root) {
+  NodeConfig out;
+  out.robot = config::read_robot_config(root);  // also refuses unknown top-level sections
+  out.file = root.file();
+  out.master.cycle_period_ns = 4'000'000;  // bus.period_us default, also without a bus section
+  if (auto b = root.find_map("bus")) read_bus(*b, out);
+  out.control.period = static_cast<double>(out.master.cycle_period_ns) * 1e-9;
+  out.control.reduction = out.robot.reduction;
+  // Read as ms (0 = derived from the bus time-outs) and converted to cycles below.
+  out.control.boot_timeout_cycles = 0;
+  out.control.enable_timeout_cycles = 0;
+  if (auto c = root.find_map("control")) read_control(*c, out);
+  read_drives(root, out);
+  if (auto l = root.find_map("limits")) read_limits(*l, out);
+  if (auto p = root.find_map("pose_input")) read_pose_input(*p, out);
+  if (auto l = root.find_map("logging")) read_logging(*l, out);
+  if (auto t = root.find_map("telemetry")) read_telemetry(*t, out);
+  if (auto s = root.find_map("status")) read_status(*s, out);
+  if (auto r = root.find_map("rt")) read_rt(*r, out);
+
+  // Time-outs in ms -> cycles of the control period (0 = the master's own time-outs).
+  const double T = out.control.period;
+  const double boot_ms = out.control.boot_timeout_cycles > 0
+                             ? out.control.boot_timeout_cycles
+                             : 1e-6 * static_cast<double>(out.master.boot_timeout_ns) + 2000.0;
+  const double enable_ms = out.control.enable_timeout_cycles > 0
+                               ? out.control.enable_timeout_cycles
+                               : 1e-6 * static_cast<double>(out.master.enable_timeout_ns) + 500.0;
+  out.control.boot_timeout_cycles = ms_to_cycles(boot_ms, T);
+  out.control.enable_timeout_cycles = ms_to_cycles(enable_ms, T);
+
+  if (const char* why = control::validate(out.control)) {
+    const int line = root.find("control") ? root.at("control").line() : 0;
+    throw config::ConfigError(root.file(), line, "control", why);
+  }
+  // The bus budget, with the figure, refused at start.
+  std::string m;
+  if (bus_load_error(out.master, m)) {
+    const int line = root.find("bus") ? root.at("bus").line_of("period_us") : root.line_of("drives");
+    throw config::ConfigError(root.file(), line, "bus", m);
+  }
+  return out;
+}
+
+NodeConfig load_node_config(const std::string& path) { return read_node_config(config::load_file(path)); }
+
+}  // namespace delta::node
