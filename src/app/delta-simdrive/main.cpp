@@ -142,7 +142,9 @@ int main(int argc, char** argv) {
   app.add_option("--stop-heartbeat", stop_hb, "N:T node N stops its heartbeat T s after start");
   app.add_option("--reject-mode", reject, "N:MODE node N does not support MODE (csp, cst)");
   app.add_option("--sdo-abort", sdo_abort, "N:INDEX[:SUB]:CODE node N aborts SDO access to the object");
-  app.add_option("--period-us", period_us, "initial SYNC period 0x1006 [us]")->capture_default_str();
+  app.add_option("--period-us", period_us,
+                 "initial SYNC period 0x1006 [us]; must match the master's unless it writes 0x1006 "
+                 "(lock-step advances this much per SYNC)")->capture_default_str();
   app.add_option("--rate", rate, "internal loop rate [Hz]")->capture_default_str();
   app.add_option("--heartbeat-ms", hb_ms, "initial producer heartbeat 0x1017 [ms]")->capture_default_str();
   app.add_option("--gear", gear, "gear ratio, motor rev per joint rev")->capture_default_str();
