@@ -430,3 +430,17 @@ TEST(SimPlant, FrictionlessAndGravity) {
   EXPECT_EQ(p.axes(), 2u);
   EXPECT_DOUBLE_EQ(p.applied_torque(0), 1.0);
 }
+
+TEST(SimLockStep, CyclePeriodFollows1006) {
+  sd::InertiaAxis ax;
+  ax.qd0 = 1.0;  // rad/s, no torque: q grows by qd per second of motion
+  Bench b({default_drive(1)}, sd::Advance::LockStep, {ax});
+  EXPECT_EQ(b.set.substeps_per_cycle(), 16u);  // 2 ms at 8 kHz
+  b.sync();
+  EXPECT_DOUBLE_EQ(b.plant.joint(0).q, 0.002);
+  ASSERT_EQ(b.write(1, 0x1006, 0, 4000, 4), 0u);  // the master's 4 ms cycle
+  EXPECT_EQ(b.set.substeps_per_cycle(), 32u);
+  b.sync();
+  EXPECT_NEAR(b.plant.joint(0).q, 0.006, 1e-15);
+  EXPECT_EQ(b.set.cycles(), 2u);
+}
