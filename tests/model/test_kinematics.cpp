@@ -118,6 +118,30 @@ TEST(ModelKinematics, InverseOfForwardAtRandomJointAngles) {
   EXPECT_GT(used, 5000);
 }
 
+TEST(ModelKinematics, CrankAngleIsAtan2OfItsSineAndCosine) {
+  // The IK evaluates q = atan2(sin q, cos q) by its own half-angle arctangent up to
+  // |q| < 113 deg and by atan2 beyond: both must agree with atan2 to an ulp or two.
+  const auto& P = params();
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> ux(-1.6, 1.6), uz(-2.0, 0.6);
+  int ok = 0, steep = 0;
+  double worst = 0.0;
+  for (int n = 0; n < 200000; ++n) {
+    const Vec3 p(ux(rng), ux(rng), uz(rng));
+    KinData kd;
+    if (!dm::inverse_kinematics(P, p, kd).ok()) continue;
+    ++ok;
+    for (int i = 0; i < 3; ++i) {
+      const double ref = std::atan2(kd.sq[i], kd.cq[i]);
+      worst = std::max(worst, std::fabs(kd.q[i] - ref) / std::max(1.0, std::fabs(ref)));
+      steep += (kd.cq[i] <= -0.4) ? 1 : 0;
+    }
+  }
+  std::cout << ok << " poses, " << steep << " cranks beyond 113 deg; max |q - atan2| = " << worst << "\n";
+  EXPECT_LE(worst, 4.5e-16);  // 2 ulp of 1
+  EXPECT_GT(steep, 100);
+}
+
 TEST(ModelKinematics, JacobianMatchesFiniteDifferencesOfInverseKinematics) {
   // Five-point differences of the IK with steps h and 2h. Their truncation error scales as
   // h^4, so |J_fd(2h) - J_fd(h)| / 15 estimates the error of J_fd(h); near the workspace
