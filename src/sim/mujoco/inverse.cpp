@@ -62,8 +62,12 @@ struct ConstrainedInverse::Workspace {
   MatA A;
   VecF f;
   VecX x;
-  Eigen::CompleteOrthogonalDecomposition<MatA> cod;
-  Workspace(int rows, int cols) : A(rows, cols), f(rows), x(cols), cod(rows, cols) {}
+  // Column-pivoting QR: of a consistent system it returns an exact solution even when
+  // the rigid model's redundant parallelogram rods make lambda non-unique; tau is
+  // unique (no null vector of A moves tau), so any exact solution has the right tau.
+  // (Eigen's CompleteOrthogonalDecomposition::solve allocates when rank-deficient.)
+  Eigen::ColPivHouseholderQR<MatA> qr;
+  Workspace(int rows, int cols) : A(rows, cols), f(rows), x(cols), qr(rows, cols) {}
 };
 
 std::unique_ptr<ConstrainedInverse> ConstrainedInverse::create(const model::Params& P,
@@ -299,8 +303,8 @@ SolveStatus ConstrainedInverse::solve(const model::CartesianSample& s, model::Ve
     for (int r = 0; r < nv; ++r) w.A(r, k) = d_->actuator_moment[k * nv + r];
   for (int e = 0; e < ne; ++e)
     for (int r = 0; r < nv; ++r) w.A(r, nu + e) = d_->efc_J[e * nv + r];
-  w.cod.compute(w.A);
-  w.x = w.cod.solve(w.f);
+  w.qr.compute(w.A);
+  w.x = w.qr.solve(w.f);
   const double fn = w.f.norm();
   residual_ = (w.A * w.x - w.f).norm() / (fn > 1.0 ? fn : 1.0);
   tau = w.x.head<3>();

@@ -10,8 +10,8 @@
 //      actuator moments, bias forces);
 //   3. f = M qacc + qfrc_bias - qfrc_passive must be produced by drive torques and
 //      equality-constraint forces: solve [actuator_moment^T | efc_J^T] [tau; lambda] = f
-//      by a complete orthogonal decomposition (least squares, minimum norm in lambda,
-//      which is not unique for the rigid model's redundant parallelogram rods).
+//      by column-pivoting QR (least squares). lambda is not unique for the rigid model's
+//      redundant parallelogram rods; tau is, and every exact solution carries it.
 // The residual of that solve and the constraint violation efc_pos say whether the
 // state was consistent; both are kept for the caller.
 //
