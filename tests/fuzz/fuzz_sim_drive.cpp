@@ -5,8 +5,9 @@
 // Input: operations — a raw frame, an SDO write or read of an object from a table of
 // the dictionary (or a raw index), an NMT command, SYNC, an RPDO with fuzzed data,
 // time passing (tick) and motion substeps on a one-axis inertia plant. Properties:
-//  - every frame the drive sends is sendable (fuzz_input.hpp) and every frame on its
-//    SDO response identifier is a well-formed expedited SDO response or abort;
+//  - every frame the drive sends is sendable (fuzz_input.hpp); its SDO responses,
+//    heartbeats and EMCYs are well formed (frames on an identifier the master gave one
+//    of its TPDOs excepted);
 //  - an SDO request gets exactly one response while the drive is not stopped;
 //  - the joint torque and the plant state stay finite; the statusword decodes to a
 //    CiA 402 state.
@@ -36,11 +37,20 @@ constexpr std::uint16_t kObjects[] = {
     0x6071, 0x6072, 0x6076, 0x6077, 0x607A, 0x6085, 0x60B1, 0x60B2, 0x60F4, 0x6502, 0x2000,
 };
 
+// True if `id` is the COB-ID of one of the drive's TPDOs: a master may put a TPDO on
+// any identifier CiA 301 does not reserve, the EMCY range of the predefined set too.
+bool tpdo_id(const sd::SimDrive& d, std::uint32_t id) {
+  for (std::uint32_t cob : d.objects().tpdo_cob)
+    if ((cob & 0x7FFu) == id) return true;
+  return false;
+}
+
 // Checks the drive's answers and counts its SDO responses.
-std::size_t check_out(const delta::fuzz::Collector& out) {
+std::size_t check_out(const sd::SimDrive& d, const delta::fuzz::Collector& out) {
   std::size_t responses = 0;
   for (std::size_t i = 0; i < out.size(); ++i) {
     const CanFrame& f = out[i];
+    if (tpdo_id(d, f.id)) continue;
     if (f.id == kSdoTxBase + kNode) {
       FUZZ_CHECK(parse_sdo(f, false).has_value());
       ++responses;
@@ -125,7 +135,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         break;
       }
     }
-    const std::size_t responses = check_out(out);
+    const std::size_t responses = check_out(d, out);
     if (sdo_request && d.nmt_state() != NmtState::Stopped) FUZZ_CHECK(responses == 1);
     FUZZ_CHECK(cia402::decode_state(d.statusword()) != cia402::State::Unknown);
   }
