@@ -8,6 +8,28 @@ namespace {
 
 inline Vec3 axis_dir(const Params& P, int i) { return {P.cos_theta[i], P.sin_theta[i], 0.0}; }
 
+// The rods' cross products c_i = d_j x d_k ((i, j, k) cyclic) and det D = d_0 . c_0: with
+// them D^T x = b is x = sum_i b_i c_i / det D and (2 D) mu = a is mu_i = a . c_i / (2 det D)
+// (Cramer's rule), cheaper and as accurate as a factorisation for these 3 x 3 systems.
+struct RodFrame {
+  Vec3 c[3];
+  double inv_det = 0.0;
+  bool ok = false;  ///< false at (or too near) a singularity of D: det(2 D) <= 1e-14 (2 l_b)^3
+};
+
+RodFrame rod_frame(const Params& P, const KinData& kd) {
+  RodFrame f;
+  const Vec3 d0 = kd.D.col(0), d1 = kd.D.col(1), d2 = kd.D.col(2);
+  f.c[0] = d1.cross(d2);
+  f.c[1] = d2.cross(d0);
+  f.c[2] = d0.cross(d1);
+  const double det = d0.dot(f.c[0]);
+  const double lb = P.raw.geometry.l_b;
+  f.ok = std::fabs(det) > 1e-14 * lb * lb * lb;
+  f.inv_det = f.ok ? 1.0 / det : 0.0;
+  return f;
+}
+
 // Crank torques from a consistent acceleration pair (pdd, qdd) at the state in kd.
 // Lagrange-multiplier scheme, eqs. (45)-(49):
 //   Lambda_p = sum_i mu_i grad_p f_i           (x, y, z: no external force)
@@ -19,8 +41,8 @@ inline Vec3 axis_dir(const Params& P, int i) { return {P.cos_theta[i], P.sin_the
 // where b_i = dB_i/dq_i = -e_i and a_B,i = qdd_i b_i + qd_i^2 db_i/dq_i.
 // With bias = false the gravity and velocity terms are left out: only the part linear in
 // (pdd, qdd) remains, which gives the mass matrix without cancellation against h.
-bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const Vec3& pdd,
-                   const Vec3& qdd, Vec3& tau, bool bias = true) {
+bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const RodFrame& rf,
+                   const Vec3& pdd, const Vec3& qdd, Vec3& tau, bool bias = true) {
   const double la = P.raw.geometry.l_a;
   const double g = bias ? P.raw.gravity : 0.0;
   const double M_lin = m.m_plat + 3.0 * m.m_BC2 + m.m_T2 + 0.25 * m.m_T1 + 0.75 * m.m_BC1;
@@ -45,17 +67,12 @@ bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const
       lambda_q[i] -= qm * pdd.dot(kd.E.col(i));
     }
   }
-  // grad_p f_i = 2 d_i: solve (2 D) mu = Lambda_p by Cramer's rule with the cross
-  // products of the rod vectors, mu_i = Lambda_p . (d_j x d_k) / (2 det D), (i, j, k) cyclic.
-  const Vec3 d0 = kd.D.col(0), d1 = kd.D.col(1), d2 = kd.D.col(2);
-  const Vec3 c0 = d1.cross(d2), c1 = d2.cross(d0), c2 = d0.cross(d1);
-  const double det = d0.dot(c0);
-  const double lb = P.raw.geometry.l_b;
-  if (!(std::fabs(det) > 1e-14 * lb * lb * lb)) return false;  // det(2D) > 1e-14 (2 l_b)^3
-  const double s = 0.5 / det;
-  tau[0] = lambda_q[0] - s * lambda_p.dot(c0) * kd.fq[0];
-  tau[1] = lambda_q[1] - s * lambda_p.dot(c1) * kd.fq[1];
-  tau[2] = lambda_q[2] - s * lambda_p.dot(c2) * kd.fq[2];
+  // grad_p f_i = 2 d_i: solve (2 D) mu = Lambda_p, mu_i = Lambda_p . c_i / (2 det D).
+  if (!rf.ok) return false;
+  const double s = 0.5 * rf.inv_det;
+  tau[0] = lambda_q[0] - s * lambda_p.dot(rf.c[0]) * kd.fq[0];
+  tau[1] = lambda_q[1] - s * lambda_p.dot(rf.c[1]) * kd.fq[1];
+  tau[2] = lambda_q[2] - s * lambda_p.dot(rf.c[2]) * kd.fq[2];
   return std::isfinite(tau[0]) && std::isfinite(tau[1]) && std::isfinite(tau[2]);
 }
 
@@ -94,7 +111,7 @@ Status inverse_dynamics(const Params& P, const MassModel& m, const KinData& kd, 
                         Vec4& tau) {
   if (!std::isfinite(phidd)) return {Code::NonFinite, -1};
   Vec3 t3;
-  if (!crank_torques(P, m, kd, kd.pdd, kd.qdd, t3)) return {Code::Singular, -1};
+  if (!crank_torques(P, m, kd, rod_frame(P, kd), kd.pdd, kd.qdd, t3)) return {Code::Singular, -1};
   tau.head<3>() = t3;
   tau[3] = m.Theta_Tphi * phidd;  // eq. (54)
   return {};
@@ -114,15 +131,20 @@ Status joint_space_model(const Params& P, const MassModel& m, const KinData& kd,
     w[i] = dd.dot(dd) + kd.qd[i] * kd.qd[i] * d.dot(e_q);
     de[i] = d.dot(e);
   }
-  const Eigen::PartialPivLU<Mat3> DT(kd.D.transpose());
+  const RodFrame rf = rod_frame(P, kd);
+  if (!rf.ok) return {Code::Singular, -1};
+  // D^T pdd = b  =>  pdd = sum_i b_i c_i / det D
+  auto solve_DT = [&](const Vec3& b) -> Vec3 {
+    return (b[0] * rf.c[0] + b[1] * rf.c[1] + b[2] * rf.c[2]) * rf.inv_det;
+  };
   // h: the torques at qdd = 0 (pdd from the velocity terms alone); column j of M: the
   // linear part alone at qdd = e_j (pdd = -D^-T (d_j . e_j) e_j), so that M is not the
   // difference of two large numbers.
-  if (!crank_torques(P, m, kd, DT.solve(-w), Vec3::Zero(), h)) return {Code::Singular, -1};
+  if (!crank_torques(P, m, kd, rf, solve_DT(-w), Vec3::Zero(), h)) return {Code::Singular, -1};
   for (int j = 0; j < 3; ++j) {
     const Vec3 unit = Vec3::Unit(j);
     Vec3 col;
-    if (!crank_torques(P, m, kd, DT.solve(-de.cwiseProduct(unit)), unit, col, false))
+    if (!crank_torques(P, m, kd, rf, -de[j] * rf.inv_det * rf.c[j], unit, col, false))
       return {Code::Singular, -1};
     M.col(j) = col;
   }
