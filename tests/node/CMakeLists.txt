@@ -2,3 +2,8 @@
 # cycle under the allocation and system call guards.
 delta_add_test(node_config SOURCES test_config.cpp LIBS delta_node)
 target_compile_definitions(node_config PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/delta.yaml")
+
+if(TARGET delta_sim_drives)
+  delta_add_test(node_closed_loop SOURCES test_closed_loop.cpp LIBS delta_node delta_sim_drives)
+  target_compile_definitions(node_closed_loop PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/delta.yaml")
+endif()

@@ -1,0 +1,86 @@
+#pragma once
+// Per-cycle telemetry: the cycle pushes one fixed-size record into a preallocated
+// single-producer / single-consumer ring (no allocation, no lock, no system call; a full
+// ring counts a drop); a non-real-time TelemetryWriter thread drains it to CSV.
+//
+// CSV columns (SI units, full double precision, %.17g):
+//   cycle, t_s (cycle time since the first record), state (SupervisorState number),
+//   latency_us (wake-up latency of the cycle), pose_flags, guard (bits of the output guard),
+//   x_d, y_d, z_d, phi_d            desired Cartesian pose [m, rad]
+//   x, y, z                         FK of the measured crank angles [m] (NaN if FK failed)
+//   q_d1..q_d4, qd_d1..qd_d4        desired joint position [rad] and speed [rad/s]
+//   q1..q4, qd1..qd4                measured joint position and speed
+//   tau_ff1..4                      model feedforward [N m]
+//   tau_cmd1..4                     commanded torque (CST) or torque offset (CSP) [N m]
+//   tau1..4                         measured torque (0x6077) [N m]
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <thread>
+
+namespace delta::node {
+
+struct TelemetryRecord {
+  std::uint64_t cycle = 0;
+  std::int64_t t_ns = 0;
+  std::int64_t latency_ns = 0;
+  std::uint8_t state = 0;
+  std::uint8_t guard = 0;
+  std::uint16_t pose_flags = 0;
+  std::array<double, 4> p_d{};  ///< x, y, z, phi desired
+  std::array<double, 3> p{};    ///< FK of the measured q
+  std::array<double, 4> q_d{}, qd_d{}, q{}, qd{}, tau_ff{}, tau_cmd{}, tau{};
+};
+
+/// SPSC ring of records with a capacity fixed at construction (rounded up to a power
+/// of two). push() from the real-time thread, pop() from the writer.
+class TelemetryRing {
+ public:
+  explicit TelemetryRing(std::size_t capacity);
+  bool push(const TelemetryRecord& r) noexcept;
+  bool pop(TelemetryRecord& r) noexcept;
+  [[nodiscard]] std::uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::size_t capacity() const noexcept { return mask_ + 1; }
+
+ private:
+  std::unique_ptr<TelemetryRecord[]> slots_;
+  std::size_t mask_;
+  alignas(64) std::atomic<std::uint64_t> head_{0};  ///< next write (producer)
+  alignas(64) std::atomic<std::uint64_t> tail_{0};  ///< next read (consumer)
+  std::atomic<std::uint64_t> dropped_{0};
+};
+
+/// The CSV header line (without a newline).
+const char* telemetry_csv_header();
+/// Writes one record as a CSV line; `t0_ns` is subtracted from t_ns.
+void write_telemetry_csv(std::FILE* f, const TelemetryRecord& r, std::int64_t t0_ns);
+
+/// Drains a ring to a CSV file on its own thread (every `poll_ms`).
+class TelemetryWriter {
+ public:
+  TelemetryWriter(TelemetryRing& ring, std::FILE* out, int poll_ms = 20);
+  ~TelemetryWriter();  ///< stops and writes what is left
+  TelemetryWriter(const TelemetryWriter&) = delete;
+  TelemetryWriter& operator=(const TelemetryWriter&) = delete;
+  void start();
+  void stop();
+  std::size_t drain_once();
+  [[nodiscard]] std::uint64_t written() const noexcept { return written_.load(std::memory_order_relaxed); }
+
+ private:
+  TelemetryRing& ring_;
+  std::FILE* out_;
+  int poll_ms_;
+  bool header_done_ = false;
+  bool have_t0_ = false;
+  std::int64_t t0_ = 0;
+  std::atomic<bool> run_{false};
+  std::atomic<std::uint64_t> written_{0};
+  std::thread thread_;
+};
+
+}  // namespace delta::node
