@@ -79,8 +79,11 @@ def compile_model():
     f2 = [sp.expand(dmod.ddt(dmod.ddt(dmod.constraint(i)))).subs(sub) for i in range(3)]
     K, P = dmod.energies()
     fn = lambda exprs: sp.lambdify(ARGS, exprs, "math")
+    # the part of Lambda linear in the accelerations: no gravity (and evaluated at qd = 0)
+    lam_lin = [e.subs(dmod.g, 0).subs(sub) for e in dmod.lagrange_terms()]
     return dict(
         lam=fn(lam),
+        lam_lin=fn(lam_lin),
         qd=fn([e.subs(sub) for e in qd]),
         qdd=fn([e.subs(sub) for e in qdd]),
         grad=fn([[e.subs(sub) for e in row] for row in grads]),
@@ -97,9 +100,9 @@ class Model:
     def args(self, p, pd, pdd, q, qd, qdd, m):
         return list(p) + list(q) + list(pd) + list(qd) + list(pdd) + list(qdd) + [m[s] for s in MASS_SYMS]
 
-    def tau(self, p, pd, pdd, q, qd, qdd, m):
+    def tau(self, p, pd, pdd, q, qd, qdd, m, linear=False):
         a = self.args(p, pd, pdd, q, qd, qdd, m)
-        lam = np.array(self.fn["lam"](*a))
+        lam = np.array(self.fn["lam_lin" if linear else "lam"](*a))
         grad = np.array(self.fn["grad"](*a))          # row i: df_i/dx, dy, dz, dq_i
         mu = np.linalg.solve(grad[:, :3].T, lam[:3])  # (46)
         return lam[3:] - mu * grad[:, 3]              # (47)-(49)
@@ -116,11 +119,13 @@ class Model:
         # tau = M qdd + h: pdd follows from qdd through f2_i = grad_p f_i . pdd + fq_i qdd_i + w_i = 0
         w = np.array(self.fn["f2"](*self.args(p, pd, zero3, q_cpp, qd, zero3, m)))
         G = grad[:, :3]
-        def tau_of(qdd_v):
-            pdd_v = np.linalg.solve(G, -(grad[:, 3] * qdd_v + w))
-            return self.tau(p, pd, pdd_v, q_cpp, qd, qdd_v, m)
-        h = tau_of(np.zeros(3))
-        M = np.column_stack([tau_of(np.eye(3)[j]) - h for j in range(3)])
+        h = self.tau(p, pd, np.linalg.solve(G, -w), q_cpp, qd, zero3, m)
+        # column j of M: the linear part alone (no gravity, qd = 0, no w) at qdd = e_j
+        def m_col(j):
+            e = np.eye(3)[j]
+            return self.tau(p, pd, np.linalg.solve(G, -grad[:, 3] * e), q_cpp, zero3, e, m,
+                            linear=True)
+        M = np.column_stack([m_col(j) for j in range(3)])
         E = self.fn["E"](*self.args(p, pd, pdd, q_cpp, qd, qdd, m))
         return dict(f=f, fq=grad[:, 3], qd=qd, qdd=qdd, tau=tau, M=M, h=h, E=E)
 
