@@ -1,0 +1,13 @@
+# delta-closedloop: the closed-loop bench (trajectory, in-process run, analysis of a vcan
+# run, the table, the bus-less real-time run). Needs the node, the simulated drives and
+# the MuJoCo plant.
+if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
+  find_package(CLI11 REQUIRED)
+  add_library(delta_closedloop STATIC closedloop.cpp)
+  target_include_directories(delta_closedloop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(delta_closedloop PUBLIC delta_model PRIVATE delta_warnings)
+  add_executable(delta-closedloop main.cpp)
+  target_link_libraries(delta-closedloop PRIVATE delta_closedloop delta_node delta_sim_drives delta_sim_mujoco
+                        delta_rt delta_rt_alloc_hooks CLI11::CLI11 delta_warnings)
+  install(TARGETS delta-closedloop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

@@ -1,0 +1,453 @@
+#include "closedloop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+namespace delta::closedloop {
+namespace {
+
+using model::CartesianSample;
+using model::Vec3;
+
+/// Blend weight w(s) = 10 s^3 - 15 s^4 + 6 s^5 of t / ramp with its time derivatives.
+struct Blend {
+  double w = 1.0, wd = 0.0, wdd = 0.0;
+};
+Blend blend(double t, double ramp) {
+  if (ramp <= 0.0 || t >= ramp) return {};
+  const double u = t / ramp;
+  Blend b;
+  b.w = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
+  b.wd = 30.0 * u * u * (1.0 - u) * (1.0 - u) / ramp;
+  b.wdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (ramp * ramp);
+  return b;
+}
+
+/// p0 + w (f(t) - p0) with the product rule for the derivatives.
+CartesianSample blended(const CartesianSample& f, const CartesianSample& f0, double t, double ramp) {
+  const Blend b = blend(t, ramp);
+  CartesianSample o;
+  o.t = t;
+  const Vec3 d = f.p - f0.p;
+  o.p = f0.p + b.w * d;
+  o.pd = b.wd * d + b.w * f.pd;
+  o.pdd = b.wdd * d + 2.0 * b.wd * f.pd + b.w * f.pdd;
+  const double dphi = f.phi - f0.phi;
+  o.phi = f0.phi + b.w * dphi;
+  o.phid = b.wd * dphi + b.w * f.phid;
+  o.phidd = b.wdd * dphi + 2.0 * b.wd * f.phid + b.w * f.phidd;
+  return o;
+}
+
+template <typename F>
+std::vector<CartesianSample> sampled(double period, double ramp, double duration, F f) {
+  if (!(period > 0.0) || !(duration >= 0.0) || !(ramp >= 0.0))
+    throw std::runtime_error("trajectory: period > 0, ramp >= 0 and duration >= 0 needed");
+  const auto n = static_cast<std::size_t>(std::floor(duration / period + 1e-9)) + 1;
+  std::vector<CartesianSample> v;
+  v.reserve(n);
+  const CartesianSample f0 = f(0.0);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * period;
+    v.push_back(blended(f(t), f0, t, ramp));
+  }
+  return v;
+}
+
+CartesianSample lissajous(double t) {
+  constexpr double tau = 2.0 * std::numbers::pi;
+  constexpr double w1 = tau * 2.5, w2 = tau * 1.7, w3 = tau * 5.0;
+  CartesianSample s;
+  s.t = t;
+  s.p = Vec3(0.25 * std::sin(w1 * t), 0.25 * std::sin(w2 * t), 0.1 * std::sin(w3 * t + std::numbers::pi / 2) - 0.7556);
+  s.pd = Vec3(0.25 * w1 * std::cos(w1 * t), 0.25 * w2 * std::cos(w2 * t), 0.1 * w3 * std::cos(w3 * t + std::numbers::pi / 2));
+  s.pdd = Vec3(-0.25 * w1 * w1 * std::sin(w1 * t), -0.25 * w2 * w2 * std::sin(w2 * t),
+               -0.1 * w3 * w3 * std::sin(w3 * t + std::numbers::pi / 2));
+  return s;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else if (c != '\r') {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+double to_double(const std::string& s, const std::string& where) {
+  if (s == "nan" || s == "-nan" || s == "NaN") return std::numeric_limits<double>::quiet_NaN();
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end == s.c_str() || *end != '\0') throw std::runtime_error(where + ": not a number: '" + s + "'");
+  return v;
+}
+
+}  // namespace
+
+std::vector<CartesianSample> ramped_test_trajectory(double period, double ramp, double duration) {
+  return sampled(period, ramp, duration, [](double t) { return model::test_trajectory(t); });
+}
+
+std::vector<CartesianSample> ramped_lissajous(double period, double ramp, double duration) {
+  return sampled(period, ramp, duration, lissajous);
+}
+
+// ---------------------------------------------------------------- telemetry
+
+std::vector<Row> read_telemetry(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot open");
+  std::string line;
+  if (!std::getline(f, line)) throw std::runtime_error(path + ": empty");
+  const std::vector<std::string> head = split(line, ',');
+  auto col = [&](const std::string& name) -> std::size_t {
+    const auto it = std::find(head.begin(), head.end(), name);
+    if (it == head.end()) throw std::runtime_error(path + ": no column '" + name + "'");
+    return static_cast<std::size_t>(it - head.begin());
+  };
+  const std::size_t c_cycle = col("cycle"), c_t = col("t_s"), c_state = col("state");
+  const std::array<std::size_t, 4> c_pd{col("x_d"), col("y_d"), col("z_d"), col("phi_d")};
+  const std::array<std::size_t, 3> c_p{col("x"), col("y"), col("z")};
+  std::array<std::size_t, 4> c_qd{}, c_q{}, c_ff{}, c_cmd{}, c_tau{};
+  for (std::size_t i = 0; i < 4; ++i) {
+    const std::string k = std::to_string(i + 1);
+    c_qd[i] = col("q_d" + k);
+    c_q[i] = col("q" + k);
+    c_ff[i] = col("tau_ff" + k);
+    c_cmd[i] = col("tau_cmd" + k);
+    c_tau[i] = col("tau" + k);
+  }
+  std::vector<Row> rows;
+  int ln = 1;
+  while (std::getline(f, line)) {
+    ++ln;
+    if (line.empty()) continue;
+    const std::vector<std::string> v = split(line, ',');
+    if (v.size() != head.size()) throw std::runtime_error(path + ":" + std::to_string(ln) + ": wrong number of fields");
+    const std::string where = path + ":" + std::to_string(ln);
+    Row r;
+    r.cycle = static_cast<std::uint64_t>(to_double(v[c_cycle], where));
+    r.t = to_double(v[c_t], where);
+    r.state = static_cast<int>(to_double(v[c_state], where));
+    for (std::size_t i = 0; i < 4; ++i) {
+      r.p_d[i] = to_double(v[c_pd[i]], where);
+      r.q_d[i] = to_double(v[c_qd[i]], where);
+      r.q[i] = to_double(v[c_q[i]], where);
+      r.tau_ff[i] = to_double(v[c_ff[i]], where);
+      r.tau_cmd[i] = to_double(v[c_cmd[i]], where);
+      r.tau[i] = to_double(v[c_tau[i]], where);
+    }
+    for (std::size_t i = 0; i < 3; ++i) r.p[i] = to_double(v[c_p[i]], where);
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample>& traj, double t_from, int lag) {
+  constexpr int kRunning = 3;  // control::SupervisorState::Running
+  constexpr double kMatch = 1e-9;
+  // Trajectory time of each row: its desired pose matched, in order, to the samples.
+  std::vector<double> t_row(rows.size(), std::numeric_limits<double>::quiet_NaN());
+  std::size_t j = 0;
+  std::size_t matched = 0;
+  for (std::size_t n = 0; n < rows.size() && j < traj.size(); ++n) {
+    if (rows[n].state != kRunning) continue;
+    for (std::size_t k = j; k < std::min(traj.size(), j + 8); ++k) {
+      const CartesianSample& s = traj[k];
+      if (std::abs(rows[n].p_d[0] - s.p.x()) < kMatch && std::abs(rows[n].p_d[1] - s.p.y()) < kMatch &&
+          std::abs(rows[n].p_d[2] - s.p.z()) < kMatch && std::abs(rows[n].p_d[3] - s.phi) < kMatch) {
+        t_row[n] = s.t;
+        j = k + 1;
+        ++matched;
+        break;
+      }
+    }
+  }
+  if (matched == 0) throw std::runtime_error("evaluate: no telemetry row follows the trajectory");
+  Metrics m;
+  m.t_first = std::numeric_limits<double>::infinity();
+  m.t_last = -m.t_first;
+  auto err = [&](std::size_t n, int L) -> double {
+    const std::size_t a = n + static_cast<std::size_t>(L);
+    if (a >= rows.size()) return std::numeric_limits<double>::quiet_NaN();
+    const Row& d = rows[n];
+    const Row& r = rows[a];
+    const double dx = d.p_d[0] - r.p[0], dy = d.p_d[1] - r.p[1], dz = d.p_d[2] - r.p[2];
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+  };
+  for (int L = 0; L < 5; ++L) {
+    double s2 = 0.0;
+    std::size_t c = 0;
+    for (std::size_t n = 0; n < rows.size(); ++n) {
+      if (!(t_row[n] >= t_from)) continue;
+      const double e = err(n, L);
+      if (!std::isfinite(e)) continue;
+      s2 += e * e;
+      ++c;
+    }
+    m.rms_by_lag[static_cast<std::size_t>(L)] = c > 0 ? std::sqrt(s2 / static_cast<double>(c))
+                                                      : std::numeric_limits<double>::quiet_NaN();
+  }
+  double s2 = 0.0, q2 = 0.0;
+  for (std::size_t n = 0; n < rows.size(); ++n) {
+    if (!(t_row[n] >= t_from)) continue;
+    const double e = err(n, lag);
+    const std::size_t a = n + static_cast<std::size_t>(lag);
+    if (!std::isfinite(e)) {
+      // FK of the measured angles failed or the run ended: a missing sample counts as
+      // a failure of the run, not as a small error.
+      if (a < rows.size()) throw std::runtime_error("evaluate: measured pose not finite at cycle " +
+                                                    std::to_string(rows[a].cycle));
+      continue;
+    }
+    ++m.samples;
+    s2 += e * e;
+    m.max_m = std::max(m.max_m, e);
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double dq = rows[n].q_d[i] - rows[a].q[i];
+      q2 += dq * dq;
+      m.peak_tau = std::max(m.peak_tau, std::abs(rows[n].tau[i]));
+      m.peak_cmd = std::max(m.peak_cmd, std::abs(rows[n].tau_cmd[i]));
+    }
+    m.t_first = std::min(m.t_first, t_row[n]);
+    m.t_last = std::max(m.t_last, t_row[n]);
+  }
+  if (m.samples == 0) throw std::runtime_error("evaluate: no sample in the window");
+  m.rms_m = std::sqrt(s2 / static_cast<double>(m.samples));
+  m.rms_q = std::sqrt(q2 / (3.0 * static_cast<double>(m.samples)));
+  return m;
+}
+
+// ---------------------------------------------------------------- capture
+
+namespace {
+
+struct Frame {
+  std::uint32_t id = 0;
+  bool err = false, ext = false, fd = false;
+  std::vector<std::uint8_t> data;
+};
+
+bool parse_candump_line(const std::string& line, Frame& f) {
+  // "(1702490000.123456) vcan0 181#2702A0860100"   (FD: "ID##<flags><data>")
+  std::istringstream in(line);
+  std::string ts, iface, body;
+  if (!(in >> ts >> iface >> body)) return false;
+  const auto hash = body.find('#');
+  if (hash == std::string::npos) return false;
+  const std::string id = body.substr(0, hash);
+  f.id = static_cast<std::uint32_t>(std::stoul(id, nullptr, 16));
+  f.ext = id.size() > 3;
+  f.err = f.ext && (f.id & 0x20000000U) != 0;
+  std::string hex = body.substr(hash + 1);
+  f.fd = !hex.empty() && hex[0] == '#';
+  if (f.fd) hex = hex.substr(2);  // "#" and the flags nibble
+  if (!hex.empty() && hex[0] == 'R') hex.clear();
+  f.data.clear();
+  for (std::size_t k = 0; k + 1 < hex.size(); k += 2)
+    f.data.push_back(static_cast<std::uint8_t>(std::stoul(hex.substr(k, 2), nullptr, 16)));
+  return true;
+}
+
+std::int64_t le(const std::vector<std::uint8_t>& d, std::size_t at, std::size_t n, bool is_signed) {
+  std::uint64_t v = 0;
+  for (std::size_t k = 0; k < n; ++k) v |= static_cast<std::uint64_t>(d[at + k]) << (8 * k);
+  if (is_signed && n < 8 && (v >> (8 * n - 1)) != 0) v |= ~0ULL << (8 * n);
+  return static_cast<std::int64_t>(v);
+}
+
+}  // namespace
+
+CaptureCheck check_capture(const std::string& candump_log, const CaptureLimits& lim) {
+  std::ifstream in(candump_log);
+  if (!in) throw std::runtime_error(candump_log + ": cannot open");
+  CaptureCheck c;
+  struct Drive {
+    bool enabled = false, was_enabled = false, left = false;
+    bool have_pos = false;
+    std::int64_t pos = 0;
+  };
+  std::array<Drive, 4> d{};
+  const double counts_per_rad = lim.counts_per_rev * lim.gear / (2.0 * std::numbers::pi);
+  const double nm_per_permille = lim.rated_mNm * 1e-6 * lim.gear;  // joint side
+  auto problem = [&](const std::string& s) {
+    if (c.problems.size() < 8) c.problems.push_back(s);
+  };
+  std::string line;
+  Frame f;
+  while (std::getline(in, line)) {
+    if (!parse_candump_line(line, f)) continue;
+    ++c.frames;
+    if (f.err) {
+      ++c.error_frames;
+      continue;
+    }
+    if (f.ext) continue;
+    if (f.id == 0x080) {
+      ++c.syncs;
+      continue;
+    }
+    const std::uint32_t fn = f.id & 0x780U, node = f.id & 0x7FU;
+    if (node < 1 || node > 4) continue;
+    Drive& dr = d[node - 1];
+    const std::size_t i = node - 1;
+    if (fn == 0x180 && f.data.size() >= 6) {  // TPDO1: statusword, position actual
+      ++c.tpdos;
+      const auto sw = static_cast<std::uint16_t>(le(f.data, 0, 2, false));
+      dr.enabled = (sw & 0x6F) == 0x27;
+      if (dr.enabled) dr.was_enabled = true;
+      if (dr.was_enabled && !dr.enabled) dr.left = true;
+      if (dr.enabled) dr.left = false;
+      dr.pos = le(f.data, 2, 4, true);
+      dr.have_pos = true;
+    } else if (fn == 0x280) {
+      ++c.tpdos;
+    } else if (fn == 0x200) {  // RPDO1
+      ++c.rpdos;
+      const auto cw = static_cast<std::uint16_t>(le(f.data, 0, 2, false));
+      const bool enable_op = (cw & 0x0F) == 0x0F;
+      if (!lim.cst && f.data.size() >= 6) {
+        const std::int64_t target = le(f.data, 2, 4, true);
+        const double q = static_cast<double>(target) / counts_per_rad;
+        if (!(q >= lim.q_min[i] && q <= lim.q_max[i])) {
+          ++c.out_of_limits;
+          problem("node " + std::to_string(node) + ": target position " + std::to_string(q) + " rad outside the joint limits");
+        }
+        if (dr.left && dr.have_pos && std::llabs(target - dr.pos) > 64) {
+          ++c.setpoints_after_stop;
+          problem("node " + std::to_string(node) + ": target position moves after the drive left operation enabled");
+        }
+      } else if (lim.cst && f.data.size() >= 4) {
+        const double tau = static_cast<double>(le(f.data, 2, 2, true)) * nm_per_permille;
+        if (std::abs(tau) > lim.tau_max[i] + nm_per_permille) {
+          ++c.out_of_limits;
+          problem("node " + std::to_string(node) + ": target torque " + std::to_string(tau) + " N m above the limit");
+        }
+        if (dr.left && tau != 0.0) {
+          ++c.setpoints_after_stop;
+          problem("node " + std::to_string(node) + ": target torque after the drive left operation enabled");
+        }
+      } else {
+        problem("node " + std::to_string(node) + ": short RPDO1");
+        ++c.out_of_limits;
+      }
+      if (dr.left && enable_op) {
+        ++c.setpoints_after_stop;
+        problem("node " + std::to_string(node) + ": enable operation sent again after the stop");
+      }
+    } else if (fn == 0x300 && !lim.cst && f.data.size() >= 6) {  // RPDO2: velocity and torque offsets
+      ++c.rpdos;
+      const std::int64_t v = le(f.data, 0, 4, true);
+      const double tau = static_cast<double>(le(f.data, 4, 2, true)) * nm_per_permille;
+      if (std::abs(tau) > lim.tau_max[i] + nm_per_permille) {
+        ++c.out_of_limits;
+        problem("node " + std::to_string(node) + ": torque offset " + std::to_string(tau) + " N m above the limit");
+      }
+      if (dr.left && (v != 0 || tau != 0.0)) {
+        ++c.setpoints_after_stop;
+        problem("node " + std::to_string(node) + ": offsets after the drive left operation enabled");
+      }
+    }
+  }
+  c.enabled_seen = std::all_of(d.begin(), d.end(), [](const Drive& x) { return x.was_enabled; });
+  c.disabled_at_end = std::all_of(d.begin(), d.end(), [](const Drive& x) { return x.was_enabled && !x.enabled; });
+  return c;
+}
+
+// ---------------------------------------------------------------- results
+
+std::string format_result(const Result& r) {
+  std::string s;
+  for (const auto& [k, v] : r) s += k + "=" + v + "\n";
+  return s;
+}
+
+Result parse_result(const std::string& text) {
+  Result r;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto eq = line.find('=');
+    if (eq == std::string::npos || eq == 0) continue;
+    std::string v = line.substr(eq + 1);
+    if (!v.empty() && v.back() == '\r') v.pop_back();
+    r[line.substr(0, eq)] = v;
+  }
+  return r;
+}
+
+Table make_table(const std::vector<Result>& runs) {
+  Table t;
+  std::map<std::string, const Result*> by;
+  for (const Result& r : runs)
+    if (r.count("name")) by[r.at("name")] = &r;
+  auto num = [](const Result& r, const char* k) {
+    const auto it = r.find(k);
+    return it == r.end() ? std::numeric_limits<double>::quiet_NaN() : std::strtod(it->second.c_str(), nullptr);
+  };
+  auto get = [&](const char* k) -> const Result* {
+    const auto it = by.find(k);
+    return it == by.end() ? nullptr : it->second;
+  };
+  char buf[512];
+  t.text += "| run | mode | model level | payload belief [kg] | RMS path error [mm] | max path error [mm] | "
+            "RMS crank error [mrad] | peak torque [N m] |\n|---|---|---|---|---|---|---|---|\n";
+  static const char* const order[] = {"none", "velocity", "ct_r0", "ct_r1", "ct_r2", "ct_r3", "cst_ct", "ct_belief"};
+  for (const char* n : order) {
+    const Result* r = get(n);
+    if (r == nullptr) {
+      t.text += std::string("| ") + n + " | (missing) | | | | | | |\n";
+      t.ok = false;
+      continue;
+    }
+    std::snprintf(buf, sizeof buf, "| %s | %s | %s | %s | %.4f | %.4f | %.4f | %.2f |\n", n, r->at("mode").c_str(),
+                  r->count("reduction") ? r->at("reduction").c_str() : "-", r->count("belief") ? r->at("belief").c_str() : "-",
+                  1e3 * num(*r, "rms_m"), 1e3 * num(*r, "max_m"), 1e3 * num(*r, "rms_q"), num(*r, "peak_tau"));
+    t.text += buf;
+  }
+  struct Ratio {
+    const char* what;
+    const char* a;
+    const char* b;
+    double target;
+    bool at_least;
+  };
+  static const Ratio ratios[] = {
+      {"no feedforward / computed-torque feedforward (RMS)", "none", "ct_r0", 20.0, true},
+      {"velocity feedforward / computed-torque feedforward (RMS)", "velocity", "ct_r0", 5.0, true},
+      {"payload belief -10 % / nominal (RMS)", "ct_belief", "ct_r0", 2.0, false},
+  };
+  t.text += "\n| ratio | measured | target | met |\n|---|---|---|---|\n";
+  for (const Ratio& q : ratios) {
+    const Result* a = get(q.a);
+    const Result* b = get(q.b);
+    if (a == nullptr || b == nullptr) {
+      std::snprintf(buf, sizeof buf, "| %s | (run missing) | %s %.0f | no |\n", q.what, q.at_least ? ">=" : "<=", q.target);
+      t.text += buf;
+      t.ok = false;
+      continue;
+    }
+    const double v = num(*a, "rms_m") / num(*b, "rms_m");
+    const bool met = q.at_least ? v >= q.target : v <= q.target;
+    if (!met) t.ok = false;
+    std::snprintf(buf, sizeof buf, "| %s | %.2f | %s %.0f | %s |\n", q.what, v, q.at_least ? ">=" : "<=", q.target,
+                  met ? "yes" : "NO");
+    t.text += buf;
+  }
+  return t;
+}
+
+}  // namespace delta::closedloop

@@ -1,0 +1,108 @@
+#pragma once
+// The closed-loop bench: the trajectory the runs follow, the figures of one run from the
+// node's telemetry, the check of a candump capture, and the table over the runs.
+// Load-time code (allocates, may throw std::runtime_error with a one-line reason); none
+// of it runs in the control cycle.
+//
+// Units: SI (m, rad, s, N m); path errors in the results are stored in metres.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "delta/model/params.hpp"
+#include "delta/model/trajectory.hpp"
+
+namespace delta::closedloop {
+
+// ---------------------------------------------------------------- trajectories
+
+/// The report's test trajectory (50)-(52) entered from rest: with s = min(t / ramp, 1)
+/// and w = 10 s^3 - 15 s^4 + 6 s^5 (w, w', w'' continuous, zero at 0),
+///   p(t) = p0 + w(t) (p_test(t) - p0),  p0 = p_test(0)   (phi likewise)
+/// with exact first and second derivatives, so the motion starts at rest at p0 and is
+/// exactly the report's trajectory from t = ramp on. Samples t = k period, 0 <= t <= duration.
+std::vector<model::CartesianSample> ramped_test_trajectory(double period, double ramp, double duration);
+
+/// A Lissajous path for long real-time runs (the test trajectory is a 10 s chirp):
+/// x = 0.25 sin(2 pi 2.5 t), y = 0.25 sin(2 pi 1.7 t), z = -0.7556 + 0.1 sin(2 pi 5 t + pi/2),
+/// entered from rest with the same blend over `ramp`.
+std::vector<model::CartesianSample> ramped_lissajous(double period, double ramp, double duration);
+
+// ---------------------------------------------------------------- telemetry
+
+/// One telemetry row of the node (node/telemetry.hpp columns), the values the bench uses.
+struct Row {
+  std::uint64_t cycle = 0;
+  double t = 0.0;
+  int state = 0;
+  std::array<double, 4> p_d{};  ///< desired x, y, z, phi
+  std::array<double, 3> p{};    ///< FK of the measured crank angles (NaN if it failed)
+  std::array<double, 4> q_d{}, q{}, tau_ff{}, tau_cmd{}, tau{};
+};
+
+/// Reads the node's telemetry CSV by column name (throws on a missing column or a bad number).
+std::vector<Row> read_telemetry(const std::string& path);
+
+/// Figures of one run.
+struct Metrics {
+  std::size_t samples = 0;    ///< cycles in the measured window
+  double rms_m = 0.0;         ///< RMS Cartesian path error |p_d(t) - FK(q(t))| [m]
+  double max_m = 0.0;         ///< maximum of it [m]
+  double rms_q = 0.0;         ///< RMS crank angle error over the three cranks [rad]
+  double peak_tau = 0.0;      ///< largest measured crank torque |0x6077| [N m]
+  double peak_cmd = 0.0;      ///< largest commanded crank torque or torque offset [N m]
+  double t_first = 0.0, t_last = 0.0;  ///< trajectory time span of the window [s]
+  std::array<double, 5> rms_by_lag{};  ///< rms_m for lags 0..4 (alignment check)
+};
+
+/// Path error of a run. The desired pose of control cycle n is the target for the next
+/// SYNC (its RPDOs act from there on); the feedback sampled at that SYNC reaches the node
+/// one cycle later. So the desired pose of row n is compared with the measured pose of
+/// row n + lag, lag = 2; rms_by_lag shows the neighbours as a check of the alignment.
+/// Rows are matched in order to the trajectory samples (exact values); the window is the
+/// Running rows whose sample time is >= t_from. Throws if no row matched.
+Metrics evaluate(const std::vector<Row>& rows, const std::vector<model::CartesianSample>& traj,
+                 double t_from, int lag = 2);
+
+// ---------------------------------------------------------------- capture
+
+struct CaptureCheck {
+  std::size_t frames = 0, syncs = 0, rpdos = 0, tpdos = 0, error_frames = 0;
+  std::size_t setpoints_after_stop = 0;  ///< RPDOs with a motion setpoint after the drive left operation enabled
+  std::size_t out_of_limits = 0;         ///< RPDO values outside the joint / torque limits
+  bool enabled_seen = false;             ///< every drive reported operation enabled at some point
+  bool disabled_at_end = false;          ///< every drive reported not enabled at the end
+  std::vector<std::string> problems;     ///< one line each (at most a few)
+};
+
+/// Checks a `candump -L` log of one run, decoding the frames itself (not with the
+/// project's codecs): the default PDO layouts (canopen/pdo.hpp), node ids 1..4, drives
+/// CSP (RPDO1 controlword + target position, RPDO2 velocity + torque offsets) or CST
+/// (RPDO1 controlword + target torque). Joint scaling: gear, counts per motor rev and the
+/// rated torque (per mille) of the bench. q limits [rad] and torque limits [N m] per drive.
+struct CaptureLimits {
+  bool cst = false;
+  double gear = 10.0, counts_per_rev = 131072.0, rated_mNm = 6000.0;
+  std::array<double, 4> q_min{-0.9, -0.9, -0.9, -100.0}, q_max{1.4, 1.4, 1.4, 100.0};
+  std::array<double, 4> tau_max{200.0, 200.0, 200.0, 5.0};
+};
+CaptureCheck check_capture(const std::string& candump_log, const CaptureLimits& lim);
+
+// ---------------------------------------------------------------- results
+
+/// key=value lines of one run (name, mode, reduction, belief, rms_m, ...).
+using Result = std::map<std::string, std::string>;
+std::string format_result(const Result& r);
+Result parse_result(const std::string& text);
+
+/// The table over the runs (Markdown) and the ratios; `ok` false when a target
+/// is missed or a run is absent (the reasons are in the text).
+struct Table {
+  std::string text;
+  bool ok = true;
+};
+Table make_table(const std::vector<Result>& runs);
+
+}  // namespace delta::closedloop

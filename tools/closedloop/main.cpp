@@ -1,0 +1,553 @@
+// delta-closedloop: the closed-loop bench of the controller node.
+//
+//   delta-closedloop trajectory --out FILE [--period S] [--ramp S] [--duration S] [--lissajous]
+//       the report's test trajectory entered from rest (closedloop.hpp), as a trajectory CSV
+//   delta-closedloop sim --config FILE --name RUN --mode MODE --reduction N --belief KG
+//                        [--payload KG] [--ramp S] [--duration S] [--telemetry CSV] [--result FILE]
+//       one run in ONE process: the node (producer mode) on a loopback bus, four simulated
+//       CiA 402 drives in lock-step and the rigid-body MuJoCo robot on a simulated clock;
+//       deterministic, bit for bit; prints the run's figures (key=value)
+//   delta-closedloop analyze --telemetry CSV --trajectory CSV --name RUN ... [--capture LOG]
+//       the figures of a run from the node's telemetry (and the check of its candump log)
+//   delta-closedloop table RESULT...
+//       the table over the runs and the ratios (exit 1 if a target is missed)
+//   delta-closedloop rt --rate HZ --seconds S [--plant inertia|mujoco] [--cyclictest]
+//       the same node loop without a bus, in real time: SCHED_FIFO, absolute-time sleeps,
+//       wake-up latency and compute time of Node::cycle, allocations counted
+//
+// Exit status: 0 fine, 1 a check failed, 2 bad arguments or input.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "closedloop.hpp"
+#include "delta/config/trajectory_csv.hpp"
+#include "delta/io/loopback.hpp"
+#include "delta/node/config.hpp"
+#include "delta/node/node.hpp"
+#include "delta/node/telemetry.hpp"
+#include "delta/rt/alloc_guard.hpp"
+#include "delta/rt/loop.hpp"
+#include "delta/rt/setup.hpp"
+#include "delta/rt/stats.hpp"
+#include "delta/sim/drives/drive_set.hpp"
+#include "delta/sim/drives/plant.hpp"
+#include "delta/sim/mujoco/delta_plant.hpp"
+
+namespace {
+
+using namespace delta;
+namespace cl = delta::closedloop;
+using control::SupervisorState;
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot open");
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+/// Replaces the value of the first line that starts with `indent key:` (the per-run
+/// lines of config/closedloop/closedloop.yaml; tools/closedloop/make-config.sh does the same).
+std::string substitute(const std::string& text, const std::string& prefix, const std::string& value) {
+  std::istringstream in(text);
+  std::string line, out;
+  bool done = false;
+  while (std::getline(in, line)) {
+    if (!done && line.rfind(prefix, 0) == 0) {
+      line = prefix + " " + value;
+      done = true;
+    }
+    out += line + "\n";
+  }
+  if (!done) throw std::runtime_error("configuration has no line '" + prefix + "'");
+  return out;
+}
+
+struct RunSpec {
+  std::string config = "config/closedloop/closedloop.yaml";
+  std::string name = "ct_r0";
+  std::string mode = "csp_torque";
+  int reduction = 0;
+  double belief = 0.5;
+  double payload = 0.5;
+  double ramp = 1.0;
+  double duration = 4.0;
+  double drive_rate = 8000.0;
+  std::string trajectory;
+  std::string telemetry;
+  std::string result;
+  int lag = 2;
+};
+
+node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory_path) {
+  std::string text = read_text(s.config);
+  text = substitute(text, "  reduction:", std::to_string(s.reduction));
+  text = substitute(text, "  mode:", s.mode);
+  text = substitute(text, "  payload:", fmt::format("{:.17g}", s.belief));
+  text = substitute(text, "  file:", "\"" + trajectory_path + "\"");
+  return node::read_node_config(config::parse_string(text, s.config));
+}
+
+/// The drives of the bench: delta-simdrive's defaults (the same gains in every run), the
+/// units of the node's configuration, rated torque 6000 mN m.
+std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz) {
+  std::array<sim::drives::DriveParams, 4> p{};
+  for (std::size_t i = 0; i < 4; ++i) {
+    p[i].node_id = cfg.master.drives[i].node_id;
+    p[i].cycle_period_s = 1e-9 * static_cast<double>(cfg.master.cycle_period_ns);
+    p[i].gear_ratio = cfg.master.drives[i].scaling.gear_ratio;
+    p[i].counts_per_rev = cfg.master.drives[i].scaling.counts_per_rev;
+    p[i].direction = cfg.master.drives[i].scaling.direction;
+    p[i].rated_torque_mNm = 6000;
+    p[i].internal_rate_hz = rate_hz;
+  }
+  return p;
+}
+
+/// The plant behind a holding brake: it does not move while any drive is neither in
+/// operation enabled nor quick-stopping (as a robot with motor brakes).
+class BrakedPlant final : public sim::drives::Plant {
+ public:
+  explicit BrakedPlant(sim::drives::Plant& p) : p_(p) {}
+  [[nodiscard]] std::size_t axes() const noexcept override { return p_.axes(); }
+  void step(double dt, const double* tau) noexcept override {
+    if (!brake_) p_.step(dt, tau);
+  }
+  [[nodiscard]] sim::drives::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
+  void set_brake(bool on) noexcept { brake_ = on; }
+
+ private:
+  sim::drives::Plant& p_;
+  bool brake_ = true;
+};
+
+bool drives_powered(sim::drives::DriveSet& set) {
+  for (std::size_t i = 0; i < set.size(); ++i) {
+    const auto s = set.drive(i).state();
+    if (s != canopen::cia402::State::OperationEnabled && s != canopen::cia402::State::QuickStopActive) return false;
+  }
+  return true;
+}
+
+std::string states_text(const std::vector<SupervisorState>& v) {
+  std::string s;
+  for (const SupervisorState x : v) s += (s.empty() ? "" : ">") + std::string(control::state_name(x));
+  return s;
+}
+
+/// The state sequence every run must show: boot, enable, run, stop, disable.
+bool states_ok(const std::vector<SupervisorState>& v) {
+  using S = SupervisorState;
+  const std::vector<S> want{S::Idle, S::Booting, S::Enabling, S::Running, S::Stopping, S::Stopped, S::Idle};
+  return v == want;
+}
+
+int cmd_trajectory(const std::string& out, double period, double ramp, double duration, bool liss) {
+  const auto v = liss ? cl::ramped_lissajous(period, ramp, duration) : cl::ramped_test_trajectory(period, ramp, duration);
+  if (!config::write_trajectory_csv(out, v, true)) throw std::runtime_error(out + ": cannot write");
+  std::printf("%s: %zu samples, period %.17g s, ramp %.17g s\n", out.c_str(), v.size(), period, ramp);
+  return 0;
+}
+
+cl::Result result_of(const RunSpec& s, const cl::Metrics& m) {
+  cl::Result r;
+  r["name"] = s.name;
+  r["mode"] = s.mode;
+  r["reduction"] = std::to_string(s.reduction);
+  r["belief"] = fmt::format("{:.17g}", s.belief);
+  r["payload"] = fmt::format("{:.17g}", s.payload);
+  r["samples"] = std::to_string(m.samples);
+  r["rms_m"] = fmt::format("{:.17g}", m.rms_m);
+  r["max_m"] = fmt::format("{:.17g}", m.max_m);
+  r["rms_q"] = fmt::format("{:.17g}", m.rms_q);
+  r["peak_tau"] = fmt::format("{:.17g}", m.peak_tau);
+  r["peak_cmd"] = fmt::format("{:.17g}", m.peak_cmd);
+  r["window_s"] = fmt::format("{:.17g}..{:.17g}", m.t_first, m.t_last);
+  std::string lags;
+  for (double x : m.rms_by_lag) lags += (lags.empty() ? "" : ",") + fmt::format("{:.6g}", x);
+  r["rms_by_lag"] = lags;
+  r["lag"] = std::to_string(s.lag);
+  return r;
+}
+
+void write_result(const cl::Result& r, const std::string& path) {
+  const std::string text = cl::format_result(r);
+  std::fputs(text.c_str(), stdout);
+  if (!path.empty()) {
+    std::ofstream f(path);
+    f << text;
+    if (!f) throw std::runtime_error(path + ": cannot write");
+  }
+}
+
+int cmd_sim(RunSpec s) {
+  const node::NodeConfig probe = load_run_config(s, "unused.csv");
+  const double T = probe.control.period;
+  if (s.trajectory.empty()) s.trajectory = "closedloop-" + s.name + "-trajectory.csv";
+  const auto traj = cl::ramped_test_trajectory(T, s.ramp, s.duration);
+  if (!config::write_trajectory_csv(s.trajectory, traj, true)) throw std::runtime_error(s.trajectory + ": cannot write");
+  node::NodeConfig cfg = load_run_config(s, s.trajectory);
+  cfg.master.sync_producer = true;  // the node is the SYNC producer on the in-process bus
+
+  std::string err;
+  sim::mujoco::DeltaPlantOptions po;
+  po.payload = s.payload;
+  po.initial_pose = traj.front().p;
+  po.initial_phi = traj.front().phi;
+  auto robot = sim::mujoco::DeltaPlant::create(cfg.robot.params, po, err);
+  if (!robot) throw std::runtime_error("plant: " + err);
+  BrakedPlant plant(*robot);
+
+  io::LoopbackBus bus(2, 1024);
+  auto params = bench_drives(cfg, s.drive_rate);
+  sim::drives::DriveSet set(bus.port(1), plant, params.data(), 4, sim::drives::Advance::LockStep);
+  node::TelemetryRing ring(64);
+  auto nd = std::make_unique<node::Node>(cfg, bus.port(0), nullptr, &ring);
+  if (!nd->configure(err)) throw std::runtime_error("node: " + err);
+
+  const auto period = static_cast<std::uint64_t>(cfg.master.cycle_period_ns);
+  std::uint64_t t = 1'000'000'000;
+  set.start(static_cast<std::int64_t>(t));
+  std::vector<SupervisorState> states{nd->state()};
+  std::vector<node::TelemetryRecord> rec;
+  rec.reserve(traj.size() + 4096);
+  nd->request(node::kRequestStart);
+  bool shutdown_sent = false;
+  const std::size_t max_cycles = traj.size() + 20000;
+  std::size_t k = 0;
+  for (; k < max_cycles; ++k) {
+    plant.set_brake(!drives_powered(set));
+    const node::CycleReport r = nd->cycle(t);
+    set.poll(static_cast<std::int64_t>(t));
+    node::TelemetryRecord x;
+    while (ring.pop(x)) rec.push_back(x);
+    if (r.state != states.back()) states.push_back(r.state);
+    t += period;
+    if (r.state == SupervisorState::Fault) break;
+    if (r.state == SupervisorState::Stopped && !shutdown_sent) {
+      nd->request(node::kRequestShutdown);
+      shutdown_sent = true;
+    }
+    if (shutdown_sent && r.state == SupervisorState::Idle) break;
+  }
+  if (robot->status() != sim::mujoco::PlantStatus::Ok)
+    throw std::runtime_error(std::string("plant: ") + sim::mujoco::describe(robot->status()));
+  if (s.telemetry.empty()) s.telemetry = "closedloop-" + s.name + "-telemetry.csv";
+  {
+    std::FILE* f = std::fopen(s.telemetry.c_str(), "w");
+    if (f == nullptr) throw std::runtime_error(s.telemetry + ": cannot write");
+    std::fprintf(f, "%s\n", node::telemetry_csv_header());
+    for (const auto& x : rec) node::write_telemetry_csv(f, x, rec.front().t_ns);
+    std::fclose(f);
+  }
+  const cl::Metrics m = cl::evaluate(cl::read_telemetry(s.telemetry), traj, s.ramp, s.lag);
+  cl::Result res = result_of(s, m);
+  res["states"] = states_text(states);
+  res["cycles"] = std::to_string(k);
+  res["constraint_drift_m"] = fmt::format("{:.3g}", robot->constraint_drift());
+  res["where"] = "in-process";
+  write_result(res, s.result);
+  if (!states_ok(states)) {
+    std::fprintf(stderr, "delta-closedloop: %s: state sequence %s\n", s.name.c_str(), states_text(states).c_str());
+    return 1;
+  }
+  return 0;
+}
+
+int cmd_analyze(const RunSpec& s, const std::string& capture, const std::string& states) {
+  const auto traj = config::read_trajectory_csv(s.trajectory).samples;
+  const cl::Metrics m = cl::evaluate(cl::read_telemetry(s.telemetry), traj, s.ramp, s.lag);
+  cl::Result res = result_of(s, m);
+  res["where"] = "vcan";
+  if (!states.empty()) res["states"] = states;
+  int rc = 0;
+  if (!capture.empty()) {
+    cl::CaptureLimits lim;
+    lim.cst = s.mode.rfind("cst", 0) == 0;
+    const cl::CaptureCheck c = cl::check_capture(capture, lim);
+    res["capture_frames"] = std::to_string(c.frames);
+    res["capture_syncs"] = std::to_string(c.syncs);
+    res["capture_rpdos"] = std::to_string(c.rpdos);
+    res["capture_tpdos"] = std::to_string(c.tpdos);
+    res["capture_error_frames"] = std::to_string(c.error_frames);
+    res["capture_setpoints_after_stop"] = std::to_string(c.setpoints_after_stop);
+    res["capture_out_of_limits"] = std::to_string(c.out_of_limits);
+    res["capture_enabled_seen"] = c.enabled_seen ? "1" : "0";
+    res["capture_disabled_at_end"] = c.disabled_at_end ? "1" : "0";
+    for (const auto& p : c.problems) std::fprintf(stderr, "capture: %s\n", p.c_str());
+    if (c.setpoints_after_stop != 0 || c.out_of_limits != 0 || !c.enabled_seen || !c.disabled_at_end ||
+        c.error_frames != 0)
+      rc = 1;
+  }
+  write_result(res, s.result);
+  return rc;
+}
+
+int cmd_table(const std::vector<std::string>& files, const std::string& out) {
+  std::vector<cl::Result> runs;
+  for (const auto& f : files) runs.push_back(cl::parse_result(read_text(f)));
+  const cl::Table t = cl::make_table(runs);
+  std::fputs(t.text.c_str(), stdout);
+  if (!out.empty()) {
+    std::ofstream f(out);
+    f << t.text;
+  }
+  return t.ok ? 0 : 1;
+}
+
+// ---------------------------------------------------------------- real time
+
+struct RtSpec {
+  std::string config = "config/closedloop/closedloop.yaml";
+  double rate = 1000.0;
+  double seconds = 10.0;
+  std::string plant = "mujoco";
+  int priority = 80;
+  int cpu = -1;
+  bool cyclictest = false;
+  std::string cyclictest_exe = "cyclictest";
+};
+
+std::string summary_us(const rt::Summary& s) {
+  return fmt::format("p50 {:.1f}  p99 {:.1f}  p99.9 {:.1f}  max {:.1f} us", 1e-3 * static_cast<double>(s.p50),
+                     1e-3 * static_cast<double>(s.p99), 1e-3 * static_cast<double>(s.p999),
+                     1e-3 * static_cast<double>(s.max));
+}
+
+/// cyclictest (rt-tests) with the same priority, CPU and interval; percentiles from its
+/// 1 us histogram.
+bool run_cyclictest(const RtSpec& s, rt::Summary& out, std::string& cmd) {
+  const auto interval_us = static_cast<long>(std::llround(1e6 / s.rate));
+  cmd = fmt::format("{} -q -m -t1 --policy=fifo -p {} -i {} -D {} -h 5000", s.cyclictest_exe, s.priority, interval_us,
+                    static_cast<long>(std::llround(s.seconds)));
+  if (s.cpu >= 0) cmd += fmt::format(" -a {}", s.cpu);
+  std::FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
+  if (f == nullptr) return false;
+  std::vector<std::uint64_t> hist;
+  std::uint64_t count = 0;
+  long max_us = -1;
+  char line[512];
+  while (std::fgets(line, sizeof line, f) != nullptr) {
+    long us = 0;
+    unsigned long long n = 0;
+    if (line[0] != '#' && std::sscanf(line, "%ld %llu", &us, &n) == 2 && us >= 0 && us < 100000) {
+      if (hist.size() <= static_cast<std::size_t>(us)) hist.resize(static_cast<std::size_t>(us) + 1, 0);
+      hist[static_cast<std::size_t>(us)] += n;
+      count += n;
+    } else if (std::sscanf(line, "# Max Latencies: %ld", &us) == 1) {
+      max_us = us;
+    }
+  }
+  if (::pclose(f) != 0 || count == 0) return false;
+  auto q = [&](double p) {
+    const auto rank = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(count)));
+    std::uint64_t seen = 0;
+    for (std::size_t i = 0; i < hist.size(); ++i) {
+      seen += hist[i];
+      if (seen >= rank) return static_cast<std::int64_t>(i) * 1000;
+    }
+    return static_cast<std::int64_t>(max_us) * 1000;
+  };
+  out.count = count;
+  out.p50 = q(0.5);
+  out.p90 = q(0.9);
+  out.p99 = q(0.99);
+  out.p999 = q(0.999);
+  out.max = static_cast<std::int64_t>(max_us) * 1000;
+  return true;
+}
+
+int cmd_rt(const RtSpec& s) {
+  const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / s.rate));
+  const double T = 1e-9 * static_cast<double>(period_ns);
+  const auto cycles = static_cast<std::uint64_t>(std::llround(s.seconds * s.rate));
+  const double ramp = 1.0;
+  // A path that keeps moving for the whole run (the test trajectory lasts 10 s).
+  const std::string traj_path = fmt::format("closedloop-rt-{}hz-trajectory.csv", static_cast<long>(s.rate));
+  const auto traj = cl::ramped_lissajous(T, ramp, s.seconds + 2.0);
+  if (!config::write_trajectory_csv(traj_path, traj, true)) throw std::runtime_error(traj_path + ": cannot write");
+  RunSpec run;
+  run.config = s.config;
+  run.mode = "csp_torque";
+  node::NodeConfig cfg = load_run_config(run, traj_path);
+  // No bus here (loopback): the bus budget of a real CAN bus does not apply; the period
+  // and the cycle counts derived from it are set for the rate.
+  const double scale = 1e-9 * static_cast<double>(cfg.master.cycle_period_ns) / T;
+  cfg.master.sync_producer = true;
+  cfg.master.cycle_period_ns = period_ns;
+  cfg.master.bus_load_ceiling = 1e9;
+  cfg.control.period = T;
+  cfg.control.boot_timeout_cycles = static_cast<std::uint32_t>(cfg.control.boot_timeout_cycles * scale);
+  cfg.control.enable_timeout_cycles = static_cast<std::uint32_t>(cfg.control.enable_timeout_cycles * scale);
+
+  std::string err;
+  std::unique_ptr<sim::drives::Plant> inner;
+  std::unique_ptr<sim::mujoco::DeltaPlant> robot;
+  std::array<sim::drives::InertiaAxis, 4> ax{};
+  if (s.plant == "mujoco") {
+    sim::mujoco::DeltaPlantOptions po;
+    po.payload = 0.5;
+    po.initial_pose = traj.front().p;
+    robot = sim::mujoco::DeltaPlant::create(cfg.robot.params, po, err);
+    if (!robot) throw std::runtime_error("plant: " + err);
+  } else {
+    model::KinData kd;
+    if (!model::inverse_kinematics(cfg.robot.params, traj.front().p, kd).ok()) throw std::runtime_error("start pose");
+    for (std::size_t i = 0; i < 4; ++i) {
+      ax[i].inertia = i < 3 ? 0.05 : 0.001;
+      ax[i].q0 = i < 3 ? kd.q[static_cast<Eigen::Index>(i)] : 0.0;
+    }
+    inner = std::make_unique<sim::drives::InertiaPlant>(ax.data(), 4);
+  }
+  BrakedPlant plant(robot ? static_cast<sim::drives::Plant&>(*robot) : *inner);
+  // Drive loops at twice the control rate: the in-process drives share the thread.
+  io::LoopbackBus bus(2, 1024);
+  auto params = bench_drives(cfg, 2.0 * s.rate);
+  sim::drives::DriveSet set(bus.port(1), plant, params.data(), 4, sim::drives::Advance::LockStep);
+  auto nd = std::make_unique<node::Node>(cfg, bus.port(0));
+  if (!nd->configure(err)) throw std::runtime_error("node: " + err);
+
+  rt::RtConfig rc;
+  rc.priority = s.priority;
+  if (s.cpu >= 0) rc.cpus = {s.cpu};
+  rt::RtReport rep;
+  rt::apply_process_setup(rc, rep);
+  auto stats = std::make_unique<rt::CycleStats>();
+  auto node_compute = std::make_unique<rt::Histogram>();
+  std::uint64_t allocations = 0, running_cycles = 0, faults = 0;
+  std::vector<SupervisorState> states;
+  std::thread th([&] {
+    rt::apply_thread_setup(rc, rep);
+    rt::PeriodicClock clock(period_ns);
+    std::atomic<bool> on{true};
+    rt::LoopOptions opt;
+    opt.max_cycles = cycles;
+    set.start(rt::now_ns());
+    nd->request(node::kRequestStart);
+    states.reserve(64);
+    states.push_back(nd->state());
+    {
+      rt::NoAllocScope guard;
+      rt::run_periodic(clock, *stats, on, opt, [&](const rt::CycleTiming& ct) {
+        const std::int64_t a = rt::now_ns();
+        const node::CycleReport r = nd->cycle(static_cast<std::uint64_t>(ct.planned_ns), ct.latency_ns);
+        node_compute->record(rt::now_ns() - a);
+        plant.set_brake(!drives_powered(set));
+        set.poll(ct.planned_ns);
+        if (r.state == SupervisorState::Running) ++running_cycles;
+        if (r.state == SupervisorState::Fault) ++faults;
+        if (r.state != states.back() && states.size() < states.capacity()) states.push_back(r.state);
+      });
+      allocations = guard.allocations() + guard.frees();
+    }
+  });
+  th.join();
+  rt::StatsSnapshot snap;
+  stats->snapshot(snap);
+  const rt::Summary lat = snap.latency.summary();
+  const rt::Summary whole = snap.compute.summary();
+  const rt::Summary nc = node_compute->summary();
+  std::printf("rate %.0f Hz, %.0f s, plant %s, priority %d%s, cycles %llu (running %llu), faults %llu\n", s.rate,
+              s.seconds, s.plant.c_str(), rep.priority, rep.fifo ? " SCHED_FIFO" : " (no SCHED_FIFO)",
+              static_cast<unsigned long long>(snap.cycles), static_cast<unsigned long long>(running_cycles),
+              static_cast<unsigned long long>(faults));
+  std::printf("states: %s\n", states_text(states).c_str());
+  std::printf("node wake-up latency:        %s\n", summary_us(lat).c_str());
+  std::printf("node compute (Node::cycle):  %s\n", summary_us(nc).c_str());
+  std::printf("cycle work (node + drives):  %s\n", summary_us(whole).c_str());
+  std::printf("overruns %llu, missed deadlines %llu, allocations in the loop %llu\n",
+              static_cast<unsigned long long>(snap.overruns), static_cast<unsigned long long>(snap.missed),
+              static_cast<unsigned long long>(allocations));
+  int rcode = 0;
+  if (s.cyclictest) {
+    rt::Summary ctl;
+    std::string cmd;
+    if (run_cyclictest(s, ctl, cmd)) {
+      std::printf("cyclictest latency:          %s\n  (%s)\n", summary_us(ctl).c_str(), cmd.c_str());
+      std::printf("ratio node/cyclictest: p99 %.2f, max %.2f\n",
+                  ctl.p99 > 0 ? static_cast<double>(lat.p99) / static_cast<double>(ctl.p99) : 0.0,
+                  ctl.max > 0 ? static_cast<double>(lat.max) / static_cast<double>(ctl.max) : 0.0);
+    } else {
+      std::printf("cyclictest failed: %s\n", cmd.c_str());
+      rcode = 1;
+    }
+  }
+  if (allocations != 0) rcode = 1;
+  return rcode;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"delta-closedloop: the closed-loop bench of the controller node"};
+  app.require_subcommand(1);
+  RunSpec run;
+  auto add_run = [&](CLI::App* c) {
+    c->add_option("--config", run.config, "bench configuration (config/closedloop/closedloop.yaml)")->capture_default_str();
+    c->add_option("--name", run.name, "run name (none, velocity, ct_r0..3, cst_ct, ct_belief)")->capture_default_str();
+    c->add_option("--mode", run.mode, "control.mode")->capture_default_str();
+    c->add_option("--reduction", run.reduction, "model.reduction 0..3")->capture_default_str();
+    c->add_option("--belief", run.belief, "the controller's payload belief [kg]")->capture_default_str();
+    c->add_option("--payload", run.payload, "the simulated robot's true payload [kg]")->capture_default_str();
+    c->add_option("--ramp", run.ramp, "ramp-in from rest [s]; the window starts here")->capture_default_str();
+    c->add_option("--duration", run.duration, "trajectory length including the ramp [s]")->capture_default_str();
+    c->add_option("--lag", run.lag, "rows between a desired pose and the feedback of its instant")->capture_default_str();
+    c->add_option("--trajectory", run.trajectory, "trajectory CSV (written by sim, read by analyze)");
+    c->add_option("--telemetry", run.telemetry, "telemetry CSV (written by sim, read by analyze)");
+    c->add_option("--result", run.result, "write the figures (key=value) here");
+  };
+  auto* traj = app.add_subcommand("trajectory", "write the ramped-in test trajectory");
+  std::string out;
+  double period = 0.004, ramp = 1.0, duration = 4.0;
+  bool liss = false;
+  traj->add_option("--out", out, "CSV to write")->required();
+  traj->add_option("--period", period, "[s]")->capture_default_str();
+  traj->add_option("--ramp", ramp, "[s]")->capture_default_str();
+  traj->add_option("--duration", duration, "[s] including the ramp")->capture_default_str();
+  traj->add_flag("--lissajous", liss, "the long Lissajous path instead");
+  auto* sim = app.add_subcommand("sim", "one run in one process (loopback bus, lock-step, MuJoCo robot)");
+  add_run(sim);
+  sim->add_option("--drive-rate", run.drive_rate, "drive loop and plant substep rate [Hz]")->capture_default_str();
+  auto* an = app.add_subcommand("analyze", "figures of a run from its telemetry and candump log");
+  add_run(an);
+  std::string capture, states;
+  an->add_option("--capture", capture, "candump -L log of the run");
+  an->add_option("--states", states, "state sequence seen (recorded as is)");
+  auto* tab = app.add_subcommand("table", "table over the runs and the ratios");
+  std::vector<std::string> files;
+  tab->add_option("results", files, "result files")->required();
+  tab->add_option("--out", out, "also write the table here");
+  auto* rtc = app.add_subcommand("rt", "the node loop without a bus in real time, beside cyclictest");
+  RtSpec rs;
+  rtc->add_option("--config", rs.config, "bench configuration")->capture_default_str();
+  rtc->add_option("--rate", rs.rate, "[Hz]")->capture_default_str();
+  rtc->add_option("--seconds", rs.seconds, "[s]")->capture_default_str();
+  rtc->add_option("--plant", rs.plant, "mujoco or inertia")->capture_default_str();
+  rtc->add_option("--priority", rs.priority, "SCHED_FIFO priority (0: none)")->capture_default_str();
+  rtc->add_option("--cpu", rs.cpu, "CPU of the loop and of cyclictest (-1: any)")->capture_default_str();
+  rtc->add_flag("--cyclictest", rs.cyclictest, "run cyclictest with the same settings right after");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (traj->parsed()) return cmd_trajectory(out, period, ramp, duration, liss);
+    if (sim->parsed()) return cmd_sim(run);
+    if (an->parsed()) return cmd_analyze(run, capture, states);
+    if (tab->parsed()) return cmd_table(files, out);
+    if (rtc->parsed()) return cmd_rt(rs);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "delta-closedloop: %s\n", e.what());
+    return 2;
+  }
+  return 2;
+}
