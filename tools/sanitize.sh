@@ -41,8 +41,9 @@ run_asan() {
   mkdir -p "$B"
   t0=$(date +%s)
   configure "$B" "address,undefined"
-  # Everything the native tests need (test binaries, the programs they run).
-  cmake --build "$B" -j "$JOBS" >"$B/build.log" 2>&1 || { tail -40 "$B/build.log" >&2; return 1; }
+  # Only what the tests need: the targets under tests/ (and, through their
+  # dependencies, the libraries and the programs they run), not every program.
+  cmake --build "$B" -j "$JOBS" --target tests/all >"$B/build.log" 2>&1 || { tail -40 "$B/build.log" >&2; return 1; }
   out=$B/ctest.log
   status=ok
   ctest --test-dir "$B" -L native -j "$JOBS" --output-on-failure --timeout 600 >"$out" 2>&1 || status=FAILED
