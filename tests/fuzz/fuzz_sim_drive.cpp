@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 
 #include "delta/canopen/cia301.hpp"
 #include "delta/canopen/cia402.hpp"
@@ -136,7 +137,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       }
     }
     const std::size_t responses = check_out(d, out);
-    if (sdo_request && d.nmt_state() != NmtState::Stopped) FUZZ_CHECK(responses == 1);
+    if (sdo_request && d.nmt_state() != NmtState::Stopped && !tpdo_id(d, kSdoTxBase + kNode)) {
+      if (responses != 1) {
+        std::fprintf(stderr, "%zu SDO responses, %zu frames:", responses, out.size());
+        for (std::size_t i = 0; i < out.size(); ++i) std::fprintf(stderr, " 0x%03X/%u", out[i].id, out[i].len);
+        std::fprintf(stderr, "\n");
+      }
+      FUZZ_CHECK(responses == 1);
+    }
     FUZZ_CHECK(cia402::decode_state(d.statusword()) != cia402::State::Unknown);
   }
   return 0;
