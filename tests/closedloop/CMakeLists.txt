@@ -1,0 +1,13 @@
+# The closed-loop proof: the node against simulated drives moving the MuJoCo robot.
+#  - closedloop (native): in one process, lock-step on a simulated clock (delta-closedloop sim)
+#  - closedloop_vcan (vcan): separate processes on a kernel CAN bus, lock-step (delta-sync)
+if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
+  delta_add_test(closedloop_bench SOURCES test_closedloop.cpp ${PROJECT_SOURCE_DIR}/tools/closedloop/closedloop.cpp
+                 LIBS delta_model delta_config)
+  target_include_directories(closedloop_bench PRIVATE ${PROJECT_SOURCE_DIR}/tools/closedloop)
+  target_compile_definitions(closedloop_bench PRIVATE DELTA_CLOSEDLOOP="$<TARGET_FILE:delta-closedloop>"
+                             DELTA_CLOSEDLOOP_YAML="${PROJECT_SOURCE_DIR}/config/closedloop/closedloop.yaml")
+  add_dependencies(closedloop_bench delta-closedloop)
+  include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  delta_add_vcan_test(NAME closedloop_vcan TIMEOUT 900 COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/closedloop_vcan.sh)
+endif()

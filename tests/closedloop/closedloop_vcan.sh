@@ -1,0 +1,27 @@
+#!/bin/sh
+# The closed-loop proof on a kernel CAN bus: every run of tools/closedloop/runs.txt with
+# tools/closedloop/vcan-run.sh (separate processes, lock-step), then the table and the
+# issue's ratios. Each run's figures and telemetry are also printed between markers
+# (@@CL-RESULT / @@CL-TELEMETRY, gzip + base64) so tools/run.sh can take them out of the
+# log of a guest run. DURATION (s, ramp included) defaults to 4.
+set -u
+S=$DELTA_SOURCE_DIR B=$DELTA_BUILD_DIR
+OUT=$B/closedloop-vcan
+DUR=${CLOSEDLOOP_DURATION:-4}
+rm -rf "$OUT"
+mkdir -p "$OUT"
+rc=0
+while read -r name mode red belief; do
+  case "$name" in ''|'#'*) continue ;; esac
+  t0=$(date +%s)
+  sh "$S/tools/closedloop/vcan-run.sh" "$VCAN0" "$name" "$mode" "$red" "$belief" "$OUT" "$DUR" || rc=1
+  echo "closedloop $name: $(( $(date +%s) - t0 )) s"
+  if [ -f "$OUT/$name.txt" ]; then
+    echo "@@CL-RESULT $name"; cat "$OUT/$name.txt"; echo "@@CL-END"
+  fi
+  if [ -f "$OUT/$name-telemetry.csv" ]; then
+    echo "@@CL-TELEMETRY $name"; gzip -c "$OUT/$name-telemetry.csv" | base64; echo "@@CL-END"
+  fi
+done <"$S/tools/closedloop/runs.txt"
+"$B/tools/closedloop/delta-closedloop" table "$OUT"/*.txt || { echo "FAIL: a ratio target is missed or a run is missing"; rc=1; }
+exit $rc

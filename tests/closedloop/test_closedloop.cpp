@@ -1,0 +1,137 @@
+// The closed-loop bench in one process (delta-closedloop sim: the node, four simulated
+// CiA 402 drives in lock-step and the rigid-body MuJoCo robot with 0.5 kg, on a simulated
+// clock), on a shortened run (ramp 1 s + 1 s of the test trajectory), and the bench's own
+// pieces: the ramped trajectory, the evaluation's alignment, the capture check.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "closedloop.hpp"
+
+namespace cl = delta::closedloop;
+
+namespace {
+
+std::string slurp(const std::string& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+/// Runs one in-process run and returns its figures (empty name on failure).
+cl::Result run(const std::string& name, const std::string& mode, int red, double belief, int* status = nullptr) {
+  const std::string dir = ::testing::TempDir();
+  const std::string res = dir + "cl-" + name + ".txt";
+  std::remove(res.c_str());
+  const std::string cmd = std::string(DELTA_CLOSEDLOOP) + " sim --config " + DELTA_CLOSEDLOOP_YAML + " --name " + name +
+                          " --mode " + mode + " --reduction " + std::to_string(red) + " --belief " + std::to_string(belief) +
+                          " --duration 2 --ramp 1 --trajectory " + dir + "cl-" + name + "-traj.csv --telemetry " + dir +
+                          "cl-" + name + "-tel.csv --result " + res + " >/dev/null";
+  const int rc = std::system(cmd.c_str());
+  if (status != nullptr) *status = rc;
+  return cl::parse_result(slurp(res));
+}
+
+double num(const cl::Result& r, const char* k) { return r.count(k) ? std::strtod(r.at(k).c_str(), nullptr) : NAN; }
+
+}  // namespace
+
+TEST(ClosedLoopTrajectory, StartsAtRestAndIsTheTestTrajectoryAfterTheRamp) {
+  const auto v = cl::ramped_test_trajectory(0.004, 1.0, 2.0);
+  ASSERT_EQ(v.size(), 501u);
+  const auto t0 = delta::model::test_trajectory(0.0);
+  EXPECT_LT((v[0].p - t0.p).norm(), 1e-15);
+  EXPECT_LT(v[0].pd.norm(), 1e-15);
+  EXPECT_LT(v[0].pdd.norm(), 1e-15);
+  for (std::size_t k = 250; k < v.size(); ++k) {  // t >= 1 s: exactly the report's trajectory
+    const auto s = delta::model::test_trajectory(v[k].t);
+    EXPECT_LT((v[k].p - s.p).norm(), 1e-12);
+    EXPECT_LT((v[k].pd - s.pd).norm(), 1e-12);
+  }
+  // derivatives of the blend against central differences on a fine grid (h = 10 us:
+  // the truncation error h^2/6 |p'''| is below 1e-6 m/s here)
+  const auto w = cl::ramped_test_trajectory(1e-5, 1.0, 1.0);
+  for (std::size_t k = 1; k + 1 < w.size(); k += 997) {
+    const auto fd = (w[k + 1].p - w[k - 1].p) / 2e-5;
+    const auto fdd = (w[k + 1].pd - w[k - 1].pd) / 2e-5;
+    EXPECT_LT((fd - w[k].pd).norm(), 1e-5) << k;
+    EXPECT_LT((fdd - w[k].pdd).norm(), 1e-3) << k;
+  }
+}
+
+TEST(ClosedLoopEvaluate, FindsTheLagOfAShiftedMeasurement) {
+  // measured = desired delayed by 2 rows: zero error at lag 2 only
+  const auto traj = cl::ramped_test_trajectory(0.004, 0.2, 0.6);
+  std::vector<cl::Row> rows;
+  for (std::size_t k = 0; k < traj.size(); ++k) {
+    cl::Row r;
+    r.cycle = k;
+    r.state = 3;
+    r.p_d = {traj[k].p.x(), traj[k].p.y(), traj[k].p.z(), traj[k].phi};
+    const auto& m = traj[k >= 2 ? k - 2 : 0];
+    r.p = {m.p.x(), m.p.y(), m.p.z()};
+    rows.push_back(r);
+  }
+  const cl::Metrics m = cl::evaluate(rows, traj, 0.2, 2);
+  EXPECT_LT(m.rms_m, 1e-15);
+  EXPECT_GT(m.rms_by_lag[1], 1e-3);
+  EXPECT_GT(m.rms_by_lag[3], 1e-3);
+}
+
+TEST(ClosedLoopCapture, FlagsASetpointAfterTheStopAndATorqueAboveTheLimit) {
+  const std::string p = ::testing::TempDir() + "cl-capture.log";
+  {
+    std::ofstream f(p);
+    for (int n = 1; n <= 4; ++n) f << "(1.0) vcan0 18" << n << "#270000000000\n";     // enabled
+    f << "(1.1) vcan0 201#0F0000000000\n(1.1) vcan0 301#00000000E803\n";             // 1000 permille = 60 N m: fine
+    f << "(1.2) vcan0 302#00000000A00F\n";                                             // 4000 permille = 240 N m: too much
+    for (int n = 1; n <= 4; ++n) f << "(1.3) vcan0 18" << n << "#400000000000\n";     // switch on disabled
+    f << "(1.4) vcan0 301#000000000A00\n";                                             // offset after the stop
+  }
+  const cl::CaptureCheck c = cl::check_capture(p, cl::CaptureLimits{});
+  EXPECT_TRUE(c.enabled_seen);
+  EXPECT_TRUE(c.disabled_at_end);
+  EXPECT_EQ(c.out_of_limits, 1u);
+  EXPECT_EQ(c.setpoints_after_stop, 1u);
+}
+
+TEST(ClosedLoopBench, ComputedTorqueFeedforwardRunIsAlignedAndDeterministic) {
+  int rc = -1;
+  const cl::Result a = run("ct_a", "csp_torque", 0, 0.5, &rc);
+  ASSERT_EQ(rc, 0);
+  EXPECT_EQ(a.at("states"), "idle>booting>enabling>running>stopping>stopped>idle");
+  // the desired pose of cycle n meets the feedback of cycle n + 2 (setpoint acts at the
+  // next SYNC, feedback of that SYNC arrives one cycle later): lag 2 is the best match
+  std::vector<double> lag;
+  std::stringstream s(a.at("rms_by_lag"));
+  std::string x;
+  while (std::getline(s, x, ',')) lag.push_back(std::strtod(x.c_str(), nullptr));
+  ASSERT_EQ(lag.size(), 5u);
+  for (std::size_t L = 0; L < 5; ++L)
+    if (L != 2) {
+      EXPECT_GT(lag[L], 3.0 * lag[2]) << L;
+    }
+  EXPECT_LT(num(a, "rms_m"), 5e-3);
+  // the same run again: the same figures to the last digit (lock-step, simulated clock)
+  const cl::Result b = run("ct_b", "csp_torque", 0, 0.5, &rc);
+  ASSERT_EQ(rc, 0);
+  EXPECT_EQ(a.at("rms_m"), b.at("rms_m"));
+  EXPECT_EQ(a.at("max_m"), b.at("max_m"));
+  EXPECT_EQ(a.at("peak_tau"), b.at("peak_tau"));
+}
+
+TEST(ClosedLoopBench, FeedforwardBeatsNoFeedforwardTwentyFold) {
+  int rc = -1;
+  const cl::Result none = run("none", "csp_none", 0, 0.5, &rc);
+  ASSERT_EQ(rc, 0);
+  const cl::Result ct = run("ct", "csp_torque", 0, 0.5, &rc);
+  ASSERT_EQ(rc, 0);
+  EXPECT_EQ(none.at("states"), "idle>booting>enabling>running>stopping>stopped>idle");
+  EXPECT_GE(num(none, "rms_m") / num(ct, "rms_m"), 20.0);
+}

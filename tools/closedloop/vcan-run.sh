@@ -1,0 +1,82 @@
+#!/bin/sh
+# vcan-run.sh IFACE NAME MODE REDUCTION BELIEF OUTDIR [DURATION_S]
+#
+# One closed-loop run on a kernel CAN bus (vcan), as separate processes, in lock-step:
+#   delta-simdrive --lockstep --plant delta --payload 0.5   four CiA 402 drives moving the
+#                                                           rigid MuJoCo robot (true payload)
+#   deltactd --lockstep-sync-consumer                       the node, one cycle per SYNC,
+#                                                           pose input: the ramped-in test
+#                                                           trajectory file (node's own source)
+#   delta-sync --wait <TPDOs, RPDOs>                        the next SYNC once the cycle's
+#                                                           frames are all on the bus
+#   candump -L                                              the capture
+# The node stops at the end of the trajectory (controlled stop); then SIGTERM: disable,
+# exit. Leaves in OUTDIR: NAME.yaml, NAME-trajectory.csv, NAME-telemetry.csv, NAME-bus.log,
+# NAME-deltactd.log, NAME.txt (the figures, delta-closedloop analyze). Exit status 0 if the
+# run completed with the state sequence idle>booting>enabling>running>stopping>stopped>idle
+# and the capture check passed. POSIX sh (busybox ash in the guest).
+set -u
+IF=$1 NAME=$2 MODE=$3 RED=$4 BELIEF=$5 OUT=$6 DUR=${7:-4}
+B=${DELTA_BUILD_DIR:?} S=${DELTA_SOURCE_DIR:?}
+CL=$B/tools/closedloop/delta-closedloop
+SIMD=$B/src/app/delta-simdrive/delta-simdrive
+NODE=$B/src/app/deltactd/deltactd
+SYNC=$B/src/app/delta-sync/delta-sync
+mkdir -p "$OUT"
+rc=0
+fail() { echo "FAIL $NAME: $*"; rc=1; }
+say() { echo "closedloop $NAME: $*"; }
+
+if ! "$SIMD" --help 2>&1 | grep -q -- "--plant"; then
+  echo "FAIL $NAME: delta-simdrive has no --plant option (the MuJoCo delta plant); cannot run"
+  exit 1
+fi
+
+"$CL" trajectory --out "$OUT/$NAME-trajectory.csv" --period 0.004 --ramp 1 --duration "$DUR" >/dev/null || exit 1
+sh "$S/tools/closedloop/make-config.sh" "$MODE" "$RED" "$BELIEF" "$OUT/$NAME-trajectory.csv" >"$OUT/$NAME.yaml" || exit 1
+
+case "$MODE" in
+  cst_*) WAIT=0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204 ;;
+  *) WAIT=0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204,0x301,0x302,0x303,0x304 ;;
+esac
+
+. "$DELTA_VCAN_TOOLS/lib.sh"
+vcan_start_candump "$IF" "$OUT/$NAME-bus.log" || exit 1
+"$SIMD" --iface "$IF" --nodes 1,2,3,4 --lockstep --plant delta --payload 0.5 --rated-mNm 6000 \
+  --period-us 4000 --heartbeat-ms 100 2>"$OUT/$NAME-simdrive.log" &
+sim=$!
+"$SYNC" --iface "$IF" --wait "$WAIT" --period-us 4000 --stall-ms 5000 >"$OUT/$NAME-sync.log" 2>&1 &
+syn=$!
+"$NODE" --config "$OUT/$NAME.yaml" --iface "$IF" --telemetry "$OUT/$NAME-telemetry.csv" \
+  --lockstep-sync-consumer >"$OUT/$NAME-deltactd.log" 2>&1 &
+node=$!
+say "drives $sim, SYNC clock $syn, node $node"
+
+# Wait for the end of the controlled stop at the end of the trajectory (wall-clock guard
+# only against a hung run; the cycle itself never waits on the clock).
+i=0
+while ! grep -q "controlled stop complete" "$OUT/$NAME-deltactd.log" 2>/dev/null; do
+  if ! kill -0 $node 2>/dev/null; then fail "deltactd ended early"; break; fi
+  i=$((i + 1))
+  if [ $i -ge 3000 ]; then fail "no end of the trajectory after 300 s"; break; fi
+  sleep 0.1
+done
+kill -TERM $node 2>/dev/null
+wait $node
+nrc=$?
+[ $nrc -eq 0 ] || fail "deltactd exited with $nrc"
+kill -TERM $syn $sim 2>/dev/null
+wait $syn
+wait $sim
+vcan_stop_candump
+
+# State sequence from the node's log ("state A -> B").
+states=$(sed -n 's/.*state \([0-9]\) -> \([0-9]\).*/\1 \2/p' "$OUT/$NAME-deltactd.log" |
+  awk 'BEGIN { n = split("idle booting enabling running stopping stopped fault", nm, " ") }
+       NR == 1 { s = nm[$1 + 1] } { s = s ">" nm[$2 + 1] } END { print s }')
+[ "$states" = "idle>booting>enabling>running>stopping>stopped>idle" ] || fail "state sequence '$states'"
+"$CL" analyze --name "$NAME" --mode "$MODE" --reduction "$RED" --belief "$BELIEF" --ramp 1 \
+  --trajectory "$OUT/$NAME-trajectory.csv" --telemetry "$OUT/$NAME-telemetry.csv" \
+  --capture "$OUT/$NAME-bus.log" --states "$states" --result "$OUT/$NAME.txt" || fail "analysis or capture check"
+cat "$OUT/$NAME-sync.log"
+exit $rc
