@@ -1,12 +1,24 @@
-// delta-simdrive: simulated CiA 402 servo drives (one per node id) with a per-axis
-// inertia plant, on a SocketCAN interface. For vcan tests and for trying the controller
-// before the machine. Logs NMT and drive state changes and EMCYs to stderr; SIGTERM or
-// SIGINT ends it cleanly (exit 0).
+// delta-simdrive: simulated CiA 402 servo drives (one per node id) on a SocketCAN
+// interface, moving a plant: a per-axis inertia (--plant inertia, the default) or the
+// coupled delta robot (--plant delta: the rigid MuJoCo model, cranks on axes 0..2 = the
+// first three nodes, the fourth axis on the fourth; sim/mujoco/delta_plant.hpp). For vcan
+// tests and for trying the controller before the machine. Logs NMT and drive state changes
+// and EMCYs to stderr; SIGTERM or SIGINT ends it cleanly (exit 0).
 //
 //   delta-simdrive --iface vcan0 --nodes 1,2,3,4 [--mode-support csp,cst] [--lockstep]
+//                  [--plant inertia|delta] [--robot-config FILE.yaml] [--node-config FILE.yaml]
+//                  [--payload KG] [--initial-pose X,Y,Z] [--substeps N]
 //                  [--fault-at N:T[:CODE]] [--stop-heartbeat N:T] [--reject-mode N:MODE]
 //                  [--sdo-abort N:INDEX[:SUB]:CODE] ...
 // Times T in seconds after start, codes and indices in hex (0x...) or decimal.
+//
+// --node-config reads the daemon's own file: node ids, gear ratios, counts per rev,
+// directions, zero offsets, rated torques and torque-offset references of the four
+// drives (drives section), the SYNC period and CAN FD (bus section), and the robot
+// (robot section, unless --robot-config names another file). Options given on the command
+// line for the same quantities are then refused, so the two cannot disagree. --payload
+// is the TRUE payload of the simulated robot (default: the robot file's
+// robot.inertia.payload), whatever the controller believes.
 #include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -21,8 +33,17 @@
 
 #include "delta/canopen/cia301.hpp"
 #include "delta/canopen/cia402.hpp"
+#include "delta/config/robot.hpp"
 #include "delta/io/socketcan.hpp"
+#include "delta/model/dynamics.hpp"
 #include "delta/sim/drives/drive_set.hpp"
+#if __has_include("delta/node/config.hpp") && defined(DELTA_SIMDRIVE_NODE_CONFIG)
+#include "delta/node/config.hpp"
+#define DELTA_HAVE_NODE_CONFIG 1
+#endif
+#if defined(DELTA_SIMDRIVE_DELTA_PLANT)
+#include "delta/sim/mujoco/delta_plant.hpp"
+#endif
 
 namespace {
 
@@ -133,6 +154,9 @@ int main(int argc, char** argv) {
          gravity = 0, sync_timeout = 0, duration = 0;
   unsigned rated = 3200, hb_ms = 0, window = 65536;
   std::string interp = "extrapolate";
+  std::string plant_s = "inertia", robot_file, node_file, pose_s = "0,0,-0.7556";
+  double payload = -1.0, armature = -1.0;
+  int substeps = 1;
   app.add_option("--iface", iface, "CAN interface (vcan0, can0)")->required();
   app.add_option("--nodes", nodes_s, "node ids, comma separated")->capture_default_str();
   app.add_option("--mode-support", modes_s, "modes in 0x6502 (csp,cst)")->capture_default_str();
@@ -157,11 +181,52 @@ int main(int argc, char** argv) {
   app.add_option("--sync-timeout", sync_timeout, "fault 0x8700 after this many missing SYNC periods (0 off)");
   app.add_option("--interpolation", interp, "CSP interpolation: hold, linear, extrapolate")->capture_default_str();
   app.add_option("--duration", duration, "exit after this many seconds (0: run until SIGTERM)");
+  app.add_option("--plant", plant_s, "inertia: one inertia per axis; delta: the rigid MuJoCo robot (4 nodes)")
+      ->check(CLI::IsMember({"inertia", "delta"}))->capture_default_str();
+  app.add_option("--robot-config", robot_file, "YAML with the robot section (delta plant; default: the report's)");
+  app.add_option("--node-config", node_file,
+                 "the daemon's YAML: drives (ids, units, torques), bus (period, FD) and robot from it");
+  app.add_option("--payload", payload, "TRUE payload of the delta plant [kg] (default: robot.inertia.payload)");
+  app.add_option("--initial-pose", pose_s, "delta plant: platform position at start X,Y,Z [m]")->capture_default_str();
+  app.add_option("--substeps", substeps, "delta plant: MuJoCo steps per drive substep")->capture_default_str();
+  app.add_option("--armature", armature,
+                 "delta plant: reflected motor inertia per crank, joint side [kg m^2] (default: robot Theta_motor)");
 
   std::vector<sd::DriveParams> params;
   std::vector<sd::InertiaAxis> axes;
+  delta::model::Params robot = delta::model::default_params();
+  delta::model::Vec3 p0(0.0, 0.0, -0.7556);
+  const bool delta_plant = [&] {
+    for (int i = 1; i + 1 < argc; ++i)
+      if (std::string(argv[i]) == "--plant" && std::string(argv[i + 1]) == "delta") return true;
+    return false;
+  }();
   try {
     app.parse(argc, argv);
+#ifndef DELTA_HAVE_NODE_CONFIG
+    if (!node_file.empty()) throw CLI::ValidationError("--node-config", "built without the node configuration");
+#endif
+    if (!node_file.empty()) {
+      for (const char* o : {"--nodes", "--gear", "--counts-per-rev", "--period-us", "--fd"})
+        if (app.count(o) > 0)
+          throw CLI::ValidationError(o, "comes from --node-config; give one or the other");
+    }
+    if (!delta_plant) {
+      for (const char* o : {"--robot-config", "--payload", "--initial-pose", "--substeps", "--armature"})
+        if (app.count(o) > 0) throw CLI::ValidationError(o, "only with --plant delta");
+    } else {
+      for (const char* o : {"--inertia", "--gravity"})
+        if (app.count(o) > 0) throw CLI::ValidationError(o, "only with --plant inertia");
+      const auto v = split(pose_s, ',');
+      if (v.size() != 3) throw CLI::ValidationError("--initial-pose", "X,Y,Z in metres");
+      for (int k = 0; k < 3; ++k) {
+        try {
+          p0[k] = std::stod(v[static_cast<std::size_t>(k)]);
+        } catch (const std::exception&) {
+          throw CLI::ValidationError("--initial-pose", "X,Y,Z in metres, not '" + pose_s + "'");
+        }
+      }
+    }
     const std::uint32_t modes = mode_bits(modes_s, "--mode-support");
     sd::CspInterpolation ip = sd::CspInterpolation::Extrapolate;
     if (interp == "hold") ip = sd::CspInterpolation::Hold;
@@ -230,14 +295,107 @@ int main(int argc, char** argv) {
       p.faults.sdo_abort_sub = v.size() == 4 ? static_cast<std::uint8_t>(number(v[2], "--sdo-abort")) : 0xFF;
       p.faults.sdo_abort_code = static_cast<std::uint32_t>(number(v.back(), "--sdo-abort"));
     }
+#ifdef DELTA_HAVE_NODE_CONFIG
+    if (!node_file.empty()) {
+      // The daemon's drives, one simulated drive each, in the daemon's order.
+      const delta::node::NodeConfig nc = delta::node::load_node_config(node_file);
+      if (robot_file.empty()) robot = nc.robot.params;
+      std::vector<sd::DriveParams> from_file;
+      for (std::size_t i = 0; i < nc.master.drive_count; ++i) {
+        const auto& dc = nc.master.drives[i];
+        const auto& sc = dc.scaling;
+        sd::DriveParams p = params.front();
+        p.node_id = dc.node_id;
+        p.cycle_period_s = static_cast<double>(nc.master.cycle_period_ns) * 1e-9;
+        p.fd_pdos = nc.master.fd;
+        p.gear_ratio = sc.gear_ratio;
+        p.counts_per_rev = sc.counts_per_rev;
+        p.direction = sc.direction;
+        p.zero_offset_counts = static_cast<std::int32_t>(std::lround(
+            -sc.direction * sc.zero_offset_rad * sc.gear_ratio * sc.counts_per_rev / (2.0 * M_PI)));
+        if (sc.rated_torque_mNm > 0.0) p.rated_torque_mNm = static_cast<std::uint32_t>(std::lround(sc.rated_torque_mNm));
+        p.torque_offset_ref_mNm = static_cast<std::uint32_t>(std::lround(sc.torque_offset_reference_mNm));
+        if (sc.velocity_units_per_count_s != 1.0)
+          throw CLI::ValidationError("--node-config", "drive " + std::to_string(dc.node_id) +
+                                                          ": the simulated drives report velocity in counts/s "
+                                                          "(velocity_units_per_count_s 1)");
+        p.kv_velocity = 1000.0 * inertia / (p.gear_ratio * p.gear_ratio);
+        from_file.push_back(p);
+      }
+      // fault options were matched to --nodes' defaults above: carry them over by node id
+      for (auto& p : from_file)
+        for (const auto& q : params)
+          if (q.node_id == p.node_id) {
+            p.faults = q.faults;
+            p.supported_modes = q.supported_modes;
+          }
+      params = std::move(from_file);
+      fd = nc.master.fd;
+      period_us = static_cast<double>(nc.master.cycle_period_ns) * 1e-3;
+    }
+#endif
+    if (!robot_file.empty()) robot = delta::config::load_robot_config(robot_file).params;
+    if (delta_plant && params.size() != 4)
+      throw CLI::ValidationError("--plant", "the delta plant has four axes: give four drives");
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "delta-simdrive: %s\n", e.what());
+    return 2;
   }
 
   auto logger = spdlog::stderr_color_mt("simdrive");
   spdlog::set_default_logger(logger);
   spdlog::set_pattern("%H:%M:%S.%e delta-simdrive %^%l%$: %v");
 
+  std::unique_ptr<sd::Plant> plant;
+#ifdef DELTA_SIMDRIVE_DELTA_PLANT
+  delta::sim::mujoco::DeltaPlant* dplant = nullptr;
+#endif
+  if (delta_plant) {
+#ifdef DELTA_SIMDRIVE_DELTA_PLANT
+    namespace mj = delta::sim::mujoco;
+    mj::DeltaPlantOptions po;
+    po.payload = payload >= 0.0 ? payload : robot.raw.inertia.payload;
+    po.initial_pose = p0;
+    po.substeps = substeps;
+    po.viscous = {viscous, viscous, viscous, viscous};
+    if (armature >= 0.0) po.crank_armature = {armature, armature, armature};
+    std::string perr;
+    auto dp = mj::DeltaPlant::create(robot, po, perr);
+    if (!dp) {
+      spdlog::error("delta plant: {}", perr);
+      return 2;
+    }
+    // Velocity loop gains scaled to each axis' inertia at the start pose (joint side:
+    // the controller model's mass matrix diagonal, the fourth axis' J_phi).
+    delta::model::KinData kd;
+    delta::model::Mat3 M;
+    delta::model::Vec3 h;
+    const bool ok = delta::model::inverse_kinematics(robot, p0, kd).ok() &&
+                    delta::model::differential_kinematics(robot, delta::model::Vec3::Zero(),
+                                                          delta::model::Vec3::Zero(), kd).ok() &&
+                    delta::model::joint_space_model(
+                        robot, delta::model::mass_model(robot, delta::model::Reduction::Full, po.payload, p0), kd, M, h)
+                        .ok();
+    for (std::size_t i = 0; i < 4; ++i) {
+      const double J = i < 3 ? (ok ? M(static_cast<int>(i), static_cast<int>(i)) : 0.05) +
+                                   (armature >= 0.0 ? armature - robot.raw.inertia.Theta_motor : 0.0)
+                             : dp->phi_inertia();
+      params[i].kv_velocity = 1000.0 * J / (params[i].gear_ratio * params[i].gear_ratio);
+    }
+    spdlog::info("delta plant: rigid MuJoCo robot at ({}, {}, {}) m, true payload {} kg, {} MuJoCo step(s) per "
+                 "substep, J_phi {} kg m^2",
+                 p0.x(), p0.y(), p0.z(), po.payload, substeps, dp->phi_inertia());
+    dplant = dp.get();
+    plant = std::move(dp);
+#else
+    spdlog::error("--plant delta: built without MuJoCo");
+    return 2;
+#endif
+  } else {
+    plant = std::make_unique<sd::InertiaPlant>(axes.data(), axes.size());
+  }
   delta::io::SocketCanOptions opt;
   opt.interface = iface;
   opt.fd = fd;
@@ -247,8 +405,7 @@ int main(int argc, char** argv) {
     spdlog::error("{}", err);
     return 1;
   }
-  sd::InertiaPlant plant(axes.data(), axes.size());
-  sd::DriveSet set(*bus, plant, params.data(), params.size(),
+  sd::DriveSet set(*bus, *plant, params.data(), params.size(),
                    lockstep ? sd::Advance::LockStep : sd::Advance::RealTime);
   std::string list;
   for (const auto& p : params) list += (list.empty() ? "" : ",") + std::to_string(p.node_id);
@@ -274,14 +431,32 @@ int main(int argc, char** argv) {
   struct Ctx {
     Logger* lg;
     std::int64_t end_ns;
-  } ctx{&lg, 0};
+    const sd::Plant* plant;
+    int plant_status;
+  } ctx{&lg, 0, plant.get(), 0};
   if (duration > 0) ctx.end_ns = sd::monotonic_ns() + static_cast<std::int64_t>(duration * 1e9);
   sd::run(set, g_stop, [](sd::DriveSet& s, void* u) {
     auto* c = static_cast<Ctx*>(u);
     log_changes(s, c->lg);
+#ifdef DELTA_SIMDRIVE_DELTA_PLANT
+    if (const auto* dp = dynamic_cast<const delta::sim::mujoco::DeltaPlant*>(c->plant)) {
+      const int st = static_cast<int>(dp->status());
+      if (st != c->plant_status) {
+        spdlog::warn("delta plant: {}", delta::sim::mujoco::describe(dp->status()));
+        c->plant_status = st;
+      }
+    }
+#endif
     if (c->end_ns != 0 && sd::monotonic_ns() >= c->end_ns) g_stop.store(true);
   }, &ctx);
   spdlog::info("stopping: {} substeps, {} lock-step cycles, {} overrun substeps, {} frames not sent",
                set.substeps(), set.cycles(), set.overruns(), set.tx_dropped());
+#ifdef DELTA_SIMDRIVE_DELTA_PLANT
+  if (dplant != nullptr) {
+    const delta::model::Vec3 p = dplant->platform_position();
+    spdlog::info("delta plant: {:.6f} s simulated, platform at ({:.9f}, {:.9f}, {:.9f}) m, constraint drift {:.3g} m, {}",
+                 dplant->time(), p.x(), p.y(), p.z(), dplant->constraint_drift(), describe(dplant->status()));
+  }
+#endif
   return 0;
 }
