@@ -12,5 +12,5 @@ if(TARGET delta_sim_mujoco)
 endif()
 # The coupled delta plant (rigid model, forward); its own binary for the allocation hooks.
 if(TARGET delta_sim_mujoco AND TARGET delta_rt_alloc_hooks)
-  delta_add_test(test_delta_plant SOURCES test_delta_plant.cpp LIBS delta_sim_mujoco delta_rt delta_rt_alloc_hooks)
+  delta_add_test(test_delta_plant SOURCES test_delta_plant.cpp LIBS delta_sim_mujoco delta_sim_drives delta_io delta_rt delta_rt_alloc_hooks)
 endif()

@@ -6,14 +6,21 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <string>
+#include <vector>
+
+#include "delta/canopen/cia301.hpp"
+#include "delta/canopen/cia402.hpp"
+#include "delta/io/loopback.hpp"
 
 #include "delta/model/dynamics.hpp"
 #include "delta/model/kinematics.hpp"
 #include "delta/model/params.hpp"
 #include "delta/model/trajectory.hpp"
 #include "delta/rt/alloc_guard.hpp"
+#include "delta/sim/drives/drive_set.hpp"
 #include "delta/sim/mujoco/delta_plant.hpp"
 #include "delta/sim/mujoco/inverse.hpp"
 
@@ -352,4 +359,142 @@ TEST(DeltaPlant, StepDoesNotTouchTheHeap) {
   for (std::size_t i = 0; i < 4; ++i) (void)pl->joint(i);
   EXPECT_EQ(scope.allocations(), 0u);
   EXPECT_EQ(scope.frees(), 0u);
+}
+
+// ---- behind the simulated drives (lock-step on the loopback bus) ---------------------
+
+namespace {
+
+namespace co = delta::canopen;
+namespace c4 = delta::canopen::cia402;
+namespace sd = delta::sim::drives;
+
+constexpr double kGear = 10.0, kCpr = 131072.0, kRatedNm = 3.2;
+constexpr double kCountsPerRad = kGear * kCpr / (2.0 * M_PI);
+
+struct DriveRun {
+  std::vector<co::CanFrame> tpdos;  ///< everything the drives sent after enabling
+  dm::Vec3 p_end{dm::Vec3::Zero()};
+  double worst = 0.0;               ///< largest platform excursion from the start [m]
+  double drift = 0.0;
+};
+
+/// Four CSP drives on the delta plant, their position loops holding the initial crank
+/// angles with the model's gravity torques as torque offsets, SYNC after SYNC.
+DriveRun hold_with_drives(const dm::Vec3& p0, double payload, int syncs) {
+  const dm::Params P = dm::default_params();
+  mj::DeltaPlantOptions o;
+  o.initial_pose = p0;
+  o.payload = payload;
+  std::string err;
+  auto plant = mj::DeltaPlant::create(P, o, err);
+  EXPECT_TRUE(plant) << err;
+  std::vector<sd::DriveParams> params(4);
+  for (std::size_t i = 0; i < 4; ++i) {
+    params[i].node_id = static_cast<std::uint8_t>(i + 1);
+    params[i].kv_velocity = 1000.0 * (i < 3 ? 0.05 : plant->phi_inertia()) / (kGear * kGear);
+  }
+  delta::io::LoopbackBus bus(2, 4096);
+  sd::DriveSet set(bus.port(1), *plant, params.data(), params.size(), sd::Advance::LockStep);
+  std::int64_t now = 1'000'000'000;
+  set.start(now);
+  auto& m = bus.port(0);
+  co::CanFrame buf[64];
+  const auto drain = [&](std::vector<co::CanFrame>* keep) {
+    std::size_t n;
+    while ((n = m.receive(buf, 64)) > 0)
+      if (keep != nullptr) keep->insert(keep->end(), buf, buf + n);
+  };
+  const auto sdo = [&](std::uint8_t node, std::uint16_t idx, std::uint8_t sub, std::uint32_t v, std::uint8_t size) {
+    m.send(co::make_sdo_download(node, idx, sub, v, size));
+    set.poll(now);
+    drain(nullptr);
+  };
+  for (std::uint8_t node = 1; node <= 4; ++node) {
+    const auto map = [&](bool rx, std::uint16_t n, std::initializer_list<std::uint32_t> entries) {
+      const auto comm = static_cast<std::uint16_t>((rx ? 0x1400 : 0x1800) + n);
+      const auto mp = static_cast<std::uint16_t>((rx ? 0x1600 : 0x1A00) + n);
+      const std::uint32_t cob = (rx ? co::kRpdoBase[n] : co::kTpdoBase[n]) + node;
+      sdo(node, comm, 1, cob | 0x80000000u, 4);
+      sdo(node, comm, 2, 1, 1);
+      sdo(node, mp, 0, 0, 1);
+      std::uint8_t k = 1;
+      for (auto e : entries) sdo(node, mp, k++, e, 4);
+      sdo(node, mp, 0, static_cast<std::uint32_t>(entries.size()), 1);
+      sdo(node, comm, 1, cob | (rx ? 0u : 0x40000000u), 4);
+    };
+    map(true, 0, {0x60400010, 0x607A0020});
+    map(true, 1, {0x60B10020, 0x60B20010, 0x60710010});
+    map(false, 0, {0x60410010, 0x60640020});
+    map(false, 1, {0x606C0020, 0x60770010});
+    sdo(node, c4::kModesOfOperation, 0, 8, 1);
+  }
+  m.send(co::make_nmt(co::NmtCommand::Start, 0));
+  set.poll(now);
+  drain(nullptr);
+  const dm::Vec3 g = static_torques(P, payload, p0);
+  DriveRun r;
+  for (int j = 0; j < syncs; ++j) {
+    const std::uint16_t cw = j == 0 ? c4::kCwShutdown : j == 1 ? c4::kCwSwitchOn : c4::kCwEnableOperation;
+    for (std::uint8_t node = 1; node <= 4; ++node) {
+      const double q0 = node <= 3 ? 0.0 : o.initial_phi;
+      dm::KinData kd;
+      EXPECT_TRUE(dm::inverse_kinematics(P, p0, kd).ok());
+      const double q = node <= 3 ? kd.q[node - 1] : q0;
+      const double tff = node <= 3 ? g[node - 1] : 0.0;
+      co::CanFrame f1;
+      f1.id = co::kRpdoBase[0] + node;
+      f1.len = 6;
+      co::put_u16(&f1.data[0], cw);
+      co::put_i32(&f1.data[2], static_cast<std::int32_t>(std::llround(q * kCountsPerRad)));
+      co::CanFrame f2;
+      f2.id = co::kRpdoBase[1] + node;
+      f2.len = 8;
+      co::put_i32(&f2.data[0], 0);
+      co::put_i16(&f2.data[4], static_cast<std::int16_t>(std::llround(tff / kGear / kRatedNm * 1000.0)));
+      co::put_i16(&f2.data[6], 0);
+      m.send(f1);
+      m.send(f2);
+    }
+    now += 2'000'000;
+    m.send(co::make_sync());
+    set.poll(now);
+    drain(&r.tpdos);
+    r.worst = std::fmax(r.worst, (plant->platform_position() - p0).norm());
+  }
+  EXPECT_EQ(set.cycles(), static_cast<std::uint64_t>(syncs));
+  EXPECT_EQ(plant->status(), mj::PlantStatus::Ok);
+  r.p_end = plant->platform_position();
+  r.drift = plant->constraint_drift();
+  return r;
+}
+
+}  // namespace
+
+// The drives' position loops plus the model's gravity feedforward hold the robot (the
+// first two SYNCs the drives are still switching on and the robot sags under gravity);
+// two runs are bit-identical, TPDO for TPDO and in the final state.
+TEST(DeltaPlantDrives, LockStepHoldIsDeterministic) {
+  const dm::Vec3 p0(0.08, 0.05, -0.82);
+  const DriveRun a = hold_with_drives(p0, 0.5, 150);
+  const DriveRun b = hold_with_drives(p0, 0.5, 150);
+  std::printf("drives holding the delta plant, 0.3 s: largest excursion %.3g m, end %.3g m, drift %.3g m\n",
+              a.worst, (a.p_end - p0).norm(), a.drift);
+  ASSERT_GE(a.tpdos.size(), 150u * 8u);  // two TPDOs per drive and SYNC
+  ASSERT_EQ(a.tpdos.size(), b.tpdos.size());
+  bool same = true;
+  for (std::size_t i = 0; i < a.tpdos.size(); ++i)
+    same = same && a.tpdos[i].id == b.tpdos[i].id && a.tpdos[i].len == b.tpdos[i].len &&
+           std::memcmp(a.tpdos[i].data.data(), b.tpdos[i].data.data(), a.tpdos[i].len) == 0;
+  EXPECT_TRUE(same);
+  EXPECT_EQ(std::memcmp(a.p_end.data(), b.p_end.data(), sizeof(double) * 3), 0);
+  EXPECT_LT((a.p_end - p0).norm(), 1e-4);
+  EXPECT_LT(a.worst, 1e-3);
+  // the statusword of the last SYNC says operation enabled on every drive
+  int enabled = 0;
+  for (std::size_t i = a.tpdos.size() - 8; i < a.tpdos.size(); ++i)
+    if (a.tpdos[i].id >= 0x181 && a.tpdos[i].id <= 0x184 &&
+        (co::get_u16(&a.tpdos[i].data[0]) & 0x6F) == 0x27)
+      ++enabled;
+  EXPECT_EQ(enabled, 4);
 }
