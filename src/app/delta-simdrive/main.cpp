@@ -50,6 +50,29 @@ namespace {
 namespace sd = delta::sim::drives;
 namespace c4 = delta::canopen::cia402;
 
+/// --brake: the plant behind holding brakes, as a robot's motor brakes: it does not move
+/// while any drive is neither in operation enabled nor quick-stopping (so a robot under
+/// gravity stays where it is while the master boots and enables the drives).
+class BrakedPlant final : public sd::Plant {
+ public:
+  explicit BrakedPlant(sd::Plant& p) : p_(p) {}
+  void attach(const sd::DriveSet* set) { set_ = set; }
+  [[nodiscard]] std::size_t axes() const noexcept override { return p_.axes(); }
+  void step(double dt, const double* tau) noexcept override {
+    if (set_ == nullptr) return;
+    for (std::size_t i = 0; i < set_->size(); ++i) {
+      const auto st = set_->drive(i).state();
+      if (st != c4::State::OperationEnabled && st != c4::State::QuickStopActive) return;
+    }
+    p_.step(dt, tau);
+  }
+  [[nodiscard]] sd::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
+
+ private:
+  sd::Plant& p_;
+  const sd::DriveSet* set_ = nullptr;
+};
+
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
@@ -161,6 +184,8 @@ int main(int argc, char** argv) {
   app.add_option("--nodes", nodes_s, "node ids, comma separated")->capture_default_str();
   app.add_option("--mode-support", modes_s, "modes in 0x6502 (csp,cst)")->capture_default_str();
   app.add_flag("--lockstep", lockstep, "advance the motion one cycle per SYNC instead of in real time");
+  bool brake = false;
+  app.add_flag("--brake", brake, "holding brakes: the plant does not move unless every drive is enabled or quick-stopping");
   app.add_flag("--fd", fd, "CAN FD bus: accept FD frames, send TPDOs as FD frames");
   app.add_option("--fault-at", fault_at, "N:T[:CODE] node N faults T s after start with EMCY CODE (0x2310)");
   app.add_option("--stop-heartbeat", stop_hb, "N:T node N stops its heartbeat T s after start");
@@ -405,8 +430,10 @@ int main(int argc, char** argv) {
     spdlog::error("{}", err);
     return 1;
   }
-  sd::DriveSet set(*bus, *plant, params.data(), params.size(),
+  BrakedPlant braked(*plant);
+  sd::DriveSet set(*bus, brake ? static_cast<sd::Plant&>(braked) : *plant, params.data(), params.size(),
                    lockstep ? sd::Advance::LockStep : sd::Advance::RealTime);
+  braked.attach(&set);
   std::string list;
   for (const auto& p : params) list += (list.empty() ? "" : ",") + std::to_string(p.node_id);
   spdlog::info("{}: nodes {} ({} substeps of {:.1f} us per {:.0f} us cycle, {})", iface, list,
