@@ -13,3 +13,11 @@ if(TARGET delta-replay AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
                               $<TARGET_FILE:replay_check_capture> ${PROJECT_SOURCE_DIR}/config/pose_frames.dbc
                       TIMEOUT 90)
 endif()
+if(TARGET delta-simdrive AND TARGET delta_sim_mujoco AND TARGET delta_node
+   AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  delta_add_vcan_test(NAME simdrive_delta_lockstep
+                      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_simdrive_delta.sh $<TARGET_FILE:delta-simdrive>
+                              ${PROJECT_SOURCE_DIR}/config/delta.yaml
+                      TIMEOUT 90)
+endif()

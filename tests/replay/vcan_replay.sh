@@ -39,6 +39,9 @@ case_cansend() {
 
 # 0.3 s at 100 Hz, lead 1: sets for 0.01 .. 0.30 s, 30 SYNCs
 case_cansend classic "$VCAN0" 30 100 1 0 --test-trajectory --duration 0.3 --with-derivatives
+# the checker is not blind: the same capture read with the wrong lead or rate fails
+"$CHECK" classic.log "$DBC" 100 2 0 30 >/dev/null && fail "checker accepts a capture with the wrong lead"
+"$CHECK" classic.log "$DBC" 101 1 0 30 >/dev/null && fail "checker accepts a capture with the wrong rate"
 # CAN FD, lead 2, from t0 = 2.5 s: 0.5 s at 50 Hz -> 25 - 2 + 1 = 24 sets
 case_cansend fd "$VCAN1" 24 50 2 2.5 --test-trajectory --duration 0.5 --with-derivatives --fd
 
