@@ -50,4 +50,4 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt)
   add_subdirectory(tools)
 endif()
 
-install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/delta-ct FILES_MATCHING PATTERN "*.yaml")
+install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/delta-ct FILES_MATCHING PATTERN "*.yaml")

@@ -173,6 +173,12 @@ void Node::fail(const std::string& reason) const {
   throw ConfigError(*file_, line(), path_.empty() ? "(root)" : path_, reason);
 }
 
+void Node::fail_key(std::string_view key, const std::string& reason) const {
+  if (auto child = find(key)) child->fail(reason);
+  const std::string k(key);
+  throw ConfigError(*file_, line(), path_.empty() ? k : path_ + "." + k, reason);
+}
+
 void Node::require_map() const {
   if (!node_.IsMap()) fail("got " + kind() + " (expected a mapping)");
 }

@@ -209,3 +209,13 @@ TEST(ConfigYaml, LineOfFallsBackToDeepestExisting) {
   EXPECT_EQ(root.line_of("robot.geometry.nothing"), 2);
   EXPECT_EQ(root.line_of("robot.flags.count"), 8);
 }
+
+TEST(ConfigYaml, FailKeyPointsAtTheChildOrItsParent) {
+  const Node root = parse_string(kBlock, "t.yaml");
+  const Node geo = root.map("robot").map("geometry");
+  const auto present = expect_error([&] { geo.fail_key("l_a", "too long"); });
+  EXPECT_EQ(std::string(present.what()), "t.yaml:3: robot.geometry.l_a: too long");
+  const auto absent = expect_error([&] { geo.fail_key("l_b", "needed here"); });
+  EXPECT_EQ(absent.key(), "robot.geometry.l_b");
+  EXPECT_EQ(absent.line(), 3);
+}
