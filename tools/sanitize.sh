@@ -23,6 +23,13 @@ WHAT=${1:-all}
 # The binaries that start threads (tests/rt, tests/io, tests/sim).
 TSAN_TESTS=${DELTA_TSAN_TESTS:-"rt_unit_test io_tests test_sim_drives"}
 
+# Tests left out under sanitizers, with the reason: the sanitizer runtimes turn mlock /
+# mlockall into no-ops that return success (sanitizer_common's interceptors), and their
+# shadow memory adds page faults to every stack access, so these two measurements of the
+# real-time setup cannot hold there. They run in the normal build.
+SAN_EXCLUDE=${DELTA_SAN_EXCLUDE:-"RtSetup.StackPrefaultRemovesLaterPageFaults:RtSetup.ProcessSetupLocksMemoryAndPrefaultsHeap"}
+CTEST_EXCLUDE=$(sed 's/\./\\./g; s/:/|/g' <<<"$SAN_EXCLUDE")
+
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 export TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
@@ -46,7 +53,8 @@ run_asan() {
   cmake --build "$B" -j "$JOBS" --target tests/all >"$B/build.log" 2>&1 || { tail -40 "$B/build.log" >&2; return 1; }
   out=$B/ctest.log
   status=ok
-  ctest --test-dir "$B" -L native -j "$JOBS" --output-on-failure --timeout 600 >"$out" 2>&1 || status=FAILED
+  ctest --test-dir "$B" -L native -E "^($CTEST_EXCLUDE)\$" -j "$JOBS" --output-on-failure \
+    --timeout 600 >"$out" 2>&1 || status=FAILED
   t1=$(date +%s)
   local summary passed total
   summary=$(grep -E 'tests passed, [0-9]+ tests failed out of' "$out" | tail -1)
@@ -74,7 +82,7 @@ run_tsan() {
     bin=$(find "$B/tests" -type f -executable -name "$t" | head -1)
     [ -n "$bin" ] || { echo "tsan: $t not built" >&2; status=FAILED; continue; }
     local log=$B/$t.log n
-    if (cd "$(dirname "$bin")" && "$bin" --gtest_brief=1) >"$log" 2>&1; then
+    if (cd "$(dirname "$bin")" && "$bin" --gtest_brief=1 --gtest_filter="-$SAN_EXCLUDE") >"$log" 2>&1; then
       n=$(sed -n 's/.*PASSED.* \([0-9]*\) tests\{0,1\}\..*/\1/p' "$log" | tail -1)
       total=$((total + ${n:-0})); passed=$((passed + ${n:-0}))
       echo "tsan: $t: ${n:-0} tests passed"
