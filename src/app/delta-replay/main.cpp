@@ -11,6 +11,11 @@
 // the pose at (k + lead) / rate seconds into the stream (see stream.hpp for the ramps and
 // the faults). `--produce-sync` makes the tool its own SYNC source at `--rate` (absolute
 // CLOCK_MONOTONIC sleeps): each SYNC it sends is answered like a received one.
+// The test trajectory starts at (0, 0, -0.6556) m at 7.85 m/s: with --ramp-in the stream
+// starts at rest there, so start the simulated robot at that pose
+// (delta-simdrive --plant delta --initial-pose 0,0,-0.6556). With --ramp-in 0.5 on the
+// test trajectory the ramps stay within the trajectory's own speed and acceleration
+// (at most 7.65 m/s and 233 m/s^2 while ramping, sampled at 1 kHz).
 // Exit status 0 at the end of the stream (and on SIGTERM / SIGINT), 1 on a bus error at
 // start, 2 on bad arguments. A one-line summary goes to stderr at the end.
 #include <CLI/CLI.hpp>

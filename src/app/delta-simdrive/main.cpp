@@ -19,6 +19,14 @@
 // line for the same quantities are then refused, so the two cannot disagree. --payload
 // is the TRUE payload of the simulated robot (default: the robot file's
 // robot.inertia.payload), whatever the controller believes.
+//
+// With the delta plant, one RK4 MuJoCo step of the rigid robot costs about 50-120 us of
+// CPU on the development machines (more in an emulated guest), so the default 8 kHz
+// internal rate needs about one core in real time: use --lockstep (exact whatever the
+// speed), or --rate 4000 for real time on a busy machine. Example, for the test
+// trajectory from delta-replay --ramp-in:
+//   delta-simdrive --iface vcan0 --plant delta --lockstep --node-config /etc/delta-ct/robot.yaml
+//                  --payload 0.5 --initial-pose 0,0,-0.6556
 #include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
