@@ -11,7 +11,7 @@ PKGS=(
   libsystemd-dev libcli11-dev
   python3 python3-numpy python3-matplotlib python3-sympy
   qemu-system-x86 busybox-static can-utils iproute2 rt-tests
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-tidy
 )
 
 missing=()
