@@ -189,6 +189,19 @@ TEST(DeltaPlant, FollowsTheTrajectoryWithTheRigidInverseDynamicsTorques) {
     EXPECT_LT(r.max_q_err, 5e-5);
     EXPECT_LT(r.drift, 1e-5);
   }
+  // Later in the trajectory (x at 2.5 Hz, y at 2.6 Hz, z at 5 Hz, accelerations near
+  // their peak): the same accuracy.
+  {
+    mj::DeltaPlantOptions o;
+    o.initial_pose = dm::test_trajectory(5.0).p;
+    auto pl = make_plant(o);
+    auto inv = rigid_inverse(P, 0.0);
+    const Tracking r = open_loop(*pl, *inv, 5.0, 0.3, kDt);
+    std::printf("open loop 0.3 s from t = 5 s: max |e_p| %.3g m, max |e_q| %.3g rad, drift %.3g m\n", r.max_err,
+                r.max_q_err, r.drift);
+    EXPECT_LT(r.max_err, 2e-5);
+    EXPECT_LT(r.drift, 1e-5);
+  }
   // Torques for 0.5 kg on a robot without payload: the error is orders of magnitude larger.
   mj::DeltaPlantOptions o;
   o.initial_pose = dm::test_trajectory(0.0).p;

@@ -7,7 +7,7 @@
 //
 //   delta-simdrive --iface vcan0 --nodes 1,2,3,4 [--mode-support csp,cst] [--lockstep]
 //                  [--plant inertia|delta] [--robot-config FILE.yaml] [--node-config FILE.yaml]
-//                  [--payload KG] [--initial-pose X,Y,Z] [--substeps N]
+//                  [--payload KG] [--payload-inertia KGM2] [--initial-pose X,Y,Z] [--substeps N]
 //                  [--fault-at N:T[:CODE]] [--stop-heartbeat N:T] [--reject-mode N:MODE]
 //                  [--sdo-abort N:INDEX[:SUB]:CODE] ...
 // Times T in seconds after start, codes and indices in hex (0x...) or decimal.
@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
   unsigned rated = 3200, hb_ms = 0, window = 65536;
   std::string interp = "extrapolate";
   std::string plant_s = "inertia", robot_file, node_file, pose_s = "0,0,-0.7556";
-  double payload = -1.0, armature = -1.0;
+  double payload = -1.0, armature = -1.0, payload_inertia = 0.0;
   int substeps = 1;
   app.add_option("--iface", iface, "CAN interface (vcan0, can0)")->required();
   app.add_option("--nodes", nodes_s, "node ids, comma separated")->capture_default_str();
@@ -220,6 +220,9 @@ int main(int argc, char** argv) {
   app.add_option("--node-config", node_file,
                  "the daemon's YAML: drives (ids, units, torques), bus (period, FD) and robot from it");
   app.add_option("--payload", payload, "TRUE payload of the delta plant [kg] (default: robot.inertia.payload)");
+  app.add_option("--payload-inertia", payload_inertia,
+                 "delta plant: payload inertia about the shaft, added to the fourth axis [kg m^2]")
+      ->capture_default_str();
   app.add_option("--initial-pose", pose_s, "delta plant: platform position at start X,Y,Z [m]")->capture_default_str();
   app.add_option("--substeps", substeps, "delta plant: MuJoCo steps per drive substep")->capture_default_str();
   app.add_option("--armature", armature,
@@ -245,7 +248,8 @@ int main(int argc, char** argv) {
           throw CLI::ValidationError(o, "comes from --node-config; give one or the other");
     }
     if (!delta_plant) {
-      for (const char* o : {"--robot-config", "--payload", "--initial-pose", "--substeps", "--armature"})
+      for (const char* o : {"--robot-config", "--payload", "--payload-inertia", "--initial-pose", "--substeps",
+                            "--armature"})
         if (app.count(o) > 0) throw CLI::ValidationError(o, "only with --plant delta");
     } else {
       for (const char* o : {"--inertia", "--gravity"})
@@ -391,6 +395,7 @@ int main(int argc, char** argv) {
     mj::DeltaPlantOptions po;
     po.payload = payload >= 0.0 ? payload : robot.raw.inertia.payload;
     po.initial_pose = p0;
+    po.payload_inertia_phi = payload_inertia;
     po.substeps = substeps;
     po.viscous = {viscous, viscous, viscous, viscous};
     if (armature >= 0.0) po.crank_armature = {armature, armature, armature};
