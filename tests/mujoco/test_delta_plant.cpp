@@ -247,6 +247,7 @@ TEST(DeltaPlant, EnergyIsConservedWithoutTorque) {
               dE, E0, fall, pl->platform_velocity().norm());
   RecordProperty("energy_drift_J", std::to_string(dE));
   EXPECT_GT(fall, 0.03);  // it really moved
+  EXPECT_LT(E0, -1.0);     // and the energy is really evaluated (potential < 0 below the base)
   EXPECT_LT(dE, 1e-5);
   EXPECT_LT(pl->constraint_drift(), 1e-6);
 }

@@ -104,7 +104,7 @@ bool DeltaPlant::init(const model::Params& P, std::string& err) {
   m->body_subtreemass[pb] -= m->body_mass[tb];
   m->body_subtreemass[0] -= m->body_mass[tb];
   m->opt.integrator = mjINT_RK4;
-  m->opt.enableflags |= mjENBL_ENERGY;
+  // energy() evaluates the energy on demand: no mjENBL_ENERGY work in every RK4 stage
   d_ = mj_makeData(m);
   if (d_ == nullptr) {
     err = "mj_makeData failed";
@@ -223,10 +223,14 @@ double DeltaPlant::constraint_violation() noexcept {
 }
 
 double DeltaPlant::energy() noexcept {
-  const mjModel* m = ci_->model();
+  // MuJoCo computes energies only with mjENBL_ENERGY set; set it for this evaluation
+  // only, so the RK4 stages of step() do not pay for it.
+  mjModel* m = ci_->model();
+  m->opt.enableflags |= mjENBL_ENERGY;
   mj_fwdPosition(m, d_);
   mj_energyPos(m, d_);
   mj_energyVel(m, d_);
+  m->opt.enableflags &= ~mjENBL_ENERGY;
   return d_->energy[0] + d_->energy[1] + 0.5 * J_phi_ * phid_ * phid_;
 }
 
