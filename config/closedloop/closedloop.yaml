@@ -45,18 +45,19 @@ bus:
   sdo_timeout_ms: 1000
   enable_timeout_ms: 5000
 
-# rated_torque 6000 mN m x gear 10 = 60 N m per mille 1000 at the crank; the drives'
+# rated_torque 6000 mN m x gear 10 = 60 N m at 1000 per mille at the crank (delta-simdrive
+# --node-config gives the simulated drives the same); the drives'
 # 0x6072 default (3500 per mille) then allows 210 N m, above the 108 N m peak of the
 # trajectory with 0.5 kg; torque resolution 0.06 N m. heartbeat time-outs are long for
 # the same reason as the boot time-out.
 drives:
-  - {name: crank1, node_id: 1, gear_ratio: 10.0, counts_per_rev: 131072, torque_limit: 200.0,
+  - {name: crank1, node_id: 1, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
      heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
-  - {name: crank2, node_id: 2, gear_ratio: 10.0, counts_per_rev: 131072, torque_limit: 200.0,
+  - {name: crank2, node_id: 2, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
      heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
-  - {name: crank3, node_id: 3, gear_ratio: 10.0, counts_per_rev: 131072, torque_limit: 200.0,
+  - {name: crank3, node_id: 3, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
      heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
-  - {name: phi, node_id: 4, gear_ratio: 10.0, counts_per_rev: 131072, torque_limit: 5.0,
+  - {name: phi, node_id: 4, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 5.0,
      heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
 
 control:

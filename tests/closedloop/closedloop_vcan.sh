@@ -3,16 +3,21 @@
 # tools/closedloop/vcan-run.sh (separate processes, lock-step), then the table and the
 # issue's ratios. Each run's figures and telemetry are also printed between markers
 # (@@CL-RESULT / @@CL-TELEMETRY, gzip + base64) so tools/run.sh can take them out of the
-# log of a guest run. DURATION (s, ramp included) defaults to 4.
+# log of a guest run.
+#   closedloop_vcan.sh [DURATION_S [RUN...]]   trajectory length with the 1 s ramp (4 s),
+#                                              only the named runs (all)
 set -u
 S=$DELTA_SOURCE_DIR B=$DELTA_BUILD_DIR
 OUT=$B/closedloop-vcan
-DUR=${CLOSEDLOOP_DURATION:-4}
+DUR=${1:-4}
+[ $# -gt 0 ] && shift
+ONLY=" $* "
 rm -rf "$OUT"
 mkdir -p "$OUT"
 rc=0
 while read -r name mode red belief; do
   case "$name" in ''|'#'*) continue ;; esac
+  [ "$ONLY" = "  " ] || case "$ONLY" in *" $name "*) ;; *) continue ;; esac
   t0=$(date +%s)
   sh "$S/tools/closedloop/vcan-run.sh" "$VCAN0" "$name" "$mode" "$red" "$belief" "$OUT" "$DUR" || rc=1
   echo "closedloop $name: $(( $(date +%s) - t0 )) s"

@@ -100,18 +100,33 @@ node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory
   return node::read_node_config(config::parse_string(text, s.config));
 }
 
-/// The drives of the bench: delta-simdrive's defaults (the same gains in every run), the
-/// units of the node's configuration, rated torque 6000 mN m.
-std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz) {
+/// The drives of the bench, as delta-simdrive --plant delta --node-config sets them up
+/// (the same gains in every run): units and rated torque from the node's configuration,
+/// the velocity loop gain scaled to each axis' inertia at the start pose (bandwidth
+/// 1000 rad/s at the joint: kv = 1000 J / G^2, motor side; J from the model's mass
+/// matrix with the true payload, J_phi for the fourth axis), the rest the defaults.
+std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz, double payload,
+                                                    const model::Vec3& p0, double J_phi) {
+  const model::Params& P = cfg.robot.params;
+  model::KinData kd;
+  model::Mat3 M;
+  model::Vec3 h;
+  const bool ok = model::inverse_kinematics(P, p0, kd).ok() &&
+                  model::differential_kinematics(P, model::Vec3::Zero(), model::Vec3::Zero(), kd).ok() &&
+                  model::joint_space_model(P, model::mass_model(P, model::Reduction::Full, payload, p0), kd, M, h).ok();
+  if (!ok) throw std::runtime_error("start pose: no joint-space model");
   std::array<sim::drives::DriveParams, 4> p{};
   for (std::size_t i = 0; i < 4; ++i) {
+    const auto& sc = cfg.master.drives[i].scaling;
     p[i].node_id = cfg.master.drives[i].node_id;
     p[i].cycle_period_s = 1e-9 * static_cast<double>(cfg.master.cycle_period_ns);
-    p[i].gear_ratio = cfg.master.drives[i].scaling.gear_ratio;
-    p[i].counts_per_rev = cfg.master.drives[i].scaling.counts_per_rev;
-    p[i].direction = cfg.master.drives[i].scaling.direction;
-    p[i].rated_torque_mNm = 6000;
+    p[i].gear_ratio = sc.gear_ratio;
+    p[i].counts_per_rev = sc.counts_per_rev;
+    p[i].direction = sc.direction;
+    if (sc.rated_torque_mNm > 0) p[i].rated_torque_mNm = static_cast<std::uint32_t>(std::lround(sc.rated_torque_mNm));
     p[i].internal_rate_hz = rate_hz;
+    const double J = i < 3 ? M(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)) : J_phi;
+    p[i].kv_velocity = 1000.0 * J / (sc.gear_ratio * sc.gear_ratio);
   }
   return p;
 }
@@ -211,7 +226,7 @@ int cmd_sim(RunSpec s) {
   BrakedPlant plant(*robot);
 
   io::LoopbackBus bus(2, 1024);
-  auto params = bench_drives(cfg, s.drive_rate);
+  auto params = bench_drives(cfg, s.drive_rate, s.payload, traj.front().p, robot->phi_inertia());
   sim::drives::DriveSet set(bus.port(1), plant, params.data(), 4, sim::drives::Advance::LockStep);
   node::TelemetryRing ring(64);
   auto nd = std::make_unique<node::Node>(cfg, bus.port(0), nullptr, &ring);
@@ -414,7 +429,7 @@ int cmd_rt(const RtSpec& s) {
   BrakedPlant plant(robot ? static_cast<sim::drives::Plant&>(*robot) : *inner);
   // Drive loops at twice the control rate: the in-process drives share the thread.
   io::LoopbackBus bus(2, 1024);
-  auto params = bench_drives(cfg, 2.0 * s.rate);
+  auto params = bench_drives(cfg, 2.0 * s.rate, 0.5, traj.front().p, robot ? robot->phi_inertia() : 0.001);
   sim::drives::DriveSet set(bus.port(1), plant, params.data(), 4, sim::drives::Advance::LockStep);
   auto nd = std::make_unique<node::Node>(cfg, bus.port(0));
   if (!nd->configure(err)) throw std::runtime_error("node: " + err);

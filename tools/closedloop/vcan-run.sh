@@ -2,8 +2,9 @@
 # vcan-run.sh IFACE NAME MODE REDUCTION BELIEF OUTDIR [DURATION_S]
 #
 # One closed-loop run on a kernel CAN bus (vcan), as separate processes, in lock-step:
-#   delta-simdrive --lockstep --plant delta --payload 0.5   four CiA 402 drives moving the
-#                                                           rigid MuJoCo robot (true payload)
+#   delta-simdrive --lockstep --brake --plant delta         four CiA 402 drives moving the
+#     --payload 0.5 --node-config RUN.yaml                  rigid MuJoCo robot (true payload),
+#                                                           held by brakes until enabled
 #   deltactd --lockstep-sync-consumer                       the node, one cycle per SYNC,
 #                                                           pose input: the ramped-in test
 #                                                           trajectory file (node's own source)
@@ -33,6 +34,8 @@ if ! "$SIMD" --help 2>&1 | grep -q -- "--plant"; then
 fi
 
 "$CL" trajectory --out "$OUT/$NAME-trajectory.csv" --period 0.004 --ramp 1 --duration "$DUR" >/dev/null || exit 1
+# the robot starts at rest where the trajectory starts
+P0=$(awk -F, 'NR == 2 { printf "%.17g,%.17g,%.17g", $2, $3, $4 }' "$OUT/$NAME-trajectory.csv")
 sh "$S/tools/closedloop/make-config.sh" "$MODE" "$RED" "$BELIEF" "$OUT/$NAME-trajectory.csv" >"$OUT/$NAME.yaml" || exit 1
 
 case "$MODE" in
@@ -42,8 +45,8 @@ esac
 
 . "$DELTA_VCAN_TOOLS/lib.sh"
 vcan_start_candump "$IF" "$OUT/$NAME-bus.log" || exit 1
-"$SIMD" --iface "$IF" --nodes 1,2,3,4 --lockstep --plant delta --payload 0.5 --rated-mNm 6000 \
-  --period-us 4000 --heartbeat-ms 100 2>"$OUT/$NAME-simdrive.log" &
+"$SIMD" --iface "$IF" --node-config "$OUT/$NAME.yaml" --lockstep --brake --plant delta --payload 0.5 \
+  --initial-pose "$P0" 2>"$OUT/$NAME-simdrive.log" &
 sim=$!
 "$SYNC" --iface "$IF" --wait "$WAIT" --period-us 4000 --stall-ms 5000 >"$OUT/$NAME-sync.log" 2>&1 &
 syn=$!

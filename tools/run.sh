@@ -1,0 +1,119 @@
+#!/usr/bin/env bash
+# tools/run.sh: the main job. The controller node in closed loop against four simulated
+# CiA 402 drives moving the rigid-body MuJoCo delta robot (true payload 0.5 kg), on the
+# report's test trajectory (50)-(52) entered with a 1 s ramp from rest, for every run of
+# tools/closedloop/runs.txt (no feedforward, velocity feedforward, computed-torque
+# feedforward at model levels 0..3, CST computed torque, payload belief -10 %):
+#
+#   1. set-up (tools/setup.sh: Debian packages, idempotent) and build (build/)
+#   2. the runs in one process each (delta-closedloop sim: loopback bus, lock-step,
+#      simulated clock; a few seconds each)
+#   3. the same runs on a kernel CAN bus (vcan) as separate processes (delta-simdrive,
+#      deltactd, delta-sync, candump), in lock-step: natively if this kernel has vcan,
+#      else in a QEMU guest (tools/vcan/run-suite.sh with only this test)
+#   4. the tables (RMS / max Cartesian path error, peak torque, the issue's ratios) and
+#      the plots in out/ (tools/plots/telemetry.py), the model figures (tools/figures.sh)
+#
+#   bash tools/run.sh [--duration S] [--no-vcan] [--no-figures]
+#     --duration S   trajectory length with the ramp (default 4 s: ramp + 3 s of (50)-(52))
+# Environment: DELTA_BUILD_DIR (build), DELTA_JOBS (nproc), DELTA_VCAN_MODE (auto).
+# Exit status: 0 when every run completed and passed its checks (the table says whether
+# the ratio targets are met), 1 otherwise.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+DUR=4 VCAN=1 FIGS=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --duration) DUR=$2; shift 2 ;;
+    --no-vcan) VCAN=0; shift ;;
+    --no-figures) FIGS=0; shift ;;
+    *) echo "run.sh: unknown argument $1 (--duration S, --no-vcan, --no-figures)" >&2; exit 2 ;;
+  esac
+done
+BUILD=${DELTA_BUILD_DIR:-build}
+JOBS=${DELTA_JOBS:-$(nproc)}
+OUT=$ROOT/out
+say() { echo "== run.sh: $*"; }
+rc=0
+
+say "set-up (Debian packages)"
+bash tools/setup.sh
+say "build in $BUILD"
+cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake --build "$BUILD" -j "$JOBS" --target delta-closedloop deltactd delta-simdrive delta-sync delta-model
+BUILD=$(cd "$BUILD" && pwd)
+CL=$BUILD/tools/closedloop/delta-closedloop
+mkdir -p "$OUT/closedloop/inprocess" "$OUT/closedloop/vcan" "$OUT/plots"
+
+say "closed loop in one process per run (lock-step on a simulated clock)"
+inproc=()
+while read -r name mode red belief; do
+  case "$name" in ''|'#'*) continue ;; esac
+  d=$OUT/closedloop/inprocess
+  t0=$(date +%s)
+  if "$CL" sim --config config/closedloop/closedloop.yaml --name "$name" --mode "$mode" --reduction "$red" \
+      --belief "$belief" --duration "$DUR" --ramp 1 --trajectory "$d/$name-trajectory.csv" \
+      --telemetry "$d/$name-telemetry.csv" --result "$d/$name.txt" >/dev/null 2>"$d/$name.err"; then
+    say "  $name ($mode, level $red, belief $belief kg): RMS $(awk -F= '$1 == "rms_m" { printf "%.4f mm", 1e3 * $2 }' "$d/$name.txt"), $(( $(date +%s) - t0 )) s"
+  else
+    say "  $name FAILED: $(tail -n 3 "$d/$name.err")"
+    rc=1
+  fi
+  [ -f "$d/$name.txt" ] && inproc+=("$d/$name.txt")
+done <tools/closedloop/runs.txt
+echo
+say "table (in process)"
+"$CL" table --out "$OUT/closedloop/inprocess.md" "${inproc[@]}" || true
+echo
+
+vcan_tel=()
+if [ "$VCAN" = 1 ]; then
+  say "closed loop on vcan, separate processes in lock-step (QEMU guest if this kernel has no vcan; minutes)"
+  man=$BUILD/closedloop-manifest.sh
+  printf "vcan_test 'closedloop_vcan' '1500' '%s' '%s'\n" "$ROOT/tests/closedloop/closedloop_vcan.sh" "$DUR" >"$man"
+  res=$BUILD/closedloop-vcan-results
+  if bash tools/vcan/run-suite.sh --manifest "$man" --out "$res" --build "$BUILD" --source "$ROOT"; then :; fi
+  log=$res/tests/closedloop_vcan.log
+  if [ -f "$log" ]; then
+    # Figures and telemetry of each run from the log (a guest's files do not come back).
+    awk -v dir="$OUT/closedloop/vcan" '
+      /^@@CL-RESULT / { f = dir "/" $2 ".txt"; printf "" > f; mode = "r"; next }
+      /^@@CL-TELEMETRY / { f = dir "/" $2 "-telemetry.b64"; printf "" > f; mode = "t"; next }
+      /^@@CL-END/ { close(f); mode = ""; next }
+      mode != "" { print >> f }' "$log"
+    for b in "$OUT"/closedloop/vcan/*-telemetry.b64; do
+      [ -e "$b" ] || continue
+      base64 -d <"$b" | gunzip >"${b%.b64}.csv" && rm -f "$b"
+    done
+    grep -E "^(FAIL|closedloop |delta-sync:)" "$log" || true
+    read -r vrc _ <"$res/tests/closedloop_vcan.rc" || vrc=1
+    [ "$vrc" = 0 ] || { say "the vcan closed-loop test failed (status $vrc): $log"; rc=1; }
+    res_files=("$OUT"/closedloop/vcan/*.txt)
+    if [ -e "${res_files[0]}" ]; then
+      echo
+      say "table (vcan)"
+      "$CL" table --out "$OUT/closedloop/vcan.md" "${res_files[@]}" || true
+    fi
+    for t in "$OUT"/closedloop/vcan/*-telemetry.csv; do [ -e "$t" ] && vcan_tel+=("$(basename "$t" -telemetry.csv)=$t"); done
+  else
+    say "the vcan suite did not run: see $res"
+    rc=1
+  fi
+fi
+
+say "plots in $OUT/plots"
+specs=()
+if [ ${#vcan_tel[@]} -gt 0 ]; then
+  specs=("${vcan_tel[@]}")
+else
+  for t in "$OUT"/closedloop/inprocess/*-telemetry.csv; do [ -e "$t" ] && specs+=("$(basename "$t" -telemetry.csv)=$t"); done
+fi
+[ ${#specs[@]} -gt 0 ] && /usr/bin/python3 tools/plots/telemetry.py --out "$OUT/plots" "${specs[@]}" | sed 's/^/  /'
+if [ "$FIGS" = 1 ]; then
+  say "model figures (tools/figures.sh)"
+  DELTA_BUILD_DIR=$BUILD bash tools/figures.sh "$OUT/figures" | tail -n 20 || rc=1
+fi
+echo
+say "done: tables in $OUT/closedloop/*.md, plots in $OUT/plots, model figures in $OUT/figures"
+exit $rc
