@@ -13,12 +13,19 @@
 // coupled to the cranks (the platform does not rotate; the shaft's spin is the report's
 // Theta_Tphi). Integrated exactly for a torque held over the step.
 //
-// Integration (platform notes): MuJoCo RK4, stiff equality constraints (solref
-// "0.002 1", solimp "0.9999 0.9999 0.001 0.5 2" as the MJCF is written), `substeps`
-// MuJoCo steps of dt / substeps per step(dt) call, the torques held over the call.
+// Integration (platform notes): MuJoCo RK4, `substeps` MuJoCo steps of dt / substeps
+// per step(dt) call, the torques held over the call; stiff equality constraints: solimp
+// "0.9999 0.9999 0.001 0.5 2" as the MJCF is written, solref time constant twice the
+// MuJoCo step (DeltaPlantOptions::constraint_timeconst) instead of the MJCF's 0.002 s.
 // The closed chains are soft constraints in MuJoCo: they drift by a small amount,
 // reported as constraint_drift() (largest |efc_pos| of the equality rows seen at the
 // start of any MuJoCo step) and constraint_violation() (now).
+// Measured at 1/8000 s (tests/mujoco/test_delta_plant.cpp): static hold with the
+// model's gravity torques 8e-9 m in 0.5 s; open loop with the rigid model's exact
+// inverse-dynamics torques on the test trajectory (from 7.85 m/s) 8.3e-6 m (9.7e-6 m
+// with 0.5 kg) after 0.3 s, drift 6e-6 m; energy without torque constant to 6e-7 J of
+// 3.6 J over 0.12 s of fall; power balance to 4e-7 relative. One step costs 50-120 us
+// of CPU here (four MuJoCo forward passes of 29 dofs and 22 constraint rows).
 //
 // The robot starts assembled: the MJCF is generated at the initial pose (platform
 // position -> IK -> crank angles, rods and shaft oriented accordingly), so all bodies
