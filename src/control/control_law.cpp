@@ -1,5 +1,6 @@
 #include "delta/control/control_law.hpp"
 
+#include <Eigen/Cholesky>
 #include <cmath>
 
 namespace delta::control {
@@ -85,6 +86,63 @@ void computed_torque_law(const CtGains& g, const Mat3& M, const Vec3& h, double 
   out.torque_offset.setZero();
   out.torque.head<3>() = M * v.head<3>() + h;
   out.torque[3] = theta_phi * v[3];
+}
+
+}  // namespace delta::control
+
+namespace delta::control {
+
+double gain_bandwidth(double delay_s) { return kGainBandwidthDelay / delay_s; }
+
+CtGains ct_gains_for_delay(double delay_s) {
+  const double w = gain_bandwidth(delay_s);
+  CtGains g;
+  g.kp = Vec4::Constant(w * w);
+  g.kd = Vec4::Constant(2.0 * w);
+  return g;
+}
+
+PdGains pd_gains_for_delay(double delay_s, const Mat3& M, double theta_phi) {
+  const double w = gain_bandwidth(delay_s);
+  Vec4 m;
+  m << M.diagonal(), theta_phi;
+  PdGains g;
+  g.kp = m * (w * w);
+  g.kd = m * (2.0 * w);
+  return g;
+}
+
+model::Status model_acceleration(const model::Params& P, model::Reduction red, double payload,
+                                 double theta_phi, const JointState& a, const Vec4& tau,
+                                 model::KinData& kd, Vec4& qdd) {
+  if (!tau.allFinite() || !std::isfinite(a.q[3]) || !std::isfinite(a.qd[3]))
+    return {model::Code::NonFinite, -1};
+  Mat3 M;
+  Vec3 h;
+  const model::Status st = actual_joint_model(P, red, payload, a, kd, M, h);
+  if (!st.ok()) return st;
+  // M is symmetric positive definite at a regular pose: Cholesky (fixed size, no heap).
+  const Eigen::LLT<Mat3> llt(M);
+  if (llt.info() != Eigen::Success) return {model::Code::Singular, -1};
+  qdd.head<3>() = llt.solve(tau.head<3>() - h);
+  qdd[3] = theta_phi > 0.0 ? tau[3] / theta_phi : 0.0;  // no fourth axis: nothing moves
+  return {};
+}
+
+model::Status predict_state(const model::Params& P, model::Reduction red, double payload,
+                            double theta_phi, const JointState& a, const Vec4& tau, double dt,
+                            model::KinData& kd, JointState& out) {
+  Vec4 acc;
+  model::Status st = model_acceleration(P, red, payload, theta_phi, a, tau, kd, acc);
+  if (!st.ok()) return st;
+  JointState mid;
+  mid.q = a.q + (0.5 * dt) * a.qd;
+  mid.qd = a.qd + (0.5 * dt) * acc;
+  st = model_acceleration(P, red, payload, theta_phi, mid, tau, kd, acc);
+  if (!st.ok()) return st;
+  out.q = a.q + dt * mid.qd;
+  out.qd = a.qd + dt * acc;
+  return {};
 }
 
 }  // namespace delta::control

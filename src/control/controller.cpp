@@ -44,11 +44,12 @@ const char* validate(const ControllerConfig& c) {
       return "joint limits: q_min < q_max, both finite";
     if (!positive(L.qd_max[j])) return "joint velocity limit must be finite and > 0";
     if (!positive(L.tau_max[j])) return "torque limit must be finite and > 0";
+    // entries < 0 are derived from the loop delay (kDerivedGain)
     if (!(c.pd.kp.allFinite() && c.pd.kd.allFinite() && c.ct.kp.allFinite() && c.ct.kd.allFinite()))
       return "gains must be finite";
-    if (c.pd.kp[j] < 0 || c.pd.kd[j] < 0 || c.ct.kp[j] < 0 || c.ct.kd[j] < 0)
-      return "gains must be >= 0";
   }
+  if (c.feedback_age_cycles + c.setpoint_lead_cycles > kMaxPredictionCycles)
+    return "feedback_age_cycles + setpoint_lead_cycles must be <= 8";
   const auto& W = c.limits.workspace;
   for (int i = 0; i < 3; ++i)
     if (!(finite_pos(W.box_min[i]) && finite_pos(W.box_max[i]) && W.box_min[i] < W.box_max[i]))
@@ -74,6 +75,41 @@ Controller::Controller(const model::Params& P, const ControllerConfig& cfg) : P_
   cfg_.monitor.workspace = cfg_.limits.workspace;
   monitor_ = PoseMonitor(cfg_.monitor);
   payload_.store(cfg_.payload, std::memory_order_relaxed);
+  derive_gains();
+}
+
+void Controller::derive_gains() {
+  const double T = cfg_.period;
+  const auto H = static_cast<double>(cfg_.feedback_age_cycles + cfg_.setpoint_lead_cycles);
+  // Compensated: what remains is the zero-order hold of one period (T / 2). Not: the
+  // feedback age and the setpoint lead, plus the hold.
+  loop_delay_ = cfg_.delay_compensation ? 0.5 * T : (H + 0.5) * T;
+  const CtGains ct = ct_gains_for_delay(loop_delay_);
+  // PD gains need the inertia each joint sees: M of the model at the workspace centre on
+  // the axis (or, if that is out of reach, at the cranks' zero), with the initial payload.
+  PdGains pd;  // fall-back when the model has no regular reference pose
+  pd.kp = Vec4(4000.0, 4000.0, 4000.0, 20.0);
+  pd.kd = Vec4(60.0, 60.0, 60.0, 0.3);
+  const auto& W = cfg_.limits.workspace;
+  Vec3 p_ref(0.0, 0.0, 0.5 * (W.box_min.z() + W.box_max.z()));
+  model::KinData kd;
+  bool ok = model::inverse_kinematics(P_, p_ref, kd).ok();
+  if (!ok && model::forward_kinematics(P_, Vec3::Zero(), p_ref).ok())
+    ok = model::inverse_kinematics(P_, p_ref, kd).ok();
+  if (ok) ok = model::differential_kinematics(P_, Vec3::Zero(), Vec3::Zero(), kd).ok();
+  if (ok) {
+    const model::MassModel mm = model::mass_model(P_, cfg_.reduction, cfg_.payload, p_ref);
+    Mat3 M;
+    Vec3 h;
+    if (model::joint_space_model(P_, mm, kd, M, h).ok() && M.allFinite())
+      pd = pd_gains_for_delay(loop_delay_, M, mm.Theta_Tphi);
+  }
+  for (int j = 0; j < 4; ++j) {
+    if (cfg_.ct.kp[j] < 0.0) cfg_.ct.kp[j] = ct.kp[j];
+    if (cfg_.ct.kd[j] < 0.0) cfg_.ct.kd[j] = ct.kd[j];
+    if (cfg_.pd.kp[j] < 0.0) cfg_.pd.kp[j] = pd.kp[j];
+    if (cfg_.pd.kd[j] < 0.0) cfg_.pd.kd[j] = pd.kd[j];
+  }
 }
 
 bool Controller::set_payload(double kg) noexcept {
@@ -205,12 +241,41 @@ void Controller::disabled_outputs(const JointState& a, CycleOutput& out) {
   }
 }
 
+model::Status Controller::predict(const JointState& a, double payload, double theta_phi,
+                                  const Vec4& qdd_d, JointState& out) {
+  const double T = cfg_.period;
+  const std::uint32_t H = cfg_.feedback_age_cycles + cfg_.setpoint_lead_cycles;
+  JointState x = a;
+  // The torques of cycles k-H .. k-1, oldest first: each held for one period (zero
+  // before the first cycle was recorded).
+  for (std::uint32_t i = 0; i < H; ++i) {
+    const std::uint64_t back = H - i;  // cycles ago
+    const Vec4 tau = sent_count_ >= back ? sent_torque_[(sent_count_ - back) % kMaxPredictionCycles]
+                                         : Vec4::Zero();
+    const model::Status st =
+        predict_state(P_, cfg_.reduction, payload, theta_phi, x, tau, T, kd_pred_, x);
+    if (!st.ok()) return st;
+  }
+  // On to the middle of the hold interval at the desired acceleration (the torque being
+  // computed is what makes it so).
+  const double h = 0.5 * T;
+  out.q = x.q + h * x.qd + (0.5 * h * h) * qdd_d;
+  out.qd = x.qd + h * qdd_d;
+  return {};
+}
+
 bool Controller::follow(const model::CartesianSample& s, const JointState& a, CycleOutput& out,
                         LawOutput& law) {
   out.diag.desired = s;
   const double payload = payload_.load(std::memory_order_relaxed);
+  const bool comp = cfg_.delay_compensation;
+  const double T = cfg_.period;
+  // Shift from the pose's instant t(k+1) to the act time (see Timing in the header).
+  const double act_shift =
+      (static_cast<double>(cfg_.setpoint_lead_cycles) - static_cast<double>(kPoseLeadCycles)) * T;
   JointTarget jt;
-  const model::Status st = joint_target(P_, cfg_.reduction, payload, s, kd_des_, jt);
+  const model::Status st = joint_target(P_, cfg_.reduction, payload,
+                                        comp && act_shift != 0.0 ? advance(s, act_shift) : s, kd_des_, jt);
   if (!st.ok()) {
     const EventCode c = st.code == model::Code::Singular      ? EventCode::TargetSingular
                         : st.code == model::Code::Unreachable ? EventCode::TargetUnreachable
@@ -229,27 +294,45 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
       return false;
     }
   }
+  // Offsets and feedforward held over the hold interval: at its middle. Should that
+  // sample not be valid (the pose at the edge of reach), the act-time values serve.
+  JointTarget jh = jt;
+  if (comp && !joint_target(P_, cfg_.reduction, payload, advance(s, act_shift + 0.5 * T), kd_des_, jh).ok())
+    jh = jt;
   out.diag.target = jt;
+  out.diag.target_hold = jh;
+  out.diag.predicted = a;
+
+  const double theta_phi = model::mass_model(P_, cfg_.reduction, payload, s.p).Theta_Tphi;
+  JointState x = a;  // the measured state, carried to the middle of the hold interval
+  model::Status bad{};  // the model failed at the measured or predicted state
+  if (comp && is_cst(cfg_.mode)) {
+    bad = predict(a, payload, theta_phi, jh.qdd, x);
+    if (!bad.ok()) x = a;
+    out.diag.predicted = x;
+  }
 
   switch (cfg_.mode) {
     case ControlMode::CspPosition:
     case ControlMode::CspVelocity:
-    case ControlMode::CspTorque: csp_law(cfg_.mode, jt, law); break;
-    case ControlMode::CstPd: pd_law(cfg_.pd, jt, a, law); break;
+    case ControlMode::CspTorque: csp_law(cfg_.mode, jh, law); break;
+    case ControlMode::CstPd: pd_law(cfg_.pd, jh, x, law); break;
     case ControlMode::CstComputedTorque: {
       Mat3 M;
       Vec3 h;
-      const model::Status sa = actual_joint_model(P_, cfg_.reduction, payload, a, kd_act_, M, h);
-      emit_edge(EventCode::ActualStateInvalid, limit_active_, kActualBit, !sa.ok(), out, sa.chain, 0.0);
+      const model::Status sa = actual_joint_model(P_, cfg_.reduction, payload, x, kd_act_, M, h);
+      if (!sa.ok()) bad = sa;
       if (sa.ok()) {
-        const model::MassModel mm = model::mass_model(P_, cfg_.reduction, payload, s.p);
-        computed_torque_law(cfg_.ct, M, h, mm.Theta_Tphi, jt, a, law);
+        computed_torque_law(cfg_.ct, M, h, theta_phi, jh, x, law);
       } else {
-        pd_law(cfg_.pd, jt, a, law);  // no valid model at the measured state this cycle
+        pd_law(cfg_.pd, jh, x, law);  // no valid model at the (predicted) state this cycle
       }
       break;
     }
   }
+  if (is_cst(cfg_.mode))
+    emit_edge(EventCode::ActualStateInvalid, limit_active_, kActualBit, !bad.ok(), out, bad.chain, 0.0);
+  law.position = jt.q;  // the target position (CSP) acts at the act time
   return true;
 }
 
@@ -509,6 +592,12 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
       break;
   }
   for (auto& d : out.drives) d.command = cmd;
+  // What the drives will hold from the act time on, for the state prediction.
+  Vec4 sent = Vec4::Zero();
+  if (is_cst(cfg_.mode) && cmd == DriveCommand::Enable)
+    for (std::size_t j = 0; j < kDrives; ++j) sent[static_cast<Eigen::Index>(j)] = out.drives[j].torque;
+  sent_torque_[sent_count_ % kMaxPredictionCycles] = sent;
+  ++sent_count_;
   out.state = state_;
   out.setpoints_active = state_ == SupervisorState::Running || state_ == SupervisorState::Stopping ||
                          state_ == SupervisorState::Stopped;

@@ -31,11 +31,14 @@ TEST(Controller, BringUpAndHoldWithoutPoses) {
 
 // actual = desired in the same cycle: CSP emits exactly q_d (and qd_d, tau_ff as the
 // variant says); CST PD emits exactly tau_ff; computed torque emits tau_ff to rounding.
+// A plant without delay: the laws without delay compensation (test_delay_compensation.cpp
+// has the delayed plant and the compensated laws).
 TEST(Controller, PerfectPlantGivesZeroCorrection) {
   for (ControlMode mode : {ControlMode::CspPosition, ControlMode::CspVelocity, ControlMode::CspTorque,
                            ControlMode::CstPd, ControlMode::CstComputedTorque}) {
     Rig r;
     r.cfg.mode = mode;
+    r.cfg.delay_compensation = false;
     r.cfg.payload = 0.5;
     r.make();
     const TestTrajectorySource src(kDt, 0.0, 4.0);
@@ -87,6 +90,7 @@ TEST(Controller, PerfectPlantGivesZeroCorrection) {
 TEST(Controller, PayloadAtRunTime) {
   Rig r;
   r.cfg.mode = ControlMode::CspTorque;
+  r.cfg.delay_compensation = false;  // the offset at the pose's instant, as computed below
   r.make();
   EXPECT_FALSE(r.c->set_payload(std::nan("")));
   EXPECT_FALSE(r.c->set_payload(-0.1));

@@ -6,6 +6,37 @@
 // The CANopen master fills CycleInput from the TPDOs and heartbeats and converts
 // CycleOutput into RPDOs and controlwords. step() allocates nothing, takes no lock,
 // logs nothing and throws nothing: what happened is returned as event codes.
+//
+// Timing (T = period; t(k) = the instant of SYNC k; "cycle k" = the step() that runs
+// after SYNC k-1's TPDOs arrived and before the master sends SYNC k and then the RPDOs;
+// see canopen/master.hpp for the order on the bus and sim/drives for the drive side):
+//   feedback      the TPDO values read in cycle k were sampled by the drives at SYNC
+//                 k - feedback_age_cycles (default 1: sampled at t(k-1), the drives
+//                 answer a SYNC with TPDOs that the node drains at the start of the
+//                 next cycle): the measured state is feedback_age_cycles T old.
+//   pose          the pose delivered in cycle k (bus, file or built-in source) is the
+//                 pose for t(k+1) (kPoseLeadCycles; the interpolator's contract).
+//   act time      a setpoint computed in cycle k takes effect at SYNC
+//                 k + setpoint_lead_cycles (default 1: synchronous RPDOs sent after
+//                 SYNC k are applied by the drives at SYNC k+1). CSP targets are
+//                 computed for that instant: the pose advanced by
+//                 (setpoint_lead_cycles - kPoseLeadCycles) T, zero by default.
+//   hold interval a CST torque (and a CSP velocity or torque offset) is held by the drive
+//                 from t(k + lead) to t(k + lead + 1); its feedforward is evaluated at
+//                 the middle of that interval, the pose advanced by
+//                 (setpoint_lead_cycles - kPoseLeadCycles + 1/2) T.
+//   prediction    between the feedback instant t(k - age) and the act time lie
+//                 H = feedback_age_cycles + setpoint_lead_cycles periods, and over each
+//                 of them the drives hold a torque this controller already sent (cycles
+//                 k-H .. k-1). CST modes carry the measured state across them with the
+//                 model (predict_state(), a Smith-predictor-like state prediction), then
+//                 half a period further to the middle of the hold interval at the
+//                 desired acceleration, and compare it with the desired state there.
+//   gains         entries < 0 (the default) follow the rule of control_law.hpp,
+//                 w = 1 / (6 tau_d), with tau_d = T / 2 (the hold) when the delay is
+//                 compensated and tau_d = (H + 1/2) T when it is not.
+// delay_compensation = false restores the uncompensated laws (target for t(k+1), offsets
+// and feedforward at the pose, measured state as read).
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -23,9 +54,22 @@
 namespace delta::control {
 
 inline constexpr std::size_t kDrives = 4;  ///< three cranks and the fourth axis
+/// The pose delivered in cycle k is the pose for t(k + kPoseLeadCycles).
+inline constexpr std::uint32_t kPoseLeadCycles = 1;
+/// Longest prediction horizon feedback_age_cycles + setpoint_lead_cycles [cycles].
+inline constexpr std::uint32_t kMaxPredictionCycles = 8;
 
 struct ControllerConfig {
   double period = 2e-3;  ///< cycle period [s]
+  /// Age of the feedback read in a cycle [cycles] (see Timing above); default from the
+  /// cycle order: TPDOs of SYNC k-1 are read in cycle k.
+  std::uint32_t feedback_age_cycles = 1;
+  /// A setpoint computed in cycle k acts at SYNC k + setpoint_lead_cycles; default from the
+  /// cycle order: RPDOs sent right after SYNC k, synchronous, applied at SYNC k+1.
+  std::uint32_t setpoint_lead_cycles = 1;
+  /// Align targets, offsets and feedforward with their act time and hold interval, and
+  /// predict the measured state in CST (see Timing above).
+  bool delay_compensation = true;
   ControlMode mode = ControlMode::CspTorque;
   model::Reduction reduction = model::Reduction::Full;
   double payload = 0.0;  ///< initial payload belief [kg]; set_payload() changes it
@@ -86,7 +130,9 @@ struct DriveSetpoint {
 /// Per-cycle values for telemetry.
 struct CycleDiagnostics {
   model::CartesianSample desired{};  ///< Cartesian target used this cycle
-  JointTarget target{};              ///< q_d, qd_d, qdd_d, tau_ff
+  JointTarget target{};              ///< q_d, qd_d, qdd_d, tau_ff at the act time
+  JointTarget target_hold{};         ///< the same at the middle of the hold interval
+  JointState predicted{};            ///< CST: measured state carried to the hold's middle
   JointState actual{};               ///< measured q, qd
   Vec4 tau_command{Vec4::Zero()};    ///< CST torque or CSP torque offset after the guard
   std::uint16_t pose_flags = 0;      ///< PoseFlag bits of this cycle
@@ -127,7 +173,10 @@ class Controller {
   [[nodiscard]] SupervisorState state() const { return state_; }
   [[nodiscard]] const ControllerStats& stats() const { return stats_; }
   [[nodiscard]] const PoseMonitor& monitor() const { return monitor_; }
+  /// The configuration in use: derived gains (entries < 0 given) filled in.
   [[nodiscard]] const ControllerConfig& config() const { return cfg_; }
+  /// Effective loop delay the default gains were derived for [s] (see Timing).
+  [[nodiscard]] double loop_delay() const { return loop_delay_; }
 
  private:
   enum class Reaction : std::uint8_t { QuickStop, Disable };
@@ -142,6 +191,9 @@ class Controller {
                  CycleOutput& out, int index, double value);
   bool follow(const model::CartesianSample& s, const JointState& a, CycleOutput& out,
               LawOutput& law);
+  model::Status predict(const JointState& a, double payload, double theta_phi, const Vec4& qdd_d,
+                        JointState& out);
+  void derive_gains();
   void disabled_outputs(const JointState& a, CycleOutput& out);
 
   const model::Params& P_;
@@ -172,6 +224,12 @@ class Controller {
   JointState last_actual_{};  ///< last fresh, finite feedback per drive
   model::KinData kd_des_{};
   model::KinData kd_act_{};
+  model::KinData kd_pred_{};
+
+  // delay compensation
+  double loop_delay_ = 0.0;
+  std::array<Vec4, kMaxPredictionCycles> sent_torque_{};  ///< ring: torques the drives hold
+  std::uint64_t sent_count_ = 0;  ///< cycles recorded into sent_torque_
 
   // edge-triggered conditions
   std::uint32_t limit_active_ = 0;
