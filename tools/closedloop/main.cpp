@@ -85,6 +85,9 @@ struct RunSpec {
   double ramp = 1.0;
   double duration = 4.0;
   double drive_rate = 8000.0;
+  double bandwidth = 1000.0;          ///< diagnostic: velocity loop bandwidth of the drives [rad/s]
+  int lead = 0;                       ///< diagnostic: sample j is the pose lead periods later
+  std::string interpolation = "extrapolate";  ///< diagnostic: the drives' CSP interpolation
   std::string trajectory;
   std::string telemetry;
   std::string result;
@@ -106,7 +109,7 @@ node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory
 /// 1000 rad/s at the joint: kv = 1000 J / G^2, motor side; J from the model's mass
 /// matrix with the true payload, J_phi for the fourth axis), the rest the defaults.
 std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz, double payload,
-                                                    const model::Vec3& p0, double J_phi) {
+                                                    const model::Vec3& p0, double J_phi, double bandwidth = 1000.0) {
   const model::Params& P = cfg.robot.params;
   model::KinData kd;
   model::Mat3 M;
@@ -126,7 +129,7 @@ std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg
     if (sc.rated_torque_mNm > 0) p[i].rated_torque_mNm = static_cast<std::uint32_t>(std::lround(sc.rated_torque_mNm));
     p[i].internal_rate_hz = rate_hz;
     const double J = i < 3 ? M(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)) : J_phi;
-    p[i].kv_velocity = 1000.0 * J / (sc.gear_ratio * sc.gear_ratio);
+    p[i].kv_velocity = bandwidth * J / (sc.gear_ratio * sc.gear_ratio);
   }
   return p;
 }
@@ -211,7 +214,8 @@ int cmd_sim(RunSpec s) {
   const node::NodeConfig probe = load_run_config(s, "unused.csv");
   const double T = probe.control.period;
   if (s.trajectory.empty()) s.trajectory = "closedloop-" + s.name + "-trajectory.csv";
-  const auto traj = cl::ramped_test_trajectory(T, s.ramp, s.duration);
+  auto traj = cl::ramped_test_trajectory(T, s.ramp, s.duration + s.lead * T);
+  traj.erase(traj.begin(), traj.begin() + s.lead);
   if (!config::write_trajectory_csv(s.trajectory, traj, true)) throw std::runtime_error(s.trajectory + ": cannot write");
   node::NodeConfig cfg = load_run_config(s, s.trajectory);
   cfg.master.sync_producer = true;  // the node is the SYNC producer on the in-process bus
@@ -226,7 +230,12 @@ int cmd_sim(RunSpec s) {
   BrakedPlant plant(*robot);
 
   io::LoopbackBus bus(2, 1024);
-  auto params = bench_drives(cfg, s.drive_rate, s.payload, traj.front().p, robot->phi_inertia());
+  auto params = bench_drives(cfg, s.drive_rate, s.payload, traj.front().p, robot->phi_inertia(), s.bandwidth);
+  for (auto& p : params) {
+    if (s.interpolation == "hold") p.interpolation = sim::drives::CspInterpolation::Hold;
+    else if (s.interpolation == "linear") p.interpolation = sim::drives::CspInterpolation::Linear;
+    else if (s.interpolation != "extrapolate") throw std::runtime_error("--interpolation: hold, linear or extrapolate");
+  }
   sim::drives::DriveSet set(bus.port(1), plant, params.data(), 4, sim::drives::Advance::LockStep);
   node::TelemetryRing ring(64);
   auto nd = std::make_unique<node::Node>(cfg, bus.port(0), nullptr, &ring);
@@ -273,6 +282,9 @@ int cmd_sim(RunSpec s) {
   res["cycles"] = std::to_string(k);
   res["constraint_drift_m"] = fmt::format("{:.3g}", robot->constraint_drift());
   res["where"] = "in-process";
+  res["interpolation"] = s.interpolation;
+  res["lead"] = std::to_string(s.lead);
+  res["velocity_bandwidth"] = fmt::format("{:g}", s.bandwidth);
   write_result(res, s.result);
   if (!states_ok(states)) {
     std::fprintf(stderr, "delta-closedloop: %s: state sequence %s\n", s.name.c_str(), states_text(states).c_str());
@@ -535,6 +547,11 @@ int main(int argc, char** argv) {
   auto* sim = app.add_subcommand("sim", "one run in one process (loopback bus, lock-step, MuJoCo robot)");
   add_run(sim);
   sim->add_option("--drive-rate", run.drive_rate, "drive loop and plant substep rate [Hz]")->capture_default_str();
+  sim->add_option("--interpolation", run.interpolation, "diagnostic: drives' CSP interpolation (hold, linear, extrapolate)")
+      ->capture_default_str();
+  sim->add_option("--velocity-bandwidth", run.bandwidth, "diagnostic: drives' velocity loop kv = bandwidth J / G^2 [rad/s]")
+      ->capture_default_str();
+  sim->add_option("--lead", run.lead, "diagnostic: the node's targets this many periods later")->capture_default_str();
   auto* an = app.add_subcommand("analyze", "figures of a run from its telemetry and candump log");
   add_run(an);
   std::string capture, states;

@@ -55,14 +55,20 @@ syn=$!
 node=$!
 say "drives $sim, SYNC clock $syn, node $node"
 
-# Wait for the end of the controlled stop at the end of the trajectory (wall-clock guard
-# only against a hung run; the cycle itself never waits on the clock).
-i=0
+# Wait for the end of the controlled stop at the end of the trajectory (a wall-clock guard
+# only against a hung run, LIMIT_S; the cycle itself never waits on the clock). Progress
+# every 10 s: telemetry rows written so far.
+LIMIT_S=${CLOSEDLOOP_LIMIT_S:-300}
+t0=$(date +%s) next=10
 while ! grep -q "controlled stop complete" "$OUT/$NAME-deltactd.log" 2>/dev/null; do
   if ! kill -0 $node 2>/dev/null; then fail "deltactd ended early"; break; fi
-  i=$((i + 1))
-  if [ $i -ge 3000 ]; then fail "no end of the trajectory after 300 s"; break; fi
-  sleep 0.1
+  el=$(( $(date +%s) - t0 ))
+  if [ $el -ge "$LIMIT_S" ]; then fail "no end of the trajectory after $LIMIT_S s"; break; fi
+  if [ $el -ge $next ]; then
+    say "$el s: $(wc -l <"$OUT/$NAME-telemetry.csv" 2>/dev/null || echo 0) telemetry rows, $(grep -c . "$OUT/$NAME-bus.log") frames"
+    next=$((next + 10))
+  fi
+  sleep 0.5
 done
 kill -TERM $node 2>/dev/null
 wait $node
@@ -82,4 +88,5 @@ states=$(sed -n 's/.*state \([0-9]\) -> \([0-9]\).*/\1 \2/p' "$OUT/$NAME-deltact
   --trajectory "$OUT/$NAME-trajectory.csv" --telemetry "$OUT/$NAME-telemetry.csv" \
   --capture "$OUT/$NAME-bus.log" --states "$states" --result "$OUT/$NAME.txt" || fail "analysis or capture check"
 cat "$OUT/$NAME-sync.log"
+[ $rc -eq 0 ] || { echo "--- deltactd"; tail -n 25 "$OUT/$NAME-deltactd.log"; echo "--- delta-simdrive"; tail -n 15 "$OUT/$NAME-simdrive.log"; }
 exit $rc
