@@ -32,6 +32,19 @@ model::CartesianSample advance(const model::CartesianSample& s, double dt) {
   return o;
 }
 
+/// Constant-jerk prediction of a sample by dt: jerk j [m/s^3], fourth axis jphi [rad/s^3].
+model::CartesianSample advance(const model::CartesianSample& s, double dt, const Vec3& j, double jphi) {
+  model::CartesianSample o = advance(s, dt);
+  const double c2 = 0.5 * dt * dt, c3 = dt * dt * dt / 6.0;
+  o.p += c3 * j;
+  o.pd += c2 * j;
+  o.pdd += dt * j;
+  o.phi += c3 * jphi;
+  o.phid += c2 * jphi;
+  o.phidd += dt * jphi;
+  return o;
+}
+
 }  // namespace
 
 const char* validate(const ControllerConfig& c) {
@@ -274,8 +287,9 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
   const double act_shift =
       (static_cast<double>(cfg_.setpoint_lead_cycles) - static_cast<double>(kPoseLeadCycles)) * T;
   JointTarget jt;
-  const model::Status st = joint_target(P_, cfg_.reduction, payload,
-                                        comp && act_shift != 0.0 ? advance(s, act_shift) : s, kd_des_, jt);
+  const model::Status st =
+      joint_target(P_, cfg_.reduction, payload,
+                   comp && act_shift != 0.0 ? advance(s, act_shift, jerk_, phi_jerk_) : s, kd_des_, jt);
   if (!st.ok()) {
     const EventCode c = st.code == model::Code::Singular      ? EventCode::TargetSingular
                         : st.code == model::Code::Unreachable ? EventCode::TargetUnreachable
@@ -297,7 +311,8 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
   // Offsets and feedforward held over the hold interval: at its middle. Should that
   // sample not be valid (the pose at the edge of reach), the act-time values serve.
   JointTarget jh = jt;
-  if (comp && !joint_target(P_, cfg_.reduction, payload, advance(s, act_shift + 0.5 * T), kd_des_, jh).ok())
+  if (comp && !joint_target(P_, cfg_.reduction, payload, advance(s, act_shift + 0.5 * T, jerk_, phi_jerk_),
+                            kd_des_, jh).ok())
     jh = jt;
   out.diag.target = jt;
   out.diag.target_hold = jh;
@@ -465,6 +480,7 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
   model::CartesianSample target = hold_;
   bool active = false;
   bool stop_now = false;
+  got_pose_ = false;
   if (state_ == SupervisorState::Running && state_cycles_ == 0) {
     active = true;  // the cycle that entered Running holds; poses are read from the next
   } else if (state_ == SupervisorState::Running) {
@@ -486,6 +502,7 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
       }
     } else if (got) {
       target = s;
+      got_pose_ = true;
     } else if ((out.diag.pose_flags & kPoseBad) != 0) {
       stop_now = true;
     } else if (monitor_.counters().consecutive_unusable >= cfg_.stop.stale_cycles) {
@@ -508,6 +525,24 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
     active = true;
     target = hold_;
   }
+
+  // Jerk of the stream from two consecutive stream poses (the half-period advance to the
+  // middle of the hold needs it: at the test trajectory's 7700 m/s^3 a constant
+  // acceleration would be 15 m/s^2 off after 2 ms); zero for hold, stop and gap targets.
+  const bool from_stream = state_ == SupervisorState::Running && have_first_pose_ && got_pose_;
+  if (from_stream && prev_from_stream_) {
+    jerk_ = (target.pdd - prev_stream_.pdd) / cfg_.period;
+    phi_jerk_ = (target.phidd - prev_stream_.phidd) / cfg_.period;
+  } else {
+    jerk_.setZero();
+    phi_jerk_ = 0.0;
+  }
+  if (!jerk_.allFinite() || !std::isfinite(phi_jerk_)) {
+    jerk_.setZero();
+    phi_jerk_ = 0.0;
+  }
+  prev_from_stream_ = from_stream;
+  if (from_stream) prev_stream_ = target;
 
   // ---- model, law, limits ----------------------------------------------------------
   LawOutput law;

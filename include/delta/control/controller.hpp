@@ -24,7 +24,8 @@
 //   hold interval a CST torque (and a CSP velocity or torque offset) is held by the drive
 //                 from t(k + lead) to t(k + lead + 1); its feedforward is evaluated at
 //                 the middle of that interval, the pose advanced by
-//                 (setpoint_lead_cycles - kPoseLeadCycles + 1/2) T.
+//                 (setpoint_lead_cycles - kPoseLeadCycles + 1/2) T at constant jerk
+//                 (the jerk from the last two poses of the stream, else zero).
 //   prediction    between the feedback instant t(k - age) and the act time lie
 //                 H = feedback_age_cycles + setpoint_lead_cycles periods, and over each
 //                 of them the drives hold a torque this controller already sent (cycles
@@ -230,6 +231,11 @@ class Controller {
   double loop_delay_ = 0.0;
   std::array<Vec4, kMaxPredictionCycles> sent_torque_{};  ///< ring: torques the drives hold
   std::uint64_t sent_count_ = 0;  ///< cycles recorded into sent_torque_
+  bool got_pose_ = false;          ///< this cycle's target is a pose of the stream
+  bool prev_from_stream_ = false;  ///< so was the last cycle's
+  model::CartesianSample prev_stream_{};
+  Vec3 jerk_{Vec3::Zero()};  ///< of the stream [m/s^3]; zero when not known
+  double phi_jerk_ = 0.0;    ///< [rad/s^3]
 
   // edge-triggered conditions
   std::uint32_t limit_active_ = 0;
