@@ -50,10 +50,18 @@ run_asan() {
   configure "$B" "address,undefined"
   # Only what the tests need: the targets under tests/ (and, through their
   # dependencies, the libraries and the programs they run), not every program.
-  cmake --build "$B" -j "$JOBS" --target tests/all >"$B/build.log" 2>&1 || { tail -40 "$B/build.log" >&2; return 1; }
+  # Keep going past a test that does not build (its tests show up as *_NOT_BUILT and are
+  # counted as build failures, not run).
+  local build_failed=0
+  cmake --build "$B" -j "$JOBS" --target tests/all -- -k 0 >"$B/build.log" 2>&1 || build_failed=1
   out=$B/ctest.log
   status=ok
-  ctest --test-dir "$B" -L native -E "^($CTEST_EXCLUDE)\$" -j "$JOBS" --output-on-failure \
+  if [ "$build_failed" -ne 0 ]; then
+    echo "asan: some test targets did not build (see $B/build.log):" >&2
+    grep -E '^FAILED: ' "$B/build.log" | sed 's/^/  /' >&2
+    status="FAILED(build)"
+  fi
+  ctest --test-dir "$B" -L native -E "^($CTEST_EXCLUDE)\$|_NOT_BUILT" -j "$JOBS" --output-on-failure \
     --timeout 600 >"$out" 2>&1 || status=FAILED
   t1=$(date +%s)
   local summary passed total
