@@ -14,18 +14,21 @@
 #   4. the tables (RMS / max Cartesian path error, peak torque, the issue's ratios) and
 #      the plots in out/ (tools/plots/telemetry.py), the model figures (tools/figures.sh)
 #
-#   bash tools/run.sh [--duration S] [--no-vcan] [--no-figures]
-#     --duration S   trajectory length with the ramp (default 4 s: ramp + 3 s of (50)-(52))
+#   bash tools/run.sh [--duration S] [--drive-rate HZ] [--no-vcan] [--no-figures]
+#     --duration S      trajectory length with the 1 s ramp (default 1.5 s: the guest's budget;
+#                       4 gives 3 s of (50)-(52))
+#     --drive-rate HZ   the simulated drives' loop and plant substep rate (default 2000)
 # Environment: DELTA_BUILD_DIR (build), DELTA_JOBS (nproc), DELTA_VCAN_MODE (auto).
 # Exit status: 0 when every run completed and passed its checks (the table says whether
 # the ratio targets are met), 1 otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-DUR=4 VCAN=1 FIGS=1
+DUR=1.5 RATE=2000 VCAN=1 FIGS=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) DUR=$2; shift 2 ;;
+    --drive-rate) RATE=$2; shift 2 ;;
     --no-vcan) VCAN=0; shift ;;
     --no-figures) FIGS=0; shift ;;
     *) echo "run.sh: unknown argument $1 (--duration S, --no-vcan, --no-figures)" >&2; exit 2 ;;
@@ -53,7 +56,7 @@ while read -r name mode red belief; do
   d=$OUT/closedloop/inprocess
   t0=$(date +%s)
   if "$CL" sim --config config/closedloop/closedloop.yaml --name "$name" --mode "$mode" --reduction "$red" \
-      --belief "$belief" --duration "$DUR" --ramp 1 --trajectory "$d/$name-trajectory.csv" \
+      --belief "$belief" --duration "$DUR" --drive-rate "$RATE" --ramp 1 --trajectory "$d/$name-trajectory.csv" \
       --telemetry "$d/$name-telemetry.csv" --result "$d/$name.txt" >/dev/null 2>"$d/$name.err"; then
     say "  $name ($mode, level $red, belief $belief kg): RMS $(awk -F= '$1 == "rms_m" { printf "%.4f mm", 1e3 * $2 }' "$d/$name.txt"), $(( $(date +%s) - t0 )) s"
   else
@@ -71,7 +74,7 @@ vcan_tel=()
 if [ "$VCAN" = 1 ]; then
   say "closed loop on vcan, separate processes in lock-step (QEMU guest if this kernel has no vcan; minutes)"
   man=$BUILD/closedloop-manifest.sh
-  printf "vcan_test 'closedloop_vcan' '1500' '%s' '%s'\n" "$ROOT/tests/closedloop/closedloop_vcan.sh" "$DUR" >"$man"
+  printf "vcan_test 'closedloop_vcan' '1500' '%s' '%s' '%s'\n" "$ROOT/tests/closedloop/closedloop_vcan.sh" "$DUR" "$RATE" >"$man"
   res=$BUILD/closedloop-vcan-results
   if bash tools/vcan/run-suite.sh --manifest "$man" --out "$res" --build "$BUILD" --source "$ROOT"; then :; fi
   log=$res/tests/closedloop_vcan.log

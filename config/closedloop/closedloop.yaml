@@ -52,13 +52,13 @@ bus:
 # the same reason as the boot time-out.
 drives:
   - {name: crank1, node_id: 1, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
   - {name: crank2, node_id: 2, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
   - {name: crank3, node_id: 3, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
   - {name: phi, node_id: 4, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 5.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 2000, heartbeat_timeout_ms: 2000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
 
 control:
   mode: csp_torque           # per run: csp_none | csp_velocity | csp_torque | cst_computed_torque

@@ -1,5 +1,5 @@
 #!/bin/sh
-# vcan-run.sh IFACE NAME MODE REDUCTION BELIEF OUTDIR [DURATION_S]
+# vcan-run.sh IFACE NAME MODE REDUCTION BELIEF OUTDIR [DURATION_S [DRIVE_RATE_HZ]]
 #
 # One closed-loop run on a kernel CAN bus (vcan), as separate processes, in lock-step:
 #   delta-simdrive --lockstep --brake --plant delta         four CiA 402 drives moving the
@@ -17,7 +17,7 @@
 # run completed with the state sequence idle>booting>enabling>running>stopping>stopped>idle
 # and the capture check passed. POSIX sh (busybox ash in the guest).
 set -u
-IF=$1 NAME=$2 MODE=$3 RED=$4 BELIEF=$5 OUT=$6 DUR=${7:-4}
+IF=$1 NAME=$2 MODE=$3 RED=$4 BELIEF=$5 OUT=$6 DUR=${7:-4} RATE=${8:-8000}
 B=${DELTA_BUILD_DIR:?} S=${DELTA_SOURCE_DIR:?}
 CL=$B/tools/closedloop/delta-closedloop
 SIMD=$B/src/app/delta-simdrive/delta-simdrive
@@ -46,7 +46,7 @@ esac
 . "$DELTA_VCAN_TOOLS/lib.sh"
 vcan_start_candump "$IF" "$OUT/$NAME-bus.log" || exit 1
 "$SIMD" --iface "$IF" --node-config "$OUT/$NAME.yaml" --lockstep --brake --plant delta --payload 0.5 \
-  --initial-pose "$P0" 2>"$OUT/$NAME-simdrive.log" &
+  --initial-pose "$P0" --rate "$RATE" 2>"$OUT/$NAME-simdrive.log" &
 sim=$!
 "$SYNC" --iface "$IF" --wait "$WAIT" --period-us 4000 --stall-ms 5000 >"$OUT/$NAME-sync.log" 2>&1 &
 syn=$!
