@@ -15,7 +15,8 @@
 /bin/busybox --install -s
 export PATH=/usr/local/bin:/usr/bin:/usr/sbin:/bin:/sbin
 export HOME=/tmp TMPDIR=/tmp
-mount -t tmpfs tmp /tmp
+# The initramfs root is already writable RAM. Do not mount over /tmp: the source and
+# build trees are packed at their host paths, which may lie under /tmp.
 OUT=/dev/ttyS1
 stty -F $OUT raw -echo 115200 2>/dev/null
 say() { echo "$*" >$OUT; }
