@@ -1,6 +1,7 @@
 #include "delta/control/control_law.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 
 namespace delta::control {
@@ -104,8 +105,12 @@ CtGains ct_gains_for_delay(double delay_s) {
 
 PdGains pd_gains_for_delay(double delay_s, const Mat3& M, double theta_phi) {
   const double w = gain_bandwidth(delay_s);
-  Vec4 m;
-  m << M.diagonal(), theta_phi;
+  // Equal stiffness k on the cranks puts the closed-loop frequencies at sqrt(k / lambda_i(M)):
+  // the stiffest mode is that of the smallest eigenvalue, so k = lambda_min w^2 keeps every
+  // mode at or below w (with M's diagonal the symmetric mode oscillated at the Nyquist rate).
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(M, Eigen::EigenvaluesOnly);
+  const double m_min = eig.info() == Eigen::Success ? eig.eigenvalues().minCoeff() : M.diagonal().minCoeff();
+  Vec4 m(m_min, m_min, m_min, theta_phi);
   PdGains g;
   g.kp = m * (w * w);
   g.kd = m * (2.0 * w);

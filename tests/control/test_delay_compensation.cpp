@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <complex>
 #include <cstdio>
@@ -229,7 +230,9 @@ TEST(DelayCompensation, GainRuleLeavesTheDocumentedPhaseMargin) {
   M << 2.0, 0.1, 0.1, 0.1, 3.0, 0.1, 0.1, 0.1, 4.0;
   const PdGains pd = pd_gains_for_delay(2e-3, M, 0.01);
   const CtGains ct = ct_gains_for_delay(2e-3);
-  EXPECT_DOUBLE_EQ(pd.kp[1], 3.0 * ct.kp[1]);
+  const double lmin = Eigen::SelfAdjointEigenSolver<Mat3>(M).eigenvalues().minCoeff();
+  EXPECT_LT(lmin, 2.0);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(pd.kp[j], lmin * ct.kp[j], 1e-9 * ct.kp[j]) << j;
   EXPECT_DOUBLE_EQ(pd.kd[3], 0.01 * ct.kd[3]);
 }
 
@@ -349,6 +352,10 @@ TEST(DelayCompensation, DerivedGainsAndModelErrorAt250Hz) {
     ASSERT_TRUE(off.completed && on.completed && low.completed) << mode_name(mode);
     EXPECT_LT(on.rms_m, 0.1 * off.rms_m) << mode_name(mode);
     EXPECT_LT(low.rms_m, 0.5 * off.rms_m) << mode_name(mode);
-    EXPECT_LT(low.peak_tau, 1.5 * on.peak_tau) << mode_name(mode) << ": no oscillation";
+    // No oscillation into the torque limit (150 N m; a Nyquist-rate oscillation of the
+    // symmetric crank mode saturated it with gains from M's diagonal).
+    const double tau_max = ControllerConfig{}.limits.joint.tau_max[0];
+    EXPECT_LT(on.peak_tau, 0.8 * tau_max) << mode_name(mode);
+    EXPECT_LT(low.peak_tau, 0.8 * tau_max) << mode_name(mode);
   }
 }

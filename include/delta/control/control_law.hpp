@@ -90,9 +90,10 @@ double gain_bandwidth(double delay_s);
 /// Computed-torque gains of the rule: Kp = w^2 [1/s^2], Kd = 2 w [1/s], all four joints.
 CtGains ct_gains_for_delay(double delay_s);
 
-/// PD gains of the rule for the inertia each joint sees: Kp = m w^2 [N m/rad],
-/// Kd = 2 m w [N m s/rad], m = M(i, i) for the cranks (M of joint_space_model at a
-/// reference pose) and Theta_Tphi for the fourth axis.
+/// PD gains of the rule for the inertia the joints see: Kp = m w^2 [N m/rad],
+/// Kd = 2 m w [N m s/rad], m = the smallest eigenvalue of M (joint_space_model at a
+/// reference pose) for the three cranks, so that no coupled mode is faster than w, and
+/// Theta_Tphi for the fourth axis.
 PdGains pd_gains_for_delay(double delay_s, const Mat3& M, double theta_phi);
 
 /// Desired joint motion and computed-torque feedforward from a Cartesian sample:
