@@ -88,12 +88,18 @@ control:
   payload: 0.0               # [kg] the model's payload belief at start; default robot.inertia.payload;
                              #   deltactl payload KG changes it at run time
   max_payload: 20.0          # [kg] larger payload values are refused; default 20
-  pd:                        # cst_pd gains per joint (cranks 1..3, phi)
-    kp: [4000, 4000, 4000, 20]   # [N m/rad], >= 0; default as shown
-    kd: [60, 60, 60, 0.3]        # [N m s/rad], >= 0; default as shown
-  computed_torque:           # cst_computed_torque gains (acceleration level)
-    kp: [10000, 10000, 10000, 10000]  # [1/s^2], >= 0; default as shown
-    kd: [200, 200, 200, 200]          # [1/s], >= 0; default as shown
+  # Gains: by default derived from the loop delay (bandwidth w = 1 / (6 tau_d), critically
+  # damped; include/delta/control/control_law.hpp). Give them only to override:
+  # pd:                      # cst_pd gains per joint (cranks 1..3, phi)
+  #   kp: [4000, 4000, 4000, 20]   # [N m/rad], >= 0
+  #   kd: [60, 60, 60, 0.3]        # [N m s/rad], >= 0
+  # computed_torque:         # cst_computed_torque gains (acceleration level)
+  #   kp: [10000, 10000, 10000, 10000]  # [1/s^2], >= 0
+  #   kd: [200, 200, 200, 200]          # [1/s], >= 0
+  delay_compensation: true   # predict the measured state to the instant the setpoint acts and
+                             #   take feedforward at the middle of the hold; default true
+  feedback_age_cycles: 1     # feedback read in cycle k was sampled at SYNC k - this, 0..4; default 1
+  setpoint_lead_cycles: 1    # a setpoint computed in cycle k acts at SYNC k + this, 1..4; default 1
   stop:                      # controlled stop along the path
     decel: 250.0             # [m/s^2] > 0; default 250
     phi_decel: 500.0         # [rad/s^2] > 0; default 500

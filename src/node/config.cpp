@@ -142,7 +142,7 @@ void read_drives(const Node& root, NodeConfig& out) {
 
 void read_control(const Node& c, NodeConfig& out) {
   c.only_keys({"mode", "payload", "max_payload", "pd", "computed_torque", "stop", "start", "monitor",
-               "feedback_timeout_cycles", "boot_timeout_ms", "enable_timeout_ms"});
+               "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "boot_timeout_ms", "enable_timeout_ms"});
   control::ControllerConfig& k = out.control;
   k.mode = c.get_enum_or<control::ControlMode>("mode", control::ControlMode::CspTorque,
                                                {{"csp_none", control::ControlMode::CspPosition},
@@ -186,6 +186,9 @@ void read_control(const Node& c, NodeConfig& out) {
     M.late_ns = static_cast<std::uint64_t>(m->get_or<long>("late_us", 500, Range::between(0, 1'000'000))) * 1000u;
   }
   k.feedback_timeout_cycles = c.get_or<unsigned>("feedback_timeout_cycles", 3, Range::between(1, 1000));
+  k.delay_compensation = c.get_or<bool>("delay_compensation", k.delay_compensation);
+  k.feedback_age_cycles = c.get_or<unsigned>("feedback_age_cycles", k.feedback_age_cycles, Range::between(0, 4));
+  k.setpoint_lead_cycles = c.get_or<unsigned>("setpoint_lead_cycles", k.setpoint_lead_cycles, Range::between(1, 4));
   // Cycle counts are derived once the period is known (bus.period_us): see read_node_config().
   out.control.boot_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("boot_timeout_ms", 0, Range::non_negative()));
   out.control.enable_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("enable_timeout_ms", 0, Range::non_negative()));

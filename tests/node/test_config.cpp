@@ -195,3 +195,18 @@ TEST(NodeConfig, BadValuesNameTheirKey) {
                 .find("limits.joint.q_max"),
             std::string::npos);
 }
+
+TEST(NodeConfig, DelayCompensationKeys) {
+  const NodeConfig d = parse(kDrives);
+  EXPECT_TRUE(d.control.delay_compensation);
+  EXPECT_EQ(d.control.feedback_age_cycles, 1u);
+  EXPECT_EQ(d.control.setpoint_lead_cycles, 1u);
+  EXPECT_LT(d.control.ct.kp[0], 0.0) << "gains not given are derived from the loop delay";
+  const NodeConfig c = parse(std::string(kDrives) +
+                             "control: {delay_compensation: false, feedback_age_cycles: 2, setpoint_lead_cycles: 3}\n");
+  EXPECT_FALSE(c.control.delay_compensation);
+  EXPECT_EQ(c.control.feedback_age_cycles, 2u);
+  EXPECT_EQ(c.control.setpoint_lead_cycles, 3u);
+  EXPECT_NE(error_of(std::string(kDrives) + "control: {setpoint_lead_cycles: 0}\n").find("control.setpoint_lead_cycles"),
+            std::string::npos);
+}
