@@ -155,19 +155,29 @@ bool Node::configure(std::string& error) {
 void Node::drain(std::uint64_t now) noexcept {
   const bool consumer = !cfg_.master.sync_producer;
   for (int batch = 0; batch < 16; ++batch) {
-    const std::size_t n = bus_.receive(rx_.data(), rx_.size());
-    if (n == 0) break;
-    for (std::size_t k = 0; k < n; ++k) {
-      const canopen::CanFrame& f = rx_[k];
+    const bool leftover = rx_pos_ < rx_n_;  // frames behind the last cycle's SYNC come first
+    if (!leftover) {
+      rx_pos_ = 0;
+      rx_n_ = bus_.receive(rx_.data(), rx_.size());
+      if (rx_n_ == 0) break;
+    }
+    const bool more = leftover || rx_n_ == rx_.size();  // the transport may hold more
+    while (rx_pos_ < rx_n_) {
+      const canopen::CanFrame& f = rx_[rx_pos_++];
       if (cfg_.pose.source == PoseInputKind::Bus && assembler_.push(f)) continue;
       if (consumer && f.id == canopen::kSyncId && (f.flags & (canopen::CanFrame::kErr | canopen::CanFrame::kExt)) == 0) {
         if (master_->cycle_pending()) ++syncs_missed_;  // a second SYNC before we served the first
         sync_seen_ = true;
         sync_rx_ns_ = f.timestamp_ns;
+        master_->on_frame(f, now);
+        // Consumer: this SYNC's cycle sees exactly the frames before it on the bus; the
+        // ones behind it (e.g. the drives' TPDOs for this SYNC) wait for the next cycle,
+        // however fast they came (deterministic in lock-step, see delta-sync).
+        return;
       }
       master_->on_frame(f, now);
     }
-    if (n < rx_.size()) break;
+    if (!more) break;
   }
 }
 

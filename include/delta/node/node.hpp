@@ -4,7 +4,8 @@
 //
 //   1. drain received frames: pose frames -> PoseFrameAssembler, everything else ->
 //      Master::on_frame (TPDOs of the last SYNC, heartbeats, EMCY, SDO, a SYNC in
-//      consumer mode)
+//      consumer mode; there the drain stops right after the SYNC, so the cycle sees
+//      exactly the frames that preceded it on the bus, and the rest waits for the next)
 //   2. at SYNC (producer: every call is one period; consumer: a SYNC was received)
 //      CycleInput from the master's feedback -> Controller::step -> drive commands and
 //      setpoints into the master; the setpoints are for t(k+1), since synchronous RPDOs
@@ -153,6 +154,7 @@ class Node {
   control::PoseFrameAssembler assembler_;
   std::unique_ptr<canopen::FrameSink> sink_;
   std::array<canopen::CanFrame, 64> rx_{};
+  std::size_t rx_pos_ = 0, rx_n_ = 0;  ///< received frames not yet handled: rx_[rx_pos_, rx_n_)
   control::CycleInput in_{};
   control::CycleOutput out_{};
   std::array<control::DriveCommand, kDriveCount> last_cmd_{};
