@@ -135,3 +135,30 @@ TEST(ClosedLoopBench, FeedforwardBeatsNoFeedforwardTwentyFold) {
   EXPECT_EQ(none.at("states"), "idle>booting>enabling>running>stopping>stopped>idle");
   EXPECT_GE(num(none, "rms_m") / num(ct, "rms_m"), 20.0);
 }
+
+TEST(ClosedLoopBench, SyncConsumerBehindALockStepClockGivesTheProducersRun) {
+  // The node as SYNC consumer with the drives answering each SYNC before the node drains
+  // (their TPDOs queue behind the SYNC, as on vcan with delta-sync): the cycle must see
+  // only the frames before its SYNC, so the run is the producer's, digit for digit.
+  for (const char* mode : {"csp_torque", "cst_computed_torque"}) {
+    const std::string dir = ::testing::TempDir();
+    auto one = [&](const std::string& name, bool consumer) {
+      const std::string res = dir + "cl-" + name + ".txt";
+      std::remove(res.c_str());
+      const std::string cmd = std::string(DELTA_CLOSEDLOOP) + " sim --config " + DELTA_CLOSEDLOOP_YAML + " --name " +
+                              name + " --mode " + mode + " --duration 1.3 --ramp 1 --trajectory " + dir + "cl-" + name +
+                              "-traj.csv --telemetry " + dir + "cl-" + name + "-tel.csv --result " + res +
+                              (consumer ? " --consumer" : "") + " >/dev/null";
+      EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+      return cl::parse_result(slurp(res));
+    };
+    const cl::Result p = one("prod", false);
+    const cl::Result c = one("cons", true);
+    ASSERT_TRUE(p.count("rms_m") && c.count("rms_m")) << mode;
+    EXPECT_EQ(c.at("syncs_without_cycle"), "0") << mode;
+    EXPECT_EQ(p.at("rms_m"), c.at("rms_m")) << mode;
+    EXPECT_EQ(p.at("max_m"), c.at("max_m")) << mode;
+    EXPECT_EQ(p.at("peak_tau"), c.at("peak_tau")) << mode;
+    EXPECT_EQ(c.at("states"), "idle>booting>enabling>running>stopping>stopped>idle") << mode;
+  }
+}

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "closedloop.hpp"
+#include "delta/canopen/cia301.hpp"
 #include "delta/config/trajectory_csv.hpp"
 #include "delta/io/loopback.hpp"
 #include "delta/node/config.hpp"
@@ -86,6 +87,7 @@ struct RunSpec {
   double duration = 4.0;
   double drive_rate = 8000.0;
   double bandwidth = 1000.0;          ///< diagnostic: velocity loop bandwidth of the drives [rad/s]
+  bool consumer = false;              ///< the node as SYNC consumer behind a lock-step SYNC source
   int lead = 0;                       ///< diagnostic: sample j is the pose lead periods later
   std::string interpolation = "extrapolate";  ///< diagnostic: the drives' CSP interpolation
   std::string trajectory;
@@ -218,7 +220,11 @@ int cmd_sim(RunSpec s) {
   traj.erase(traj.begin(), traj.begin() + s.lead);
   if (!config::write_trajectory_csv(s.trajectory, traj, true)) throw std::runtime_error(s.trajectory + ": cannot write");
   node::NodeConfig cfg = load_run_config(s, s.trajectory);
-  cfg.master.sync_producer = true;  // the node is the SYNC producer on the in-process bus
+  // Producer (default): the node sends SYNC on the in-process bus. Consumer: a third port
+  // sends SYNC, the drives answer it at once (their TPDOs queue behind the SYNC before the
+  // node drains), then the node runs its cycle: the order delta-sync gives on vcan, with
+  // the drives as fast as they can be. Both must give the same run.
+  cfg.master.sync_producer = !s.consumer;
 
   std::string err;
   sim::mujoco::DeltaPlantOptions po;
@@ -229,7 +235,7 @@ int cmd_sim(RunSpec s) {
   if (!robot) throw std::runtime_error("plant: " + err);
   BrakedPlant plant(*robot);
 
-  io::LoopbackBus bus(2, 1024);
+  io::LoopbackBus bus(3, 1024);
   auto params = bench_drives(cfg, s.drive_rate, s.payload, traj.front().p, robot->phi_inertia(), s.bandwidth);
   for (auto& p : params) {
     if (s.interpolation == "hold") p.interpolation = sim::drives::CspInterpolation::Hold;
@@ -249,12 +255,24 @@ int cmd_sim(RunSpec s) {
   rec.reserve(traj.size() + 4096);
   nd->request(node::kRequestStart);
   bool shutdown_sent = false;
+  std::uint64_t missed_cycles = 0;  // consumer: SYNCs the node did not run a cycle on
   const std::size_t max_cycles = traj.size() + 20000;
   std::size_t k = 0;
   for (; k < max_cycles; ++k) {
     plant.set_brake(!drives_powered(set));
-    const node::CycleReport r = nd->cycle(t);
-    set.poll(static_cast<std::int64_t>(t));
+    node::CycleReport r;
+    if (s.consumer) {
+      bus.port(2).send(canopen::make_sync());
+      set.poll(static_cast<std::int64_t>(t));
+      r = nd->cycle(t);
+      if (!r.control_cycle) ++missed_cycles;
+    } else {
+      r = nd->cycle(t);
+      set.poll(static_cast<std::int64_t>(t));
+    }
+    std::array<canopen::CanFrame, 64> sink_rx{};  // the SYNC port reads nothing: keep its queue empty
+    while (bus.port(2).receive(sink_rx.data(), sink_rx.size()) == sink_rx.size()) {
+    }
     node::TelemetryRecord x;
     while (ring.pop(x)) rec.push_back(x);
     if (r.state != states.back()) states.push_back(r.state);
@@ -283,6 +301,8 @@ int cmd_sim(RunSpec s) {
   res["constraint_drift_m"] = fmt::format("{:.3g}", robot->constraint_drift());
   res["where"] = "in-process";
   res["interpolation"] = s.interpolation;
+  res["sync"] = s.consumer ? "consumer" : "producer";
+  if (s.consumer) res["syncs_without_cycle"] = std::to_string(missed_cycles);
   res["lead"] = std::to_string(s.lead);
   res["velocity_bandwidth"] = fmt::format("{:g}", s.bandwidth);
   write_result(res, s.result);
@@ -547,6 +567,7 @@ int main(int argc, char** argv) {
   auto* sim = app.add_subcommand("sim", "one run in one process (loopback bus, lock-step, MuJoCo robot)");
   add_run(sim);
   sim->add_option("--drive-rate", run.drive_rate, "drive loop and plant substep rate [Hz]")->capture_default_str();
+  sim->add_flag("--consumer", run.consumer, "the node as SYNC consumer (lock-step SYNC source, drives answer first)");
   sim->add_option("--interpolation", run.interpolation, "diagnostic: drives' CSP interpolation (hold, linear, extrapolate)")
       ->capture_default_str();
   sim->add_option("--velocity-bandwidth", run.bandwidth, "diagnostic: drives' velocity loop kv = bandwidth J / G^2 [rad/s]")
