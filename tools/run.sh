@@ -14,9 +14,10 @@
 #   4. the tables (RMS / max Cartesian path error, peak torque, the issue's ratios) and
 #      the plots in out/ (tools/plots/telemetry.py), the model figures (tools/figures.sh)
 #
-#   bash tools/run.sh [--duration S] [--drive-rate HZ] [--no-vcan] [--no-figures]
-#     --duration S      trajectory length with the 1 s ramp (default 1.5 s: the guest's budget;
-#                       4 gives 3 s of (50)-(52))
+#   bash tools/run.sh [--duration S] [--ramp S] [--drive-rate HZ] [--no-vcan] [--no-figures]
+#     --duration S      trajectory length with the ramp (default 0.8 s, the guest's budget;
+#                       --duration 4 --ramp 1 --drive-rate 8000 is the full in-process bench)
+#     --ramp S          ramp from rest (default 0.5 s)
 #     --drive-rate HZ   the simulated drives' loop and plant substep rate (default 2000)
 # Environment: DELTA_BUILD_DIR (build), DELTA_JOBS (nproc), DELTA_VCAN_MODE (auto).
 # Exit status: 0 when every run completed and passed its checks (the table says whether
@@ -24,11 +25,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-DUR=1.5 RATE=2000 VCAN=1 FIGS=1
+DUR=0.8 RATE=2000 RAMP=0.5 VCAN=1 FIGS=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) DUR=$2; shift 2 ;;
     --drive-rate) RATE=$2; shift 2 ;;
+    --ramp) RAMP=$2; shift 2 ;;
     --no-vcan) VCAN=0; shift ;;
     --no-figures) FIGS=0; shift ;;
     *) echo "run.sh: unknown argument $1 (--duration S, --no-vcan, --no-figures)" >&2; exit 2 ;;
@@ -56,7 +58,7 @@ while read -r name mode red belief; do
   d=$OUT/closedloop/inprocess
   t0=$(date +%s)
   if "$CL" sim --config config/closedloop/closedloop.yaml --name "$name" --mode "$mode" --reduction "$red" \
-      --belief "$belief" --duration "$DUR" --drive-rate "$RATE" --ramp 1 --trajectory "$d/$name-trajectory.csv" \
+      --belief "$belief" --duration "$DUR" --drive-rate "$RATE" --ramp "$RAMP" --trajectory "$d/$name-trajectory.csv" \
       --telemetry "$d/$name-telemetry.csv" --result "$d/$name.txt" >/dev/null 2>"$d/$name.err"; then
     say "  $name ($mode, level $red, belief $belief kg): RMS $(awk -F= '$1 == "rms_m" { printf "%.4f mm", 1e3 * $2 }' "$d/$name.txt"), $(( $(date +%s) - t0 )) s"
   else
@@ -74,7 +76,7 @@ vcan_tel=()
 if [ "$VCAN" = 1 ]; then
   say "closed loop on vcan, separate processes in lock-step (QEMU guest if this kernel has no vcan; minutes)"
   man=$BUILD/closedloop-manifest.sh
-  printf "vcan_test 'closedloop_vcan' '1500' '%s' '%s' '%s'\n" "$ROOT/tests/closedloop/closedloop_vcan.sh" "$DUR" "$RATE" >"$man"
+  printf "vcan_test 'closedloop_vcan' '1500' '%s' '%s' '%s' '%s'\n" "$ROOT/tests/closedloop/closedloop_vcan.sh" "$DUR" "$RATE" "$RAMP" >"$man"
   res=$BUILD/closedloop-vcan-results
   if bash tools/vcan/run-suite.sh --manifest "$man" --out "$res" --build "$BUILD" --source "$ROOT"; then :; fi
   log=$res/tests/closedloop_vcan.log
@@ -112,7 +114,7 @@ if [ ${#vcan_tel[@]} -gt 0 ]; then
 else
   for t in "$OUT"/closedloop/inprocess/*-telemetry.csv; do [ -e "$t" ] && specs+=("$(basename "$t" -telemetry.csv)=$t"); done
 fi
-[ ${#specs[@]} -gt 0 ] && /usr/bin/python3 tools/plots/telemetry.py --out "$OUT/plots" "${specs[@]}" | sed 's/^/  /'
+[ ${#specs[@]} -gt 0 ] && /usr/bin/python3 tools/plots/telemetry.py --ramp "$RAMP" --out "$OUT/plots" "${specs[@]}" | sed 's/^/  /'
 if [ "$FIGS" = 1 ]; then
   say "model figures (tools/figures.sh)"
   DELTA_BUILD_DIR=$BUILD bash tools/figures.sh "$OUT/figures" | tail -n 20 || rc=1

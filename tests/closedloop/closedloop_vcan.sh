@@ -4,15 +4,18 @@
 # issue's ratios. Each run's figures and telemetry are also printed between markers
 # (@@CL-RESULT / @@CL-TELEMETRY, gzip + base64) so tools/run.sh can take them out of the
 # log of a guest run.
-#   closedloop_vcan.sh [DURATION_S [DRIVE_RATE_HZ [RUN...]]]
-#     trajectory length with the 1 s ramp (1.5 s), the drives' loop and plant substep rate
-#     (2000 Hz), only the named runs (all). The defaults fit the guest's budget: there one
-#     MuJoCo step of the rigid robot costs milliseconds instead of 30 us.
+#   closedloop_vcan.sh [DURATION_S [DRIVE_RATE_HZ [RAMP_S [RUN...]]]]
+#     trajectory length with the ramp (0.8 s), the drives' loop and plant substep rate
+#     (2000 Hz), the ramp from rest (0.5 s), only the named runs (all). The defaults fit the
+#     guest's budget of about 10 minutes for all runs: there one MuJoCo step of the rigid
+#     robot costs milliseconds instead of 30 us (0.3 s of (50)-(52) after the ramp).
 set -u
 S=$DELTA_SOURCE_DIR B=$DELTA_BUILD_DIR
 OUT=$B/closedloop-vcan
-DUR=${1:-1.5}
+DUR=${1:-0.8}
 RATE=${2:-2000}
+RAMP=${3:-0.5}
+[ $# -gt 0 ] && shift
 [ $# -gt 0 ] && shift
 [ $# -gt 0 ] && shift
 ONLY=" $* "
@@ -23,7 +26,7 @@ while read -r name mode red belief; do
   case "$name" in ''|'#'*) continue ;; esac
   [ "$ONLY" = "  " ] || case "$ONLY" in *" $name "*) ;; *) continue ;; esac
   t0=$(date +%s)
-  sh "$S/tools/closedloop/vcan-run.sh" "$VCAN0" "$name" "$mode" "$red" "$belief" "$OUT" "$DUR" "$RATE" || rc=1
+  sh "$S/tools/closedloop/vcan-run.sh" "$VCAN0" "$name" "$mode" "$red" "$belief" "$OUT" "$DUR" "$RATE" "$RAMP" || rc=1
   echo "closedloop $name: $(( $(date +%s) - t0 )) s"
   if [ -f "$OUT/$name.txt" ]; then
     echo "@@CL-RESULT $name"; cat "$OUT/$name.txt"; echo "@@CL-END"

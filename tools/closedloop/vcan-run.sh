@@ -1,5 +1,5 @@
 #!/bin/sh
-# vcan-run.sh IFACE NAME MODE REDUCTION BELIEF OUTDIR [DURATION_S [DRIVE_RATE_HZ]]
+# vcan-run.sh IFACE NAME MODE REDUCTION BELIEF OUTDIR [DURATION_S [DRIVE_RATE_HZ [RAMP_S]]]
 #
 # One closed-loop run on a kernel CAN bus (vcan), as separate processes, in lock-step:
 #   delta-simdrive --lockstep --brake --plant delta         four CiA 402 drives moving the
@@ -17,7 +17,7 @@
 # run completed with the state sequence idle>booting>enabling>running>stopping>stopped>idle
 # and the capture check passed. POSIX sh (busybox ash in the guest).
 set -u
-IF=$1 NAME=$2 MODE=$3 RED=$4 BELIEF=$5 OUT=$6 DUR=${7:-4} RATE=${8:-8000}
+IF=$1 NAME=$2 MODE=$3 RED=$4 BELIEF=$5 OUT=$6 DUR=${7:-4} RATE=${8:-8000} RAMP=${9:-1}
 B=${DELTA_BUILD_DIR:?} S=${DELTA_SOURCE_DIR:?}
 CL=$B/tools/closedloop/delta-closedloop
 SIMD=$B/src/app/delta-simdrive/delta-simdrive
@@ -33,7 +33,7 @@ if ! "$SIMD" --help 2>&1 | grep -q -- "--plant"; then
   exit 1
 fi
 
-"$CL" trajectory --out "$OUT/$NAME-trajectory.csv" --period 0.004 --ramp 1 --duration "$DUR" >/dev/null || exit 1
+"$CL" trajectory --out "$OUT/$NAME-trajectory.csv" --period 0.004 --ramp "$RAMP" --duration "$DUR" >/dev/null || exit 1
 # the robot starts at rest where the trajectory starts
 P0=$(awk -F, 'NR == 2 { printf "%.17g,%.17g,%.17g", $2, $3, $4 }' "$OUT/$NAME-trajectory.csv")
 sh "$S/tools/closedloop/make-config.sh" "$MODE" "$RED" "$BELIEF" "$OUT/$NAME-trajectory.csv" >"$OUT/$NAME.yaml" || exit 1
@@ -74,8 +74,11 @@ kill -TERM $node 2>/dev/null
 wait $node
 nrc=$?
 [ $nrc -eq 0 ] || fail "deltactd exited with $nrc"
-kill -TERM $syn $sim 2>/dev/null
+kill -TERM $syn 2>/dev/null
 wait $syn
+# Three more SYNCs so the drives' TPDOs show the state they were left in (disabled).
+for k in 1 2 3; do cansend "$IF" 080# && sleep 0.3; done
+kill -TERM $sim 2>/dev/null
 wait $sim
 vcan_stop_candump
 
@@ -84,7 +87,7 @@ states=$(sed -n 's/.*state \([0-9]\) -> \([0-9]\).*/\1 \2/p' "$OUT/$NAME-deltact
   awk 'BEGIN { n = split("idle booting enabling running stopping stopped fault", nm, " ") }
        NR == 1 { s = nm[$1 + 1] } { s = s ">" nm[$2 + 1] } END { print s }')
 [ "$states" = "idle>booting>enabling>running>stopping>stopped>idle" ] || fail "state sequence '$states'"
-"$CL" analyze --name "$NAME" --mode "$MODE" --reduction "$RED" --belief "$BELIEF" --ramp 1 \
+"$CL" analyze --name "$NAME" --mode "$MODE" --reduction "$RED" --belief "$BELIEF" --ramp "$RAMP" \
   --trajectory "$OUT/$NAME-trajectory.csv" --telemetry "$OUT/$NAME-telemetry.csv" \
   --capture "$OUT/$NAME-bus.log" --states "$states" --result "$OUT/$NAME.txt" || fail "analysis or capture check"
 cat "$OUT/$NAME-sync.log"
