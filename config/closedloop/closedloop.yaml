@@ -41,9 +41,9 @@ bus:
                              #   the in-process bench (delta-closedloop sim) makes the node the producer
   period_us: 4000            # 250 Hz: four CSP drives with offsets fit a classic 1 Mbit/s bus
   heartbeat_ms: 100
-  boot_timeout_ms: 10000     # generous: a TCG guest is 10-50x slower than the host
+  boot_timeout_ms: 30000     # generous: a TCG guest is 10-50x slower than the host (more when loaded)
   sdo_timeout_ms: 1000
-  enable_timeout_ms: 5000
+  enable_timeout_ms: 30000
 
 # rated_torque 6000 mN m x gear 10 = 60 N m at 1000 per mille at the crank (delta-simdrive
 # --node-config gives the simulated drives the same); the drives'
