@@ -79,19 +79,26 @@ double Scaler::device_to_velocity(std::int32_t v) const {
   return static_cast<double>(v) / vel_per_rad_s_;
 }
 
-Scaled<std::int16_t> Scaler::torque_to_permille(double tau_Nm) const {
-  if (pm_per_Nm_ == 0.0) return {0, true};
+namespace {
+// Torque [N m] clamped to +-limit, then per mille with `pm_per_Nm` (0: not scalable).
+Scaled<std::int16_t> limited_permille(double tau_Nm, double limit_Nm, double pm_per_Nm) {
+  if (pm_per_Nm == 0.0) return {0, true};
   bool limited = false;
-  if (tau_Nm > limit_Nm_) {
-    tau_Nm = limit_Nm_;
+  if (tau_Nm > limit_Nm) {
+    tau_Nm = limit_Nm;
     limited = true;
-  } else if (tau_Nm < -limit_Nm_) {
-    tau_Nm = -limit_Nm_;
+  } else if (tau_Nm < -limit_Nm) {
+    tau_Nm = -limit_Nm;
     limited = true;
   }
-  auto r = round_saturate<std::int16_t>(tau_Nm * pm_per_Nm_);
+  auto r = round_saturate<std::int16_t>(tau_Nm * pm_per_Nm);
   r.saturated = r.saturated || limited;
   return r;
+}
+}  // namespace
+
+Scaled<std::int16_t> Scaler::torque_to_permille(double tau_Nm) const {
+  return limited_permille(tau_Nm, limit_Nm_, pm_per_Nm_);
 }
 
 double Scaler::permille_to_torque(std::int16_t pm) const {
@@ -99,18 +106,7 @@ double Scaler::permille_to_torque(std::int16_t pm) const {
 }
 
 Scaled<std::int16_t> Scaler::torque_offset_to_permille(double tau_Nm) const {
-  if (off_pm_per_Nm_ == 0.0) return {0, true};
-  bool limited = false;
-  if (tau_Nm > limit_Nm_) {
-    tau_Nm = limit_Nm_;
-    limited = true;
-  } else if (tau_Nm < -limit_Nm_) {
-    tau_Nm = -limit_Nm_;
-    limited = true;
-  }
-  auto r = round_saturate<std::int16_t>(tau_Nm * off_pm_per_Nm_);
-  r.saturated = r.saturated || limited;
-  return r;
+  return limited_permille(tau_Nm, limit_Nm_, off_pm_per_Nm_);
 }
 
 }  // namespace delta::canopen
