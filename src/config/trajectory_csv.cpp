@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "delta/config/atomic_file.hpp"
+#include "delta/config/yaml.hpp"
 
 namespace delta::config {
 namespace {
@@ -161,18 +162,7 @@ TrajectoryFile parse_trajectory_csv(const std::string& text, const std::string& 
 }
 
 TrajectoryFile read_trajectory_csv(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
-    throw ConfigError(path, 0, "", "cannot read: is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int err = errno;
-    throw ConfigError(path, 0, "", std::string("cannot read: ") + std::strerror(err));
-  }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw ConfigError(path, 0, "", "cannot read: I/O error");
-  return parse_trajectory_csv(ss.str(), path);
+  return parse_trajectory_csv(read_file_text(path), path);
 }
 
 bool write_trajectory_csv(const std::string& path, const std::vector<model::CartesianSample>& s,

@@ -409,7 +409,7 @@ Node parse(const std::string& text, const std::string& name) {
 
 Node parse_string(const std::string& text, const std::string& name) { return parse(text, name); }
 
-Node load_file(const std::string& path) {
+std::string read_file_text(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw ConfigError(path, 0, "", "cannot read: is a directory");
@@ -421,7 +421,9 @@ Node load_file(const std::string& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw ConfigError(path, 0, "", "cannot read: I/O error");
-  return parse(ss.str(), path);
+  return ss.str();
 }
+
+Node load_file(const std::string& path) { return parse(read_file_text(path), path); }
 
 }  // namespace delta::config

@@ -208,6 +208,10 @@ class Node {
 
 /// Loads and parses a YAML file whose root must be a mapping. Errors: cannot read,
 /// malformed YAML (FILE:LINE:COL), empty document, root not a mapping.
+/// The whole of a file as text; a ConfigError "PATH:0: cannot read: ..." if it is a
+/// directory, missing, unreadable or fails while reading. Load time only.
+std::string read_file_text(const std::string& path);
+
 Node load_file(const std::string& path);
 /// Parses YAML text; `name` stands for the file name in messages (tests, embedded text).
 Node parse_string(const std::string& text, const std::string& name);
