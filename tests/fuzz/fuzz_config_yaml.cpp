@@ -30,9 +30,14 @@ void check_message(const ConfigError& e) {
 }
 
 // Reads one node in every way the schema helper offers; each read either succeeds or
-// throws ConfigError. Depth-limited: the tree is walked, not the aliases' cycles.
+// throws ConfigError. Depth- and visit-limited: aliases make the tree a graph whose
+// unfolding grows exponentially (a0: &a [1,2], a1: &b [*a,*a,*a], ...), so the walk
+// reads at most kMaxVisits nodes per input.
+constexpr int kMaxVisits = 4096;
+int g_visits = 0;
+
 void walk(const Node& n, int depth) {
-  if (depth > 16) return;
+  if (depth > 16 || ++g_visits > kMaxVisits) return;
   try { (void)n.line(); } catch (const ConfigError& e) { check_message(e); }
   if (n.is_scalar()) {
     try { const double v = n.as<double>(); FUZZ_CHECK(std::isfinite(v)); } catch (const ConfigError& e) { check_message(e); }
@@ -78,6 +83,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const Node root = delta::config::parse_string(text, kName);
     FUZZ_CHECK(root.is_map());
+    g_visits = 0;
     walk(root, 0);
     try {
       const delta::config::RobotConfig rc = delta::config::read_robot_config(root);
