@@ -9,7 +9,8 @@
 //                  [--plant inertia|delta] [--robot-config FILE.yaml] [--node-config FILE.yaml]
 //                  [--payload KG] [--payload-inertia KGM2] [--initial-pose X,Y,Z] [--substeps N]
 //                  [--fault-at N:T[:CODE]] [--stop-heartbeat N:T] [--reject-mode N:MODE]
-//                  [--sdo-abort N:INDEX[:SUB]:CODE] ...
+//                  [--sdo-abort N:INDEX[:SUB]:CODE] [--initial-q Q1,Q2,...]
+//                  [--reboot-at N:T] [--no-power N] ...
 // Times T in seconds after start, codes and indices in hex (0x...) or decimal.
 //
 // --node-config reads the daemon's own file: node ids, gear ratios, counts per rev,
@@ -32,6 +33,7 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <map>
@@ -83,6 +85,23 @@ class BrakedPlant final : public sd::Plant {
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
+
+/// --reboot-at: node `node` power-cycles `at_ns` after start.
+struct Reboot {
+  std::uint8_t node;
+  std::int64_t at_ns;
+  bool done;
+};
+
+/// Frames a drive emits outside the drive set's own poll (reboot, injected faults).
+class BusSink final : public sd::FrameSink {
+ public:
+  explicit BusSink(delta::io::Transport& bus) : bus_(bus) {}
+  void emit(const delta::canopen::CanFrame& f) noexcept override { (void)bus_.send(f); }
+
+ private:
+  delta::io::Transport& bus_;
+};
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
@@ -180,12 +199,12 @@ int main(int argc, char** argv) {
   std::string modes_s = "csp,cst";
   bool lockstep = false;
   bool fd = false;
-  std::vector<std::string> fault_at, stop_hb, reject, sdo_abort;
+  std::vector<std::string> fault_at, stop_hb, reject, sdo_abort, reboot_at, no_power;
   double period_us = 2000, rate = 8000, gear = 10, cpr = 131072, inertia = 0.05, viscous = 0,
          gravity = 0, sync_timeout = 0, duration = 0;
   unsigned rated = 3200, hb_ms = 0, window = 65536;
   std::string interp = "extrapolate";
-  std::string plant_s = "inertia", robot_file, node_file, pose_s = "0,0,-0.7556";
+  std::string plant_s = "inertia", robot_file, node_file, pose_s = "0,0,-0.7556", initial_q_s;
   double payload = -1.0, armature = -1.0, payload_inertia = 0.0;
   int substeps = 1;
   app.add_option("--iface", iface, "CAN interface (vcan0, can0)")->required();
@@ -199,6 +218,11 @@ int main(int argc, char** argv) {
   app.add_option("--stop-heartbeat", stop_hb, "N:T node N stops its heartbeat T s after start");
   app.add_option("--reject-mode", reject, "N:MODE node N does not support MODE (csp, cst)");
   app.add_option("--sdo-abort", sdo_abort, "N:INDEX[:SUB]:CODE node N aborts SDO access to the object");
+  app.add_option("--reboot-at", reboot_at,
+                 "N:T node N power-cycles T s after start: all objects reset, boot-up message, pre-operational");
+  app.add_option("--no-power", no_power,
+                 "N: node N has no mains power: every switch on faults with EMCY 0x3220 (DC link under-voltage), "
+                 "so it never reaches operation enabled");
   app.add_option("--period-us", period_us,
                  "initial SYNC period 0x1006 [us]; must match the master's unless it writes 0x1006 "
                  "(lock-step advances this much per SYNC)")->capture_default_str();
@@ -224,12 +248,16 @@ int main(int argc, char** argv) {
                  "delta plant: payload inertia about the shaft, added to the fourth axis [kg m^2]")
       ->capture_default_str();
   app.add_option("--initial-pose", pose_s, "delta plant: platform position at start X,Y,Z [m]")->capture_default_str();
+  app.add_option("--initial-q", initial_q_s,
+                 "inertia plant: joint angles at start Q1,Q2,... [rad], one per drive (default 0)");
   app.add_option("--substeps", substeps, "delta plant: MuJoCo steps per drive substep")->capture_default_str();
   app.add_option("--armature", armature,
                  "delta plant: reflected motor inertia per crank, joint side [kg m^2] (default: robot Theta_motor)");
 
   std::vector<sd::DriveParams> params;
   std::vector<sd::InertiaAxis> axes;
+  std::vector<Reboot> reboots;
+  std::vector<std::uint8_t> unpowered;
   delta::model::Params robot = delta::model::default_params();
   delta::model::Vec3 p0(0.0, 0.0, -0.7556);
   const bool delta_plant = [&] {
@@ -332,6 +360,13 @@ int main(int argc, char** argv) {
       p.faults.sdo_abort_sub = v.size() == 4 ? static_cast<std::uint8_t>(number(v[2], "--sdo-abort")) : 0xFF;
       p.faults.sdo_abort_code = static_cast<std::uint32_t>(number(v.back(), "--sdo-abort"));
     }
+    for (const auto& f : reboot_at) {
+      const auto v = split(f, ':');
+      if (v.size() != 2) throw CLI::ValidationError("--reboot-at", "N:T");
+      const auto& p = node_of(v[0], "--reboot-at");
+      reboots.push_back(Reboot{p.node_id, static_cast<std::int64_t>(seconds(v[1], "--reboot-at") * 1e9), false});
+    }
+    for (const auto& f : no_power) unpowered.push_back(node_of(f, "--no-power").node_id);
 #ifdef DELTA_HAVE_NODE_CONFIG
     if (!node_file.empty()) {
       // The daemon's drives, one simulated drive each, in the daemon's order.
@@ -372,6 +407,21 @@ int main(int argc, char** argv) {
     }
 #endif
     if (!robot_file.empty()) robot = delta::config::load_robot_config(robot_file).params;
+    if (!initial_q_s.empty()) {
+      if (delta_plant) throw CLI::ValidationError("--initial-q", "only with --plant inertia (--initial-pose)");
+      const auto v = split(initial_q_s, ',');
+      if (v.size() != params.size() || v.size() > axes.size())
+        throw CLI::ValidationError("--initial-q", "one angle per drive (" + std::to_string(params.size()) + ")");
+      for (std::size_t k = 0; k < v.size(); ++k) {
+        try {
+          std::size_t used = 0;
+          axes[k].q0 = std::stod(v[k], &used);
+          if (used != v[k].size() || !std::isfinite(axes[k].q0)) throw std::invalid_argument(v[k]);
+        } catch (const std::exception&) {
+          throw CLI::ValidationError("--initial-q", "angles in radians, not '" + initial_q_s + "'");
+        }
+      }
+    }
     if (delta_plant && params.size() != 4)
       throw CLI::ValidationError("--plant", "the delta plant has four axes: give four drives");
   } catch (const CLI::ParseError& e) {
@@ -452,6 +502,9 @@ int main(int argc, char** argv) {
   spdlog::info("{}: nodes {} ({} substeps of {:.1f} us per {:.0f} us cycle, {})", iface, list,
                set.substeps_per_cycle(), set.substep_s() * 1e6, period_us,
                lockstep ? "lock-step: one cycle per SYNC" : "real time");
+  for (const auto& r : reboots)
+    spdlog::info("node {}: will power-cycle at {} s", r.node, 1e-9 * static_cast<double>(r.at_ns));
+  for (const auto n : unpowered) spdlog::info("node {}: no mains power (faults 0x3220 on switch on)", n);
   for (const auto& p : params) {
     if (p.faults.fault_at_s >= 0)
       spdlog::info("node {}: will fault with EMCY 0x{:04X} at {} s", p.node_id, p.faults.fault_code,
@@ -468,15 +521,34 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   Logger lg;
   lg.seen.resize(set.size());
+  BusSink sink(*bus);
   struct Ctx {
     Logger* lg;
     std::int64_t end_ns;
     const sd::Plant* plant;
     int plant_status;
-  } ctx{&lg, 0, plant.get(), 0};
+    std::int64_t start_ns;
+    std::vector<Reboot>* reboots;
+    const std::vector<std::uint8_t>* unpowered;
+    BusSink* sink;
+  } ctx{&lg, 0, plant.get(), 0, sd::monotonic_ns(), &reboots, &unpowered, &sink};
   if (duration > 0) ctx.end_ns = sd::monotonic_ns() + static_cast<std::int64_t>(duration * 1e9);
   sd::run(set, g_stop, [](sd::DriveSet& s, void* u) {
     auto* c = static_cast<Ctx*>(u);
+    const std::int64_t now = sd::monotonic_ns();
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      sd::SimDrive& d = s.drive(i);
+      for (auto& r : *c->reboots)
+        if (!r.done && r.node == d.node_id() && now - c->start_ns >= r.at_ns) {
+          // a power cycle: what NMT reset node does, without the NMT frame on the bus
+          r.done = true;
+          spdlog::warn("node {}: power cycle", d.node_id());
+          (void)d.handle(delta::canopen::make_nmt(delta::canopen::NmtCommand::ResetNode, d.node_id()), now, *c->sink);
+        }
+      for (const auto n : *c->unpowered)
+        if (n == d.node_id() && (d.state() == c4::State::SwitchedOn || d.state() == c4::State::OperationEnabled))
+          d.raise_fault(0x3220, 0x05, *c->sink);  // generic + voltage
+    }
     log_changes(s, c->lg);
 #ifdef DELTA_SIMDRIVE_DELTA_PLANT
     if (const auto* dp = dynamic_cast<const delta::sim::mujoco::DeltaPlant*>(c->plant)) {
