@@ -2,6 +2,8 @@
 // CiA 402 state machine and the CSP/CST loops. See sim_drive.hpp for the behaviour.
 #include "delta/sim/drives/sim_drive.hpp"
 
+#include "delta/sim/drives/csp_interpolator.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -115,6 +117,7 @@ Table build_table() {
   add(t, p, 0x6085, 0, p.quick_stop_decel, A::ReadWrite, kNoPdo, 1, 0xFFFFFFFF);
   add(t, p, c4::kVelocityOffset, 0, p.velocity_offset, A::ReadWrite, kRxPdo);
   add(t, p, c4::kTorqueOffset, 0, p.torque_offset, A::ReadWrite, kRxPdo);
+  add(t, p, 0x60C0, 0, p.interpolation_submode, A::ReadWrite, kNoPdo, -3, 0);
   add(t, p, 0x60F4, 0, p.following_error_actual, A::ReadOnly, kTxPdo);
   add(t, p, c4::kSupportedModes, 0, p.supported_modes, A::ReadOnly);
   return t;
@@ -280,6 +283,8 @@ void SimDrive::reset_application() noexcept {
   od_.quick_stop_decel = p_.quick_stop_decel > 0 ? p_.quick_stop_decel : 1;
   od_.velocity_offset = 0;
   od_.torque_offset = 0;
+  od_.interpolation_submode = interpolation_submode(p_.interpolation);
+  interp_ = p_.interpolation;
   od_.supported_modes = p_.supported_modes;
   state_ = State::SwitchOnDisabled;  // transition 1 follows initialisation at once
   integ_ = 0.0;
@@ -290,7 +295,8 @@ void SimDrive::reset_application() noexcept {
   follow_err_ = 0.0;
   target_raw_ = wrap32(std::llround(pos_counts_));
   target_cur_ = target_prev_ = static_cast<double>(std::llround(pos_counts_));
-  v_ff_ = 0.0;
+  v_ff_ = v_ff_prev_ = 0.0;
+  tau_off_ = tau_off_prev_ = 0.0;
 }
 
 void SimDrive::boot(FrameSink& out) noexcept {
@@ -680,6 +686,12 @@ std::uint32_t SimDrive::check_write(std::uint16_t index, std::uint8_t sub,
     if (o == 3 || o == 4) return co::kAbortValueRange;  // current-limit and voltage-limit stops
     return 0;
   }
+  if (index == 0x60C0) {
+    CspInterpolation m{};
+    return interpolation_of_submode(static_cast<std::int16_t>(static_cast<std::uint16_t>(value)), m)
+               ? 0u
+               : co::kAbortValueRange;
+  }
   return 0;
 }
 
@@ -689,6 +701,10 @@ void SimDrive::after_write(std::uint16_t index, std::uint8_t sub, std::int64_t n
     on_controlword(out);
   } else if (index == c4::kModesOfOperation) {
     on_mode();
+  } else if (index == 0x60C0) {
+    // takes effect from the next substep; the previous knot is kept, so a switch to
+    // linear or cubic interpolates from the last target on
+    (void)interpolation_of_submode(od_.interpolation_submode, interp_);
   } else if (index == 0x1017) {
     next_hb_ns_ = now_ns + static_cast<std::int64_t>(od_.heartbeat_ms) * kMs;
   } else if (index == 0x1016 && sub >= 1) {
@@ -775,7 +791,8 @@ void SimDrive::enter_operation() noexcept {
                                                    static_cast<std::uint32_t>(wrap32(a)));
   target_cur_ = target_prev_ = static_cast<double>(a + d);
   target_raw_ = raw;
-  v_ff_ = static_cast<double>(od_.velocity_offset);
+  v_ff_ = v_ff_prev_ = static_cast<double>(od_.velocity_offset);
+  tau_off_ = tau_off_prev_ = offset_torque_Nm();
 }
 
 void SimDrive::enter_quick_stop() noexcept {
@@ -797,7 +814,10 @@ void SimDrive::latch_setpoints() noexcept {
   target_prev_ = target_cur_;
   target_cur_ += static_cast<double>(d);
   target_raw_ = raw;
+  v_ff_prev_ = v_ff_;
   v_ff_ = static_cast<double>(od_.velocity_offset);
+  tau_off_prev_ = tau_off_;
+  tau_off_ = offset_torque_Nm();
 }
 
 void SimDrive::raise_fault(std::uint16_t code, std::uint8_t reg_bits, FrameSink& out) noexcept {
@@ -904,14 +924,23 @@ double SimDrive::csp_torque(double dt, FrameSink& out) noexcept {
   const double T = cycle_period_s();
   const double ts = static_cast<double>(substeps_since_sync_) * dt;
   double d = target_cur_;
-  switch (p_.interpolation) {
+  double v_ff = v_ff_;                // velocity feed-forward [counts/s]
+  double t_ff = offset_torque_Nm();   // torque feed-forward [N m, motor]
+  switch (interp_) {
     case CspInterpolation::Hold: break;
     case CspInterpolation::Linear:
-      d = target_prev_ + (target_cur_ - target_prev_) * std::min(ts / T, 1.0);
+      d = linear(target_prev_, target_cur_, T, ts).position;
       break;
     case CspInterpolation::Extrapolate:
       d = target_cur_ + v_ff_ * std::min(ts, 2.0 * T);
       break;
+    case CspInterpolation::Cubic: {
+      const CspDemand c = hermite(target_prev_, v_ff_prev_, target_cur_, v_ff_, T, ts);
+      d = c.position;
+      v_ff = c.velocity;  // the demand's own slope: the cascade follows the cubic without lag
+      t_ff = tau_off_prev_ + (tau_off_ - tau_off_prev_) * std::min(ts / T, 1.0);
+      break;
+    }
   }
   demand_counts_ = d;
   follow_err_ = d - pos_counts_;
@@ -920,7 +949,7 @@ double SimDrive::csp_torque(double dt, FrameSink& out) noexcept {
     raise_fault(0x8611, 0x20, out);
     return 0.0;
   }
-  return velocity_loop(v_ff_ + p_.kp_position * follow_err_, offset_torque_Nm(), dt);
+  return velocity_loop(v_ff + p_.kp_position * follow_err_, t_ff, dt);
 }
 
 double SimDrive::quick_stop_torque(double dt) noexcept {

@@ -23,12 +23,42 @@
 
 namespace delta::sim::drives {
 
-/// How the CSP position demand evolves between two SYNCs (the drive's interpolator).
+/// How the CSP position demand evolves between two SYNCs (the drive's interpolator),
+/// selected with 0x60C0 interpolation sub-mode select (value in brackets; CiA 402: 0 =
+/// linear, negative = manufacturer-specific).
 enum class CspInterpolation : std::uint8_t {
-  Hold,         ///< the target position received for this cycle, constant
-  Linear,       ///< from the previous target to this one over one period (one period late)
-  Extrapolate,  ///< target + velocity offset 0x60B1 * (time since SYNC), at most 2 periods
+  Hold,         ///< [-3] the target position received for this cycle, constant
+  Linear,       ///< [0] from the previous target to this one over one period (one period
+                ///< late); velocity feed-forward 0x60B1 as received, held
+  Extrapolate,  ///< [-2] target + velocity offset 0x60B1 * (time since SYNC), at most 2
+                ///< periods; velocity feed-forward 0x60B1 held
+  Cubic,        ///< [-1] Hermite cubic from the previous (0x607A, 0x60B1) pair to this one
+                ///< over one period (one period late, like Linear): position and velocity
+                ///< continuous across SYNCs; velocity feed-forward = the cubic's slope; the
+                ///< torque offset 0x60B2 runs linearly from the previous value to this one
 };
+
+/// 0x60C0 value of an interpolation (see CspInterpolation).
+constexpr std::int16_t interpolation_submode(CspInterpolation m) noexcept {
+  switch (m) {
+    case CspInterpolation::Linear: return 0;
+    case CspInterpolation::Cubic: return -1;
+    case CspInterpolation::Extrapolate: return -2;
+    case CspInterpolation::Hold: return -3;
+  }
+  return -2;
+}
+
+/// The interpolation of a 0x60C0 value; false if the drive does not offer it.
+constexpr bool interpolation_of_submode(std::int16_t v, CspInterpolation& out) noexcept {
+  switch (v) {
+    case 0: out = CspInterpolation::Linear; return true;
+    case -1: out = CspInterpolation::Cubic; return true;
+    case -2: out = CspInterpolation::Extrapolate; return true;
+    case -3: out = CspInterpolation::Hold; return true;
+    default: return false;
+  }
+}
 
 /// Fault injection for tests. Times are seconds of the communication clock after start().
 struct FaultInjection {
@@ -71,7 +101,7 @@ struct DriveParams {
   double kp_position = 250.0;        ///< position loop gain [1/s]: v_cmd = kp * e_pos + v_ff
   double kv_velocity = 0.5;          ///< velocity loop gain [N m s/rad, motor]
   double ti_velocity = 0.004;        ///< velocity loop integral time [s] (<= 0: no integral)
-  CspInterpolation interpolation = CspInterpolation::Extrapolate;
+  CspInterpolation interpolation = CspInterpolation::Extrapolate;  ///< initial 0x60C0
   std::uint32_t following_error_window = 65536;  ///< initial 0x6065 [counts]; 0xFFFFFFFF = off
   std::uint32_t quick_stop_decel = 4000000;      ///< initial 0x6085 [counts/s^2]
   std::int16_t quick_stop_option = 2;            ///< initial 0x605A: 0, 1, 2, 5 or 6

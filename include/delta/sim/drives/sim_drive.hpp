@@ -25,6 +25,9 @@
 //  - CSP (8): cascade P (position) - PI (velocity) at the internal rate, velocity
 //    feed-forward 0x60B1 and torque feed-forward 0x60B2; following error beyond 0x6065
 //    -> fault, EMCY 0x8611. CST (10): 0x6071 + 0x60B2. Both limited by 0x6072.
+//    The position demand between SYNCs: 0x60C0 interpolation sub-mode (drive_params.hpp,
+//    csp_interpolator.hpp): 0 linear, -1 cubic with the velocity offsets as slopes,
+//    -2 extrapolation with the velocity offset (default), -3 hold.
 //  - Heartbeat producer (0x1017) and consumer (0x1016, up to 2 nodes): a monitored node
 //    that goes silent (after its first heartbeat) -> EMCY 0x8130, quick stop, NMT reaction
 //    per 0x1029:01 (0 pre-operational, 1 none, 2 stopped). Optional SYNC loss fault 0x8700.
@@ -103,6 +106,7 @@ struct ObjectStore {
   std::uint32_t quick_stop_decel = 0;       ///< 0x6085 [counts/s^2]
   std::int32_t velocity_offset = 0;         ///< 0x60B1 [counts/s]
   std::int16_t torque_offset = 0;           ///< 0x60B2 [per mille of the offset reference]
+  std::int16_t interpolation_submode = -2;  ///< 0x60C0 (drive_params.hpp: 0, -1, -2, -3)
   std::int32_t following_error_actual = 0;  ///< 0x60F4 [counts]
   std::uint32_t supported_modes = 0;        ///< 0x6502
 };
@@ -222,6 +226,10 @@ class SimDrive {
   double target_cur_ = 0.0;     ///< unwrapped target of this cycle [counts]
   std::int32_t target_raw_ = 0; ///< last latched 0x607A
   double v_ff_ = 0.0;           ///< latched 0x60B1 [counts/s]
+  double v_ff_prev_ = 0.0;      ///< 0x60B1 of the previous cycle [counts/s]
+  double tau_off_ = 0.0;        ///< latched 0x60B2 [N m, motor]
+  double tau_off_prev_ = 0.0;   ///< 0x60B2 of the previous cycle [N m, motor]
+  CspInterpolation interp_ = CspInterpolation::Extrapolate;  ///< from 0x60C0
   std::uint32_t substeps_since_sync_ = 0;
   double demand_counts_ = 0.0;
   double follow_err_ = 0.0;
