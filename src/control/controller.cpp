@@ -283,9 +283,11 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
   const double payload = payload_.load(std::memory_order_relaxed);
   const bool comp = cfg_.delay_compensation;
   const double T = cfg_.period;
-  // Shift from the pose's instant t(k+1) to the act time (see Timing in the header).
-  const double act_shift =
-      (static_cast<double>(cfg_.setpoint_lead_cycles) - static_cast<double>(kPoseLeadCycles)) * T;
+  // Shift from the pose's instant t(k+1) to the act time (see Timing in the header); CSP
+  // drives that interpolate between knots reach a target one period after they latch it.
+  const bool knots = cfg_.csp_interpolation == CspInterpolation::Cubic && !is_cst(cfg_.mode);
+  const double act_shift = (static_cast<double>(cfg_.setpoint_lead_cycles) + (knots ? 1.0 : 0.0) -
+                            static_cast<double>(kPoseLeadCycles)) * T;
   JointTarget jt;
   const model::Status st =
       joint_target(P_, cfg_.reduction, payload,
@@ -311,7 +313,7 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
   // Offsets and feedforward held over the hold interval: at its middle. Should that
   // sample not be valid (the pose at the edge of reach), the act-time values serve.
   JointTarget jh = jt;
-  if (comp && !joint_target(P_, cfg_.reduction, payload, advance(s, act_shift + 0.5 * T, jerk_, phi_jerk_),
+  if (comp && !knots && !joint_target(P_, cfg_.reduction, payload, advance(s, act_shift + 0.5 * T, jerk_, phi_jerk_),
                             kd_des_, jh).ok())
     jh = jt;
   out.diag.target = jt;

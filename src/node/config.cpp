@@ -83,7 +83,7 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
   d.only_keys({"name", "node_id", "mode", "gear_ratio", "counts_per_rev", "direction", "zero_offset",
                "rated_torque", "torque_offset_reference", "torque_limit", "velocity_units_per_count_s",
                "heartbeat_ms", "consumer_heartbeat_ms", "heartbeat_timeout_ms", "reset_communication",
-               "vendor_id", "product_code"});
+               "vendor_id", "product_code", "interpolation_submode"});
   static const char* const kNames[] = {"crank1", "crank2", "crank3", "phi"};
   out.drive_names[i] = d.get_or<std::string>("name", kNames[i]);
   const auto node = static_cast<std::uint8_t>(d.get<int>("node_id", Range::between(1, 127)));
@@ -112,6 +112,16 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
   c.reset_communication = d.get_or<bool>("reset_communication", true);
   c.expected.vendor = get_id(d, "vendor_id", 0, 0xFFFFFFFFu);
   c.expected.product = get_id(d, "product_code", 0, 0xFFFFFFFFu);
+  // 0x60C0 interpolation sub-mode (CSP): written at boot when given; by default, when
+  // control.csp_interpolation is cubic, -1 (the simulated drive's cubic with the velocity
+  // offsets as slopes; vendors differ), or 0 (linear) in csp_none, which sends no offsets.
+  const bool cubic = out.control.csp_interpolation == control::CspInterpolation::Cubic;
+  if (mode == canopen::cia402::kModeCsp && (cubic || d.has("interpolation_submode"))) {
+    const int dflt = out.control.mode == control::ControlMode::CspPosition ? 0 : -1;
+    const int sub = d.get_or<int>("interpolation_submode", dflt, Range::between(-32768, 32767));
+    c.extra_writes[c.extra_write_count++] =
+        canopen::SdoWrite{0x60C0, 0, static_cast<std::uint16_t>(static_cast<std::int16_t>(sub)), 2};
+  }
   out.master.drives[i] = c;
 }
 
@@ -142,7 +152,7 @@ void read_drives(const Node& root, NodeConfig& out) {
 
 void read_control(const Node& c, NodeConfig& out) {
   c.only_keys({"mode", "payload", "max_payload", "pd", "computed_torque", "stop", "start", "monitor",
-               "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "boot_timeout_ms", "enable_timeout_ms"});
+               "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "csp_interpolation", "boot_timeout_ms", "enable_timeout_ms"});
   control::ControllerConfig& k = out.control;
   k.mode = c.get_enum_or<control::ControlMode>("mode", control::ControlMode::CspTorque,
                                                {{"csp_none", control::ControlMode::CspPosition},
@@ -189,6 +199,9 @@ void read_control(const Node& c, NodeConfig& out) {
   k.delay_compensation = c.get_or<bool>("delay_compensation", k.delay_compensation);
   k.feedback_age_cycles = c.get_or<unsigned>("feedback_age_cycles", k.feedback_age_cycles, Range::between(0, 4));
   k.setpoint_lead_cycles = c.get_or<unsigned>("setpoint_lead_cycles", k.setpoint_lead_cycles, Range::between(1, 4));
+  k.csp_interpolation = c.get_enum_or<control::CspInterpolation>(
+      "csp_interpolation", k.csp_interpolation,
+      {{"hold", control::CspInterpolation::Hold}, {"cubic", control::CspInterpolation::Cubic}});
   // Cycle counts are derived once the period is known (bus.period_us): see read_node_config().
   out.control.boot_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("boot_timeout_ms", 0, Range::non_negative()));
   out.control.enable_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("enable_timeout_ms", 0, Range::non_negative()));

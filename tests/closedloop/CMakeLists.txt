@@ -17,3 +17,10 @@ if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
     delta_add_vcan_test(NAME closedloop_vcan TIMEOUT 1200 COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/closedloop_vcan.sh)
   endif()
 endif()
+
+# The drives' CSP interpolation (cubic with the velocity offsets, 0x60C0) and its selection
+# in the node configuration.
+if(TARGET delta_node AND TARGET delta_sim_drives)
+  delta_add_test(csp_interpolation SOURCES test_csp_interpolation.cpp LIBS delta_sim_drives delta_node delta_config)
+  target_compile_definitions(csp_interpolation PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/closedloop/closedloop.yaml")
+endif()

@@ -36,6 +36,13 @@
 //   gains         entries < 0 (the default) follow the rule of control_law.hpp,
 //                 w = 1 / (6 tau_d), with tau_d = T / 2 (the hold) when the delay is
 //                 compensated and tau_d = (H + 1/2) T when it is not.
+//   CSP knots     csp_interpolation = Cubic: the drives interpolate from the last target
+//                 to the one just latched over the following period (a cubic with the
+//                 velocity offsets as slopes, 0x60C0), so a target latched at SYNC
+//                 k + lead is reached one period later: target, velocity offset and
+//                 torque offset are all computed for that instant, t(k + lead + 1), the
+//                 pose advanced by (setpoint_lead_cycles + 1 - kPoseLeadCycles) T at
+//                 constant jerk (no half-period hold). CST modes are not affected.
 // delay_compensation = false restores the uncompensated laws (target for t(k+1), offsets
 // and feedforward at the pose, measured state as read).
 #include <array>
@@ -60,6 +67,14 @@ inline constexpr std::uint32_t kPoseLeadCycles = 1;
 /// Longest prediction horizon feedback_age_cycles + setpoint_lead_cycles [cycles].
 inline constexpr std::uint32_t kMaxPredictionCycles = 8;
 
+/// What the CSP drives do with the target and the offsets between two SYNCs (their
+/// interpolation sub-mode 0x60C0); decides the instant the offsets are computed for.
+enum class CspInterpolation : std::uint8_t {
+  Hold,   ///< offsets held over the period (target held or extrapolated): offsets at the
+          ///< middle of the hold interval (the default)
+  Cubic,  ///< knots interpolated one period late: target and offsets for the same instant
+};
+
 struct ControllerConfig {
   double period = 2e-3;  ///< cycle period [s]
   /// Age of the feedback read in a cycle [cycles] (see Timing above); default from the
@@ -71,6 +86,8 @@ struct ControllerConfig {
   /// Align targets, offsets and feedforward with their act time and hold interval, and
   /// predict the measured state in CST (see Timing above).
   bool delay_compensation = true;
+  /// The CSP drives' interpolation (see CSP knots above).
+  CspInterpolation csp_interpolation = CspInterpolation::Hold;
   ControlMode mode = ControlMode::CspTorque;
   model::Reduction reduction = model::Reduction::Full;
   double payload = 0.0;  ///< initial payload belief [kg]; set_payload() changes it

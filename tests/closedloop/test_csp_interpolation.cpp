@@ -1,0 +1,228 @@
+// The drives' CSP interpolation between SYNC points (sim/drives/csp_interpolator.hpp),
+// the simulated drive's 0x60C0 interpolation sub-mode select, and the node configuration
+// that selects it (control.csp_interpolation, drives[].interpolation_submode).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "delta/canopen/cia301.hpp"
+#include "delta/config/yaml.hpp"
+#include "delta/node/config.hpp"
+#include "delta/sim/drives/csp_interpolator.hpp"
+#include "delta/sim/drives/sim_drive.hpp"
+
+namespace sd = delta::sim::drives;
+
+namespace {
+
+/// A cubic polynomial c0 + c1 s + c2 s^2 + c3 s^3 and its derivatives.
+struct Cubic {
+  double c0, c1, c2, c3;
+  [[nodiscard]] double p(double s) const { return c0 + s * (c1 + s * (c2 + s * c3)); }
+  [[nodiscard]] double v(double s) const { return c1 + s * (2.0 * c2 + 3.0 * s * c3); }
+  [[nodiscard]] double a(double s) const { return 2.0 * c2 + 6.0 * s * c3; }
+};
+
+}  // namespace
+
+TEST(CspInterpolator, HermiteIsExactForCubicPolynomials) {
+  const double T = 0.004;
+  const std::vector<Cubic> cs{{1.0, 0.0, 0.0, 0.0},
+                              {-3.0, 250.0, 0.0, 0.0},
+                              {1000.0, -2.0e4, 3.0e6, 0.0},
+                              {123456.0, 5.0e5, -4.0e7, 9.0e9}};
+  for (const Cubic& c : cs) {
+    const double t0 = 0.010;  // the interval [t0, t0 + T] of the polynomial's time axis
+    const double p0 = c.p(t0), v0 = c.v(t0), p1 = c.p(t0 + T), v1 = c.v(t0 + T);
+    for (int i = 0; i <= 40; ++i) {
+      const double s = T * i / 40.0;
+      const sd::CspDemand d = sd::hermite(p0, v0, p1, v1, T, s);
+      const double scale = std::abs(c.p(t0 + s)) + 1.0;
+      EXPECT_NEAR(d.position, c.p(t0 + s), 1e-12 * scale) << i;
+      EXPECT_NEAR(d.velocity, c.v(t0 + s), 1e-9 * (std::abs(c.v(t0 + s)) + 1.0)) << i;
+      EXPECT_NEAR(d.acceleration, c.a(t0 + s), 1e-6 * (std::abs(c.a(t0 + s)) + 1.0)) << i;
+    }
+  }
+}
+
+TEST(CspInterpolator, MeetsTheKnotsAndIsC1AcrossThem) {
+  // knots of a sine (not a cubic): consecutive intervals share position and slope
+  const double T = 0.004, w = 2.0 * std::numbers::pi * 7.0;
+  auto p = [&](double t) { return 5000.0 * std::sin(w * t); };
+  auto v = [&](double t) { return 5000.0 * w * std::cos(w * t); };
+  for (int k = 1; k < 30; ++k) {
+    const double ta = (k - 1) * T, tb = k * T, tc = (k + 1) * T;
+    const sd::CspDemand end = sd::hermite(p(ta), v(ta), p(tb), v(tb), T, T);
+    const sd::CspDemand start = sd::hermite(p(tb), v(tb), p(tc), v(tc), T, 0.0);
+    EXPECT_NEAR(end.position, p(tb), 1e-9);
+    EXPECT_NEAR(start.position, p(tb), 1e-9);
+    EXPECT_NEAR(end.velocity, v(tb), 1e-6);
+    EXPECT_NEAR(start.velocity, v(tb), 1e-6);
+    // and between the knots within the interpolation bound T^4 max|p''''| / 384
+    const double bound = std::pow(T, 4) * 5000.0 * std::pow(w, 4) / 384.0;
+    for (int i = 1; i < 8; ++i) {
+      const double s = T * i / 8.0;
+      EXPECT_LE(std::abs(sd::hermite(p(tb), v(tb), p(tc), v(tc), T, s).position - p(tb + s)), bound * 1.0000001);
+    }
+  }
+}
+
+TEST(CspInterpolator, StepWithZeroSlopesDoesNotOvershoot) {
+  // a target step with both velocity offsets zero: a monotone smooth step, never beyond
+  // the two targets, its velocity never negative
+  const double T = 0.002;
+  double last = 0.0;
+  for (int i = 0; i <= 100; ++i) {
+    const sd::CspDemand d = sd::hermite(0.0, 0.0, 1000.0, 0.0, T, T * i / 100.0);
+    EXPECT_GE(d.position, 0.0);
+    EXPECT_LE(d.position, 1000.0);
+    EXPECT_GE(d.position, last - 1e-12);
+    EXPECT_GE(d.velocity, -1e-9);
+    last = d.position;
+  }
+  // ... while a slope that disagrees with the chord (arriving downwards) overshoots (the cubic is not a
+  // limiter: the node's offsets must belong to its targets)
+  double peak = 0.0;
+  for (int i = 0; i <= 100; ++i) peak = std::max(peak, sd::hermite(0.0, 0.0, 1000.0, -2.0e6, T, T * i / 100.0).position);
+  EXPECT_GT(peak, 1000.0);
+}
+
+TEST(CspInterpolator, ClampsOutsideTheIntervalAndLinearIsTheChord) {
+  const double T = 0.004;
+  const sd::CspDemand late = sd::hermite(10.0, 1.0, 20.0, 3.0, T, 2.0 * T);
+  EXPECT_DOUBLE_EQ(late.position, 20.0);
+  EXPECT_NEAR(late.velocity, 3.0, 1e-12);
+  const sd::CspDemand early = sd::hermite(10.0, 1.0, 20.0, 3.0, T, -T);
+  EXPECT_DOUBLE_EQ(early.position, 10.0);
+  EXPECT_NEAR(early.velocity, 1.0, 1e-12);
+  const sd::CspDemand half = sd::linear(10.0, 20.0, T, 0.5 * T);
+  EXPECT_DOUBLE_EQ(half.position, 15.0);
+  EXPECT_DOUBLE_EQ(half.velocity, 10.0 / T);
+}
+
+namespace {
+
+struct Sink final : sd::FrameSink {
+  std::vector<delta::canopen::CanFrame> frames;
+  void emit(const delta::canopen::CanFrame& f) noexcept override { frames.push_back(f); }
+};
+
+constexpr std::int64_t kT = 4'000'000;  // SYNC period [ns]
+
+/// A drive in CSP operation enabled at rest, position 0.
+void enable_csp(sd::SimDrive& d, Sink& s) {
+  d.start(0, s);
+  d.sense({0.0, 0.0});
+  ASSERT_EQ(d.write_object(0x6060, 0, 8, 1, 0, s), 0u);
+  for (std::uint32_t cw : {0x06u, 0x07u, 0x0Fu}) ASSERT_EQ(d.write_object(0x6040, 0, cw, 2, 0, s), 0u);
+  ASSERT_EQ(d.state(), delta::canopen::cia402::State::OperationEnabled);
+}
+
+}  // namespace
+
+TEST(SimDriveInterpolation, SubModeSelectObject) {
+  sd::DriveParams p;
+  p.cycle_period_s = 0.004;
+  sd::SimDrive d(p);
+  Sink s;
+  d.start(0, s);
+  std::uint32_t v = 0;
+  std::uint8_t size = 0;
+  ASSERT_EQ(d.read_object(0x60C0, 0, v, size), 0u);
+  EXPECT_EQ(size, 2u);
+  EXPECT_EQ(static_cast<std::int16_t>(v), -2);  // the default: extrapolation
+  EXPECT_EQ(d.write_object(0x60C0, 0, 0xFFFF, 2, 0, s), 0u);  // -1 cubic
+  ASSERT_EQ(d.read_object(0x60C0, 0, v, size), 0u);
+  EXPECT_EQ(static_cast<std::int16_t>(v), -1);
+  EXPECT_EQ(d.write_object(0x60C0, 0, 1, 2, 0, s), delta::canopen::kAbortValueRange);
+  EXPECT_EQ(d.write_object(0x60C0, 0, 0xFFFC, 2, 0, s), delta::canopen::kAbortValueRange);  // -4
+  p.interpolation = sd::CspInterpolation::Cubic;
+  sd::SimDrive c(p);
+  ASSERT_EQ(c.read_object(0x60C0, 0, v, size), 0u);
+  EXPECT_EQ(static_cast<std::int16_t>(v), -1);
+}
+
+TEST(SimDriveInterpolation, CubicDemandRunsFromTheLastKnotToTheNewOne) {
+  sd::DriveParams p;
+  p.cycle_period_s = 0.004;
+  p.internal_rate_hz = 8000.0;
+  p.following_error_window = 0xFFFFFFFFu;
+  sd::SimDrive d(p);
+  Sink s;
+  enable_csp(d, s);
+  ASSERT_EQ(d.write_object(0x60C0, 0, 0xFFFF, 2, 0, s), 0u);
+  // knots of a cubic path (counts): the demand must follow it exactly, one period late
+  const Cubic path{0.0, 1.0e4, 2.0e6, -1.0e8};
+  const double T = 0.004, dt = 1.0 / 8000.0;
+  int checked = 0;
+  for (int k = 0; k < 6; ++k) {
+    const double tk = k * T;  // the knot latched at SYNC k is reached at SYNC k + 1
+    ASSERT_EQ(d.write_object(0x607A, 0, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(path.p(tk)))), 4, 0, s), 0u);
+    ASSERT_EQ(d.write_object(0x60B1, 0, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(path.v(tk)))), 4, 0, s), 0u);
+    d.handle(delta::canopen::make_sync(), k * kT, s);
+    for (int i = 0; i < 32; ++i) {
+      (void)d.substep(dt, s);
+      if (k >= 2) {  // from the second interval on, both knots lie on the path
+        const double t = (k - 1) * T + i * dt;
+        // knots are rounded to whole counts: allow a count
+        EXPECT_NEAR(d.position_demand_counts(), path.p(t), 1.0) << k << " " << i;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_EQ(checked, 4 * 32);
+}
+
+TEST(SimDriveInterpolation, NodeConfigSelectsCubicOverTheBootList) {
+  const std::string base = std::string(DELTA_CONFIG_YAML);
+  auto load = [&](const std::string& control_line, const std::string& mode, const std::string& drive_extra) {
+    std::string text = delta::config::read_file_text(base);
+    auto put = [&](const std::string& prefix, const std::string& value) {
+      const auto at = text.find("\n" + prefix);
+      EXPECT_NE(at, std::string::npos) << prefix;
+      const auto eol = text.find('\n', at + 1);
+      text.replace(at + 1, eol - at - 1, prefix + " " + value);
+    };
+    put("  mode:", mode);
+    if (!control_line.empty()) put("  feedback_timeout_cycles:", "3\n" + control_line);
+    if (!drive_extra.empty()) {
+      const auto at = text.find("node_id: 1,");
+      text.insert(at, drive_extra + ", ");
+    }
+    return delta::node::read_node_config(delta::config::parse_string(text, base));
+  };
+  auto submode = [](const delta::node::NodeConfig& c, std::size_t i, bool& found) {
+    found = false;
+    const auto& d = c.master.drives[i];
+    for (std::size_t k = 0; k < d.extra_write_count; ++k)
+      if (d.extra_writes[k].index == 0x60C0) {
+        found = true;
+        EXPECT_EQ(d.extra_writes[k].size, 2u);
+        return static_cast<std::int16_t>(static_cast<std::uint16_t>(d.extra_writes[k].value));
+      }
+    return std::int16_t{0};
+  };
+  bool found = false;
+  const auto hold = load("", "csp_torque", "");
+  EXPECT_EQ(hold.control.csp_interpolation, delta::control::CspInterpolation::Hold);
+  (void)submode(hold, 0, found);
+  EXPECT_FALSE(found);  // nothing written: the drive keeps its own interpolation
+  const auto cubic = load("  csp_interpolation: cubic", "csp_torque", "");
+  EXPECT_EQ(cubic.control.csp_interpolation, delta::control::CspInterpolation::Cubic);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(submode(cubic, i, found), -1);
+    EXPECT_TRUE(found);
+  }
+  const auto none = load("  csp_interpolation: cubic", "csp_none", "");
+  EXPECT_EQ(submode(none, 0, found), 0);  // no offsets to use as slopes: linear
+  EXPECT_TRUE(found);
+  const auto vendor = load("  csp_interpolation: cubic", "csp_velocity", "interpolation_submode: -7");
+  EXPECT_EQ(submode(vendor, 0, found), -7);
+  EXPECT_EQ(submode(vendor, 1, found), -1);
+  const auto cst = load("  csp_interpolation: cubic", "cst_computed_torque", "");
+  (void)submode(cst, 0, found);
+  EXPECT_FALSE(found);  // CST drives do not interpolate a position
+}
