@@ -522,6 +522,7 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
     }
     r.t1 = f.t;
     r.t1_us = f.t_us;
+    if (ev != nullptr && !event_t && ev->kind == EventSpec::Kind::Time && f.t - r.t0 >= ev->t) event_t = r.t0 + ev->t;
     ++r.frames;
     if (f.err) {
       ++r.error_frames;

@@ -1,0 +1,7 @@
+# CANopen scenarios on vcan as separate processes (deltactd, delta-simdrive, candump, cangen),
+# each checked from its candump capture with delta-capture (tools/capture), and the bus
+# load computed by the node against the capture. Native: delta-capture's unit tests.
+if(TARGET delta_node AND EXISTS ${PROJECT_SOURCE_DIR}/tools/capture/capture.hpp)
+  delta_add_test(test_capture SOURCES test_capture.cpp LIBS delta_capture)
+  target_compile_definitions(test_capture PRIVATE DELTA_CAN_YAML="${CMAKE_CURRENT_SOURCE_DIR}/can.yaml")
+endif()

@@ -1,0 +1,294 @@
+// delta-capture on hand-written candump text: the parser, the bus-time figures, the
+// decoded setpoints against the limits of tests/vcan_can/can.yaml, and every expectation
+// both holding and failing.
+#include <gtest/gtest.h>
+
+#include <sstream>
+#include <string>
+
+#include "capture.hpp"
+
+using namespace delta::capture;
+
+namespace {
+
+const Layout& layout() {
+  static const Layout L = layout_from(delta::node::load_node_config(DELTA_CAN_YAML));
+  return L;
+}
+
+Result run(const std::string& text, const Expect& x = {}) {
+  std::istringstream in(text);
+  return analyze(in, layout(), x);
+}
+
+bool has(const Result& r, const std::string& part) {
+  for (const auto& v : r.violations)
+    if (v.find(part) != std::string::npos) return true;
+  return false;
+}
+
+// Boot of node 1 (the others silent), NMT start, then cycles at 4 ms: SYNC, RPDO1 (cw,
+// target position), RPDO2 (velocity offset, torque offset), TPDO1 (statusword, position).
+const std::string kBoot =
+    "(100.000000) vcan0 000#8200\n"
+    "(100.001000) vcan0 701#00\n"
+    "(100.002000) vcan0 601#2F60600008000000\n"
+    "(100.003000) vcan0 581#6060600000000000\n"
+    "(100.004000) vcan0 601#4076600000000000\n"
+    "(100.005000) vcan0 581#43766000800C0000\n"  // rated torque 0x0C80 = 3200 mN m
+    "(100.006000) vcan0 000#0100\n"
+    "(100.007000) vcan0 701#05\n";
+
+std::string cycle(double t, const std::string& rpdo1, const std::string& rpdo2, const std::string& tpdo1) {
+  char b[320];
+  std::snprintf(b, sizeof b,
+                "(%.6f) vcan0 080#\n(%.6f) vcan0 201#%s\n(%.6f) vcan0 301#%s\n(%.6f) vcan0 181#%s\n", t, t + 1e-4,
+                rpdo1.c_str(), t + 2e-4, rpdo2.c_str(), t + 3e-4, tpdo1.c_str());
+  return b;
+}
+
+// 1 rad at the joint = 10 * 131072 / (2 pi) = 208616.3 counts; 0x00032EE8 = 208616.
+const std::string kEnabled = "370000000000";
+
+}  // namespace
+
+TEST(CaptureParse, ClassicExtendedFdRemoteError) {
+  Frame f;
+  ASSERT_TRUE(parse_line("(1690000000.123456) vcan0 201#0F00A0860100", f));
+  EXPECT_EQ(f.id, 0x201u);
+  EXPECT_EQ(f.len, 6);
+  EXPECT_EQ(f.data[2], 0xA0);
+  EXPECT_EQ(f.t_us, 1690000000123456LL);
+  ASSERT_TRUE(parse_line("(1.000001) can0 12345678#00", f));
+  EXPECT_TRUE(f.ext);
+  EXPECT_EQ(f.id, 0x12345678u);
+  ASSERT_TRUE(parse_line("(1.000001) can0 20000004#0000000000000000", f));
+  EXPECT_TRUE(f.err);
+  ASSERT_TRUE(parse_line("(1.000001) can0 181##1370000100000", f));
+  EXPECT_TRUE(f.fd);
+  EXPECT_TRUE(f.brs);
+  EXPECT_EQ(f.len, 6);
+  ASSERT_TRUE(parse_line("(1.000001) can0 201#R", f));
+  EXPECT_TRUE(f.rtr);
+  ASSERT_TRUE(parse_line("(1.000001) can0 080#", f));
+  EXPECT_EQ(f.len, 0);
+  std::string why;
+  EXPECT_FALSE(parse_line("(1.000001) can0 2011#00", f, &why));
+  EXPECT_FALSE(why.empty());
+  EXPECT_FALSE(parse_line("(1.0) can0 201#00", f, &why));  // not microseconds
+  EXPECT_FALSE(parse_line("(1.000001) can0 201#0", f, &why));
+  EXPECT_FALSE(parse_line("(1.000001) can0 201#001122334455667788", f, &why));  // 9 classic bytes
+  EXPECT_FALSE(parse_line("(1.000001) can0 201##1001122334455667788", f, &why));  // FD length 9
+  EXPECT_FALSE(parse_line("", f, &why));
+  EXPECT_TRUE(why.empty());
+}
+
+TEST(CaptureBits, ClassicAndFdFrameTimes) {
+  Frame f;
+  ASSERT_TRUE(parse_line("(1.000000) can0 201#0011223344556677", f));
+  const FrameBits b = frame_bits(f);
+  EXPECT_EQ(b.plain.nominal, 111);  // 47 + 64
+  EXPECT_EQ(b.worst.nominal, 135);  // + floor(97 / 4)
+  EXPECT_GE(b.actual.nominal, b.plain.nominal);
+  EXPECT_LE(b.actual.nominal, b.worst.nominal);
+  ASSERT_TRUE(parse_line("(1.000000) can0 080#", f));
+  EXPECT_EQ(frame_bits(f).worst.nominal, 55);
+  // All-zero data: the stuffer inserts a bit after every five equal bits.
+  ASSERT_TRUE(parse_line("(1.000000) can0 000#0000000000000000", f));
+  EXPECT_GT(frame_bits(f).actual.nominal, frame_bits(f).plain.nominal + 10);
+  ASSERT_TRUE(parse_line("(1.000000) can0 181##1370000100000", f));
+  const FrameBits fd = frame_bits(f);
+  EXPECT_EQ(fd.worst.nominal, 34);  // 17 + 13 + 4 dynamic stuff bits of the arbitration phase
+  EXPECT_GT(fd.worst.data, 0);
+}
+
+TEST(Capture, CleanStreamPasses) {
+  std::string log = kBoot;
+  for (int k = 0; k < 10; ++k)
+    log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);  // q = 1 rad, 10 per mille
+  Expect x;
+  x.mode = {{1, 8}};
+  x.nmt = {{Nmt::Start, 0xFF}};
+  x.state = {{1, "operation_enabled"}};
+  x.min_cycles = 0;
+  const Result r = run(log, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  EXPECT_EQ(r.syncs, 10u);
+  EXPECT_EQ(r.rpdos, 20u);
+  EXPECT_EQ(r.setpoints, 30u);
+  EXPECT_GT(r.cycle_load_worst, 0.0);
+  EXPECT_DOUBLE_EQ(r.frames_per_cycle, 4.0);
+}
+
+TEST(Capture, OverLimitAndRailSetpointsAreViolations) {
+  // q = 1.5 rad > q_max 1.4: 1.5 * 208616.3 = 312924 = 0x0004C65C
+  std::string log = kBoot + cycle(100.010, "0F005CC60400", "000000000000", kEnabled);
+  EXPECT_TRUE(has(run(log), "outside")) << "joint limit";
+  // torque offset 0x7FFF at the INT16 rail (what a non-finite value saturates to)
+  log = kBoot + cycle(100.010, "0F00E82E0300", "00000000FF7F", kEnabled);
+  EXPECT_TRUE(has(run(log), "INT16 rail"));
+  // torque offset 2000 per mille of 3.2 N m * 10 = 64 N m > torque_limit 60 (crank 1)
+  log = kBoot + cycle(100.010, "0F00E82E0300", "00000000D007", kEnabled);
+  EXPECT_TRUE(has(run(log), "torque offset"));
+  // 1900 per mille = 60.8 N m: within one per mille step of the limit -> still a violation? No:
+  // 60.8 > 60 + 0.032
+  log = kBoot + cycle(100.010, "0F00E82E0300", "000000006C07", kEnabled);
+  EXPECT_TRUE(has(run(log), "torque offset"));
+  // 1870 per mille = 59.84 N m: within
+  log = kBoot + cycle(100.010, "0F00E82E0300", "000000004E07", kEnabled);
+  EXPECT_TRUE(run(log).violations.empty());
+  // velocity offset 41 rad/s > 40: 41 * 208616.3 = 8553268 = 0x00828334
+  log = kBoot + cycle(100.010, "0F00E82E0300", "348382000000", kEnabled);
+  EXPECT_TRUE(has(run(log), "velocity"));
+}
+
+TEST(Capture, TorqueNeedsTheRatedTorque) {
+  // without the 0x6076 upload the per mille value has no scale
+  const std::string log = "(100.000000) vcan0 000#0100\n" + cycle(100.010, "0F00E82E0300", "000000000A00", kEnabled);
+  EXPECT_TRUE(has(run(log), "rated torque"));
+}
+
+TEST(Capture, SetpointAfterTheStopEvent) {
+  // EMCY at 100.050; the node keeps enabling operation and sending torque afterwards
+  std::string log = kBoot;
+  for (int k = 0; k < 5; ++k) log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);
+  log += "(100.031000) vcan0 081#1023030000000000\n";
+  for (int k = 0; k < 10; ++k) log += cycle(100.032 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);
+  Expect x;
+  x.stopped_after = parse_event("emcy");
+  x.safe_within = 2;
+  Result r = run(log, x);
+  EXPECT_TRUE(has(r, "after the stop"));
+  EXPECT_GT(r.unsafe_frames, 0u);
+  EXPECT_EQ(r.safe_state_cycles, -1);
+
+  // the same with a quick stop (controlword 0x0002) one cycle after the EMCY: safe
+  log = kBoot;
+  for (int k = 0; k < 5; ++k) log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);
+  log += "(100.031000) vcan0 081#1023030000000000\n";
+  log += cycle(100.032, "0F00E82E0300", "000000000A00", kEnabled);
+  for (int k = 1; k < 10; ++k) log += cycle(100.032 + 0.004 * k, "0200E82E0300", "000000000000", "170000000000");
+  r = run(log, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  EXPECT_EQ(r.safe_state_cycles, 2);  // the SYNC at .032 and at .036 (with its quick stop)
+  EXPECT_EQ(r.unsafe_frames, 0u);
+  // ... but not within 1 cycle
+  x.safe_within = 1;
+  EXPECT_TRUE(has(run(log, x), "expected within 1"));
+  // an event that never happens is a violation itself
+  x.stopped_after = parse_event("hb-loss:3");
+  EXPECT_TRUE(has(run(log, x), "did not occur"));
+}
+
+TEST(Capture, ExpectationsFailWhenMissing) {
+  std::string log = kBoot;
+  for (int k = 0; k < 3; ++k) log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);
+  Expect x;
+  x.emcy = {{1, 0x2310}};
+  EXPECT_TRUE(has(run(log, x), "expected EMCY 0x2310"));
+  x = {};
+  x.nmt = {{Nmt::Stop, 0xFF}};
+  EXPECT_TRUE(has(run(log, x), "expected NMT stop"));
+  x = {};
+  x.state = {{1, "fault"}};
+  EXPECT_TRUE(has(run(log, x), "never reported fault"));
+  x = {};
+  x.final_state = {{1, "quick_stop_active"}};
+  EXPECT_TRUE(has(run(log, x), "last state operation_enabled"));
+  x = {};
+  x.mode = {{1, 10}};
+  EXPECT_TRUE(has(run(log, x), "mode 10 never written"));
+  x = {};
+  x.fault_reset = {1};
+  EXPECT_TRUE(has(run(log, x), "no fault reset"));
+  x = {};
+  x.no_enable = true;
+  EXPECT_TRUE(has(run(log, x), "enables operation"));
+  x = {};
+  x.sdo_abort = {{1, 0x6502, 0x06060000}};
+  EXPECT_TRUE(has(run(log, x), "no SDO abort"));
+  x = {};
+  x.hb_loss = {1};
+  EXPECT_TRUE(has(run(log, x), "no heartbeat loss"));
+  x = {};
+  x.min_cycles = 10;
+  EXPECT_TRUE(has(run(log, x), "expected at least 10"));
+}
+
+TEST(Capture, EmcyFaultResetAndSdo) {
+  std::string log = kBoot;
+  log += "(100.010000) vcan0 081#1023030000000000\n";
+  log += cycle(100.012, "0000E82E0300", "000000000000", "080000000000");  // fault
+  log += cycle(100.016, "8000E82E0300", "000000000000", "400000000000");  // fault reset edge
+  log += "(100.020000) vcan0 602#4002650000000000\n";
+  log += "(100.021000) vcan0 582#8002650000000606\n";  // abort 0x06060000 on 0x6502
+  log += "(100.022000) vcan0 603#4018100100000000\n";  // never answered
+  log += "(100.400000) vcan0 080#\n";
+  Expect x;
+  x.emcy = {{1, 0x2310}};
+  x.fault_reset = {1};
+  x.state = {{1, "fault"}, {1, "switch_on_disabled"}};
+  x.sdo_abort = {{2, 0x6502, 0x06060000}};
+  x.sdo_timeout = {{3, 0x1018}};
+  x.no_emcy = true;
+  Result r = run(log, x);
+  // --expect-no-emcy contradicts the EMCY: exactly that one violation
+  ASSERT_EQ(r.violations.size(), 1u) << r.violations.front();
+  EXPECT_TRUE(has(r, "EMCY 0x2310 (none expected)"));
+  x.allowed_emcy = {0x2310};
+  r = run(log, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+}
+
+TEST(Capture, HeartbeatLossOfADriveAndOfTheMaster) {
+  std::string log = kBoot;
+  // node 1 heartbeats at 50 ms until 100.107; the master's until 100.100
+  for (int k = 0; k < 3; ++k) {
+    char b[80];
+    std::snprintf(b, sizeof b, "(%.6f) vcan0 701#05\n(%.6f) vcan0 77F#05\n", 100.007 + 0.05 * k, 100.0 + 0.05 * k);
+    log += b;
+  }
+  for (int k = 0; k < 120; ++k) log += cycle(100.110 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);
+  Expect x;
+  x.hb_loss = {1};
+  x.stopped_after = parse_event("hb-loss:1");
+  Result r = run(log, x);
+  EXPECT_TRUE(r.event_found);
+  EXPECT_NEAR(r.event_t - 100.0, 0.107 + 0.250, 1e-9);  // last heartbeat + the 250 ms time-out
+  EXPECT_TRUE(has(r, "after the stop"));
+  EXPECT_EQ(r.events.at("master_loss").count, 1u);
+  x = {};
+  x.stopped_after = parse_event("master-loss");
+  r = run(log, x);
+  EXPECT_NEAR(r.event_t - 100.0, 0.100 + 0.250, 1e-9);
+}
+
+TEST(Capture, MalformedAndUnknownFrames) {
+  std::string log = kBoot + cycle(100.010, "0F00E82E0300", "000000000A00", kEnabled);
+  log += "(100.020000) vcan0 201#0F00\n";        // short RPDO1: not a setpoint
+  log += "(100.020100) vcan0 123#DEADBEEF\n";    // unknown
+  log += "(100.020200) vcan0 1ABCDEF0#00\n";     // unknown, 29-bit
+  log += "(100.020300) vcan0 201#R\n";           // remote request on an RPDO
+  Result r = run(log);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  EXPECT_EQ(r.malformed, 2u);
+  EXPECT_EQ(r.unknown.size(), 2u);
+  EXPECT_EQ(r.rpdos, 2u);
+  Expect x;
+  x.strict = true;
+  r = run(log, x);
+  EXPECT_TRUE(has(r, "unknown identifier 0x123"));
+  EXPECT_TRUE(has(r, "malformed"));
+  // a line that is no frame is always reported
+  EXPECT_TRUE(has(run(kBoot + "(100.5) vcan0 201#00\n"), "not candump frames"));
+}
+
+TEST(Capture, EventSyntax) {
+  EXPECT_EQ(parse_event("t=1.25")->t, 1.25);
+  EXPECT_EQ(parse_event("emcy:3")->node, 3);
+  EXPECT_EQ(parse_event("hb-loss")->kind, EventSpec::Kind::HeartbeatLoss);
+  EXPECT_FALSE(parse_event("emcy:0"));
+  EXPECT_FALSE(parse_event("t=-1"));
+  EXPECT_FALSE(parse_event("later"));
+}
