@@ -198,6 +198,7 @@ int main(int argc, char** argv) {
   std::int64_t stop_deadline = 0;
   control::SupervisorState last = control::SupervisorState::Idle;
   auto snap = std::make_unique<node::NodeStatus>();
+  std::array<std::uint32_t, node::kDriveCount> seen_errors{}, seen_emcy{};
   int rc = 0;
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -209,6 +210,27 @@ int main(int argc, char** argv) {
       notifier.status(status_line(*snap));
       if (last == control::SupervisorState::Fault)
         logger->error("fault: drives quick-stopped or disabled; staying up (deltactl reset to clear)");
+    }
+    // The cycle logs numbers only; here, off the real-time thread, each new drive error
+    // and EMCY once more in words (object, abort code and its text; EMCY code and text).
+    for (std::size_t i = 0; i < snap->drives.size(); ++i) {
+      const auto& d = snap->drives[i];
+      char b[256];
+      if (d.error_count != seen_errors[i]) {
+        seen_errors[i] = d.error_count;
+        if (d.error.kind != canopen::DriveErrorKind::None) {
+          canopen::format_drive_error(d.node, d.error, b, sizeof b);
+          logger->error("{}", b);
+        }
+      }
+      if (d.emcy_count != seen_emcy[i]) {
+        seen_emcy[i] = d.emcy_count;
+        if (d.has_emcy) {
+          canopen::format_emcy(d.last_emcy, b, sizeof b);
+          if (d.last_emcy.error_code != 0) logger->error("{}", b);
+          else logger->info("{}", b);
+        }
+      }
     }
     if (!ready && snap->state == control::SupervisorState::Running && snap->all_enabled) {
       ready = true;
