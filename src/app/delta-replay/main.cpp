@@ -4,7 +4,7 @@
 //
 //   delta-replay --iface vcan0 [--fd] [--base-id 0x1F0] (--csv TRAJ.csv | --test-trajectory)
 //                [--rate HZ] [--with-derivatives] [--lead N] [--ramp-in S] [--hold S]
-//                [--produce-sync] [--nan-at K] [--stop-at K] [--drop-at K] [--jump-at K:METRES]
+//                [--produce-sync] [--nan-at K] [--inf-at K] [--stop-at K] [--drop-at K] [--jump-at K:METRES]
 //                [--repeat-at K] [--skip-at K] [--time-backwards-at K]
 //
 // `--rate` is the SYNC rate: set k answers SYNC k (k = 0, 1, ... counted from start) and is
@@ -108,6 +108,7 @@ int main(int argc, char** argv) {
   app.add_option("--hold", hold, "hold the last pose S s at the end (default 0.5 with --ramp-in, else 0)");
   app.add_flag("--produce-sync", produce_sync, "send SYNC (0x080) at --rate and answer it");
   app.add_option("--nan-at", so.nan_at, "K: set K has x = NaN");
+  app.add_option("--inf-at", so.inf_at, "K: set K has x = +inf, z = -inf (sent as \"not available\")");
   app.add_option("--stop-at", so.stop_at, "K: no sets from SYNC K on");
   app.add_option("--drop-at", so.drop_at, "K: SYNC K is not answered");
   app.add_option("--jump-at", jumps, "K:METRES: x offset by METRES from set K on");

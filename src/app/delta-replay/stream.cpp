@@ -146,6 +146,10 @@ PoseStream::Answer PoseStream::next(control::PoseMessage& out) {
   if (has(opt_.backwards_at, k) && j >= 2) src = j - 2;
   out = sets_[src];
   if (has(opt_.nan_at, k)) out.sample.p.x() = std::numeric_limits<double>::quiet_NaN();
+  if (has(opt_.inf_at, k)) {
+    out.sample.p.x() = std::numeric_limits<double>::infinity();
+    out.sample.p.z() = -std::numeric_limits<double>::infinity();
+  }
   for (const JumpFault& f : opt_.jump_at)
     if (k >= f.at) out.sample.p.x() += f.metres;
   return Answer::Send;

@@ -23,6 +23,8 @@
 //
 // Faults (for tests; K is a SYNC index, 0-based; each option may be given several times):
 //   nan_at K        set K carries x = NaN (encoded as "not available")
+//   inf_at K        set K carries x = +infinity and z = -infinity (the encoder writes "not
+//                   available" for both: an integer field has no infinity)
 //   stop_at K       no set from SYNC K on (the stream goes silent; the program still ends
 //                   when the trajectory would have)
 //   drop_at K       SYNC K is not answered (one missing set)
@@ -69,7 +71,7 @@ struct StreamOptions {
   double hold = 0.0;                ///< [s] last pose held at the end
   bool with_derivatives = false;    ///< send velocities and accelerations (flags 0x03)
   control::PoseFrameFormat format = control::PoseFrameFormat::Classic;
-  std::vector<std::uint64_t> nan_at, stop_at, drop_at, repeat_at, skip_at, backwards_at;
+  std::vector<std::uint64_t> nan_at, inf_at, stop_at, drop_at, repeat_at, skip_at, backwards_at;
   std::vector<JumpFault> jump_at;
 };
 
