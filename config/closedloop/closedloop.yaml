@@ -74,6 +74,9 @@ control:
   monitor:
     late_us: 100000          # [us] lock-step: arrival times carry no meaning
   feedback_timeout_cycles: 3
+  csp_interpolation: cubic   # the drives interpolate a Hermite cubic between the knots (0x60C0 = -1,
+                             #   the velocity offsets as slopes; linear 0x60C0 = 0 in csp_none), one
+                             #   period late: targets and offsets are computed for the knot's instant
 
 limits:
   velocity: [40.0, 40.0, 40.0, 60.0]      # [rad/s]

@@ -178,7 +178,7 @@ TEST(SimDriveInterpolation, CubicDemandRunsFromTheLastKnotToTheNewOne) {
 
 TEST(SimDriveInterpolation, NodeConfigSelectsCubicOverTheBootList) {
   const std::string base = std::string(DELTA_CONFIG_YAML);
-  auto load = [&](const std::string& control_line, const std::string& mode, const std::string& drive_extra) {
+  auto load = [&](const std::string& interpolation, const std::string& mode, const std::string& drive_extra) {
     std::string text = delta::config::read_file_text(base);
     auto put = [&](const std::string& prefix, const std::string& value) {
       const auto at = text.find("\n" + prefix);
@@ -187,7 +187,7 @@ TEST(SimDriveInterpolation, NodeConfigSelectsCubicOverTheBootList) {
       text.replace(at + 1, eol - at - 1, prefix + " " + value);
     };
     put("  mode:", mode);
-    if (!control_line.empty()) put("  feedback_timeout_cycles:", "3\n" + control_line);
+    put("  csp_interpolation:", interpolation);
     if (!drive_extra.empty()) {
       const auto at = text.find("node_id: 1,");
       text.insert(at, drive_extra + ", ");
@@ -206,23 +206,23 @@ TEST(SimDriveInterpolation, NodeConfigSelectsCubicOverTheBootList) {
     return std::int16_t{0};
   };
   bool found = false;
-  const auto hold = load("", "csp_torque", "");
+  const auto hold = load("hold", "csp_torque", "");
   EXPECT_EQ(hold.control.csp_interpolation, delta::control::CspInterpolation::Hold);
   (void)submode(hold, 0, found);
   EXPECT_FALSE(found);  // nothing written: the drive keeps its own interpolation
-  const auto cubic = load("  csp_interpolation: cubic", "csp_torque", "");
+  const auto cubic = load("cubic", "csp_torque", "");
   EXPECT_EQ(cubic.control.csp_interpolation, delta::control::CspInterpolation::Cubic);
   for (std::size_t i = 0; i < 4; ++i) {
     EXPECT_EQ(submode(cubic, i, found), -1);
     EXPECT_TRUE(found);
   }
-  const auto none = load("  csp_interpolation: cubic", "csp_none", "");
+  const auto none = load("cubic", "csp_none", "");
   EXPECT_EQ(submode(none, 0, found), 0);  // no offsets to use as slopes: linear
   EXPECT_TRUE(found);
-  const auto vendor = load("  csp_interpolation: cubic", "csp_velocity", "interpolation_submode: -7");
+  const auto vendor = load("cubic", "csp_velocity", "interpolation_submode: -7");
   EXPECT_EQ(submode(vendor, 0, found), -7);
   EXPECT_EQ(submode(vendor, 1, found), -1);
-  const auto cst = load("  csp_interpolation: cubic", "cst_computed_torque", "");
+  const auto cst = load("cubic", "cst_computed_torque", "");
   (void)submode(cst, 0, found);
   EXPECT_FALSE(found);  // CST drives do not interpolate a position
 }

@@ -156,7 +156,7 @@ std::vector<Row> read_telemetry(const std::string& path) {
   return rows;
 }
 
-Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample>& traj, double t_from, int lag) {
+Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample>& traj, double t_from, int lag, int q_lead) {
   constexpr int kRunning = 3;  // control::SupervisorState::Running
   constexpr double kMatch = 1e-9;
   // Trajectory time of each row: its desired pose matched, in order, to the samples.
@@ -216,8 +216,9 @@ Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample
     ++m.samples;
     s2 += e * e;
     m.max_m = std::max(m.max_m, e);
+    const std::size_t nq = n >= static_cast<std::size_t>(q_lead) ? n - static_cast<std::size_t>(q_lead) : 0;
     for (std::size_t i = 0; i < 3; ++i) {
-      const double dq = rows[n].q_d[i] - rows[a].q[i];
+      const double dq = rows[nq].q_d[i] - rows[a].q[i];
       q2 += dq * dq;
       m.peak_tau = std::max(m.peak_tau, std::abs(rows[n].tau[i]));
       m.peak_cmd = std::max(m.peak_cmd, std::abs(rows[n].tau_cmd[i]));

@@ -89,11 +89,13 @@ struct RunSpec {
   double bandwidth = 1000.0;          ///< diagnostic: velocity loop bandwidth of the drives [rad/s]
   bool consumer = false;              ///< the node as SYNC consumer behind a lock-step SYNC source
   int lead = 0;                       ///< diagnostic: sample j is the pose lead periods later
-  std::string interpolation = "extrapolate";  ///< diagnostic: the drives' CSP interpolation
+  std::string interpolation = "extrapolate";  ///< diagnostic: the drives' initial CSP interpolation
+  std::string csp_interpolation;      ///< diagnostic: control.csp_interpolation (empty: the file's)
   std::string trajectory;
   std::string telemetry;
   std::string result;
   int lag = 2;
+  int q_lead = 0;  ///< analyze: rows by which q_d leads p_d (1: CSP drives interpolating knots)
 };
 
 node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory_path) {
@@ -102,6 +104,7 @@ node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory
   text = substitute(text, "  mode:", s.mode);
   text = substitute(text, "  payload:", fmt::format("{:.17g}", s.belief));
   text = substitute(text, "  file:", "\"" + trajectory_path + "\"");
+  if (!s.csp_interpolation.empty()) text = substitute(text, "  csp_interpolation:", s.csp_interpolation);
   return node::read_node_config(config::parse_string(text, s.config));
 }
 
@@ -240,7 +243,8 @@ int cmd_sim(RunSpec s) {
   for (auto& p : params) {
     if (s.interpolation == "hold") p.interpolation = sim::drives::CspInterpolation::Hold;
     else if (s.interpolation == "linear") p.interpolation = sim::drives::CspInterpolation::Linear;
-    else if (s.interpolation != "extrapolate") throw std::runtime_error("--interpolation: hold, linear or extrapolate");
+    else if (s.interpolation == "cubic") p.interpolation = sim::drives::CspInterpolation::Cubic;
+    else if (s.interpolation != "extrapolate") throw std::runtime_error("--interpolation: hold, linear, extrapolate or cubic");
   }
   sim::drives::DriveSet set(bus.port(1), plant, params.data(), 4, sim::drives::Advance::LockStep);
   node::TelemetryRing ring(64);
@@ -294,13 +298,15 @@ int cmd_sim(RunSpec s) {
     for (const auto& x : rec) node::write_telemetry_csv(f, x, rec.front().t_ns);
     std::fclose(f);
   }
-  const cl::Metrics m = cl::evaluate(cl::read_telemetry(s.telemetry), traj, s.ramp, s.lag);
+  const bool knots = cfg.control.csp_interpolation == control::CspInterpolation::Cubic && !control::is_cst(cfg.control.mode);
+  const cl::Metrics m = cl::evaluate(cl::read_telemetry(s.telemetry), traj, s.ramp, s.lag, knots ? 1 : 0);
   cl::Result res = result_of(s, m);
   res["states"] = states_text(states);
   res["cycles"] = std::to_string(k);
   res["constraint_drift_m"] = fmt::format("{:.3g}", robot->constraint_drift());
   res["where"] = "in-process";
   res["interpolation"] = s.interpolation;
+  res["csp_interpolation"] = control::CspInterpolation::Cubic == cfg.control.csp_interpolation ? "cubic" : "hold";
   res["sync"] = s.consumer ? "consumer" : "producer";
   if (s.consumer) res["syncs_without_cycle"] = std::to_string(missed_cycles);
   res["lead"] = std::to_string(s.lead);
@@ -315,7 +321,7 @@ int cmd_sim(RunSpec s) {
 
 int cmd_analyze(const RunSpec& s, const std::string& capture, const std::string& states) {
   const auto traj = config::read_trajectory_csv(s.trajectory).samples;
-  const cl::Metrics m = cl::evaluate(cl::read_telemetry(s.telemetry), traj, s.ramp, s.lag);
+  const cl::Metrics m = cl::evaluate(cl::read_telemetry(s.telemetry), traj, s.ramp, s.lag, s.q_lead);
   cl::Result res = result_of(s, m);
   res["where"] = "vcan";
   if (!states.empty()) res["states"] = states;
@@ -568,8 +574,12 @@ int main(int argc, char** argv) {
   add_run(sim);
   sim->add_option("--drive-rate", run.drive_rate, "drive loop and plant substep rate [Hz]")->capture_default_str();
   sim->add_flag("--consumer", run.consumer, "the node as SYNC consumer (lock-step SYNC source, drives answer first)");
-  sim->add_option("--interpolation", run.interpolation, "diagnostic: drives' CSP interpolation (hold, linear, extrapolate)")
+  sim->add_option("--interpolation", run.interpolation,
+                  "diagnostic: drives' initial CSP interpolation (hold, linear, extrapolate, cubic); "
+                  "control.csp_interpolation cubic overrides it at boot (0x60C0)")
       ->capture_default_str();
+  sim->add_option("--csp-interpolation", run.csp_interpolation,
+                  "diagnostic: control.csp_interpolation (hold: the drives keep --interpolation; cubic)");
   sim->add_option("--velocity-bandwidth", run.bandwidth, "diagnostic: drives' velocity loop kv = bandwidth J / G^2 [rad/s]")
       ->capture_default_str();
   sim->add_option("--lead", run.lead, "diagnostic: the node's targets this many periods later")->capture_default_str();
@@ -578,6 +588,8 @@ int main(int argc, char** argv) {
   std::string capture, states;
   an->add_option("--capture", capture, "candump -L log of the run");
   an->add_option("--states", states, "state sequence seen (recorded as is)");
+  an->add_option("--q-lead", run.q_lead, "rows by which q_d leads p_d (1: CSP drives interpolating between knots)")
+      ->capture_default_str();
   auto* tab = app.add_subcommand("table", "table over the runs and the ratios");
   std::vector<std::string> files;
   tab->add_option("results", files, "result files")->required();
