@@ -63,11 +63,10 @@ drives:
 control:
   mode: csp_torque           # per run: csp_none | csp_velocity | csp_torque | cst_computed_torque
   payload: 0.5               # per run: [kg] the model's payload belief (true payload 0.5 kg)
-  computed_torque:           # cst_computed_torque (acceleration level): omega_n = 2 pi 5 Hz, zeta = 1,
-                             #   well below 1/delay (feedback one period old, torque acting one
-                             #   period later: about 6 ms at 250 Hz); the defaults (10000, 200) are unstable here
-    kp: [1000, 1000, 1000, 1000]      # [1/s^2]
-    kd: [63, 63, 63, 63]              # [1/s]
+  # computed_torque gains: the loop-delay rule (omega_n = 1 / (6 tau_d), zeta = 1; with the
+  #   delay compensation tau_d = T / 2 = 2 ms: Kp = 6944 1/s^2, Kd = 167 1/s). The explicit
+  #   (1000, 63) set here before was chosen for the uncompensated 2-period delay and left the
+  #   CST loop three times softer than the rule.
   start:
     position_tolerance: 0.002  # [m] the trajectory starts at rest where the robot is
     speed_max: 0.1             # [m/s]
