@@ -5,3 +5,11 @@ if(TARGET delta_node AND EXISTS ${PROJECT_SOURCE_DIR}/tools/capture/capture.hpp)
   delta_add_test(test_capture SOURCES test_capture.cpp LIBS delta_capture)
   target_compile_definitions(test_capture PRIVATE DELTA_CAN_YAML="${CMAKE_CURRENT_SOURCE_DIR}/can.yaml")
 endif()
+
+if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  foreach(s csp cst fault heartbeat kill garbage reject-mode sdo-abort sdo-timeout busload-csp250 busload-cst500
+            busload-fd500)
+    delta_add_vcan_test(NAME can_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 40)
+  endforeach()
+endif()

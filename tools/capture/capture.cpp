@@ -850,6 +850,7 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
     r.cycle_load_plain = plain / (z - a);
     r.cycle_load_worst = worst / (z - a);
     r.cycle_bits_worst = bits / cycles;
+    r.cycle_busy_worst_s = worst / cycles;
     r.frames_per_cycle = n / cycles;
   }
 
@@ -1011,6 +1012,8 @@ void print_machine(std::ostream& os, const Result& r) {
   kv("cycle_load_pct", num(100 * r.cycle_load_worst));
   kv("cycle_load_nostuff_pct", num(100 * r.cycle_load_plain));
   kv("frames_per_cycle", num(r.frames_per_cycle));
+  kv("cycle_busy_us", num(1e6 * r.cycle_busy_worst_s));
+  kv("cycle_bits", num(r.cycle_bits_worst));
   for (const char* k : {"emcy", "hb_loss", "master_loss", "sdo_abort", "sdo_timeout", "fault_reset", "enable"}) {
     const auto it = r.events.find(k);
     kv((std::string(k) + "_count").c_str(), std::to_string(it == r.events.end() ? 0 : it->second.count));
