@@ -10,7 +10,9 @@
 //                  [--payload KG] [--payload-inertia KGM2] [--initial-pose X,Y,Z] [--substeps N]
 //                  [--fault-at N:T[:CODE]] [--stop-heartbeat N:T] [--reject-mode N:MODE]
 //                  [--sdo-abort N:INDEX[:SUB]:CODE] [--initial-q Q1,Q2,...]
-//                  [--reboot-at N:T] [--no-power N] ...
+//                  [--reboot-at N:T] [--no-power N] [--signal-fault N[:CODE]] [--signal-reboot N] ...
+// --signal-fault / --signal-reboot act when the process gets SIGUSR1 (a test injects the
+// fault at a moment of its choosing, whatever the machine's speed).
 // Times T in seconds after start, codes and indices in hex (0x...) or decimal.
 //
 // --node-config reads the daemon's own file: node ids, gear ratios, counts per rev,
@@ -84,9 +86,11 @@ class BrakedPlant final : public sd::Plant {
 };
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_usr1{false};
 void on_signal(int) { g_stop.store(true); }
+void on_usr1(int) { g_usr1.store(true); }
 
-/// --reboot-at: node `node` power-cycles `at_ns` after start.
+/// --reboot-at: node `node` power-cycles `at_ns` after start (< 0: --signal-reboot, on SIGUSR1).
 struct Reboot {
   std::uint8_t node;
   std::int64_t at_ns;
@@ -199,7 +203,7 @@ int main(int argc, char** argv) {
   std::string modes_s = "csp,cst";
   bool lockstep = false;
   bool fd = false;
-  std::vector<std::string> fault_at, stop_hb, reject, sdo_abort, reboot_at, no_power;
+  std::vector<std::string> fault_at, stop_hb, reject, sdo_abort, reboot_at, no_power, signal_fault, signal_reboot;
   double period_us = 2000, rate = 8000, gear = 10, cpr = 131072, inertia = 0.05, viscous = 0,
          gravity = 0, sync_timeout = 0, duration = 0;
   unsigned rated = 3200, hb_ms = 0, window = 65536;
@@ -220,6 +224,8 @@ int main(int argc, char** argv) {
   app.add_option("--sdo-abort", sdo_abort, "N:INDEX[:SUB]:CODE node N aborts SDO access to the object");
   app.add_option("--reboot-at", reboot_at,
                  "N:T node N power-cycles T s after start: all objects reset, boot-up message, pre-operational");
+  app.add_option("--signal-fault", signal_fault, "N[:CODE] on SIGUSR1 node N faults with EMCY CODE (0x2310)");
+  app.add_option("--signal-reboot", signal_reboot, "N on SIGUSR1 node N power-cycles (as --reboot-at)");
   app.add_option("--no-power", no_power,
                  "N: node N has no mains power: every switch on faults with EMCY 0x3220 (DC link under-voltage), "
                  "so it never reaches operation enabled");
@@ -258,6 +264,7 @@ int main(int argc, char** argv) {
   std::vector<sd::InertiaAxis> axes;
   std::vector<Reboot> reboots;
   std::vector<std::uint8_t> unpowered;
+  std::vector<std::pair<std::uint8_t, std::uint16_t>> on_usr1_faults;  ///< node, EMCY code
   delta::model::Params robot = delta::model::default_params();
   delta::model::Vec3 p0(0.0, 0.0, -0.7556);
   const bool delta_plant = [&] {
@@ -367,6 +374,14 @@ int main(int argc, char** argv) {
       reboots.push_back(Reboot{p.node_id, static_cast<std::int64_t>(seconds(v[1], "--reboot-at") * 1e9), false});
     }
     for (const auto& f : no_power) unpowered.push_back(node_of(f, "--no-power").node_id);
+    for (const auto& f : signal_fault) {
+      const auto v = split(f, ':');
+      if (v.empty() || v.size() > 2) throw CLI::ValidationError("--signal-fault", "N[:CODE]");
+      on_usr1_faults.emplace_back(node_of(v[0], "--signal-fault").node_id,
+                                  v.size() == 2 ? static_cast<std::uint16_t>(number(v[1], "--signal-fault")) : 0x2310);
+    }
+    for (const auto& f : signal_reboot)
+      reboots.push_back(Reboot{node_of(f, "--signal-reboot").node_id, -1, false});
 #ifdef DELTA_HAVE_NODE_CONFIG
     if (!node_file.empty()) {
       // The daemon's drives, one simulated drive each, in the daemon's order.
@@ -503,7 +518,9 @@ int main(int argc, char** argv) {
                set.substeps_per_cycle(), set.substep_s() * 1e6, period_us,
                lockstep ? "lock-step: one cycle per SYNC" : "real time");
   for (const auto& r : reboots)
-    spdlog::info("node {}: will power-cycle at {} s", r.node, 1e-9 * static_cast<double>(r.at_ns));
+    if (r.at_ns >= 0) spdlog::info("node {}: will power-cycle at {} s", r.node, 1e-9 * static_cast<double>(r.at_ns));
+    else spdlog::info("node {}: will power-cycle on SIGUSR1", r.node);
+  for (const auto& [n, code] : on_usr1_faults) spdlog::info("node {}: will fault with EMCY 0x{:04X} on SIGUSR1", n, code);
   for (const auto n : unpowered) spdlog::info("node {}: no mains power (faults 0x3220 on switch on)", n);
   for (const auto& p : params) {
     if (p.faults.fault_at_s >= 0)
@@ -519,6 +536,7 @@ int main(int argc, char** argv) {
 
   std::signal(SIGTERM, on_signal);
   std::signal(SIGINT, on_signal);
+  std::signal(SIGUSR1, on_usr1);
   Logger lg;
   lg.seen.resize(set.size());
   BusSink sink(*bus);
@@ -531,15 +549,26 @@ int main(int argc, char** argv) {
     std::vector<Reboot>* reboots;
     const std::vector<std::uint8_t>* unpowered;
     BusSink* sink;
-  } ctx{&lg, 0, plant.get(), 0, sd::monotonic_ns(), &reboots, &unpowered, &sink};
+    const std::vector<std::pair<std::uint8_t, std::uint16_t>>* usr1_faults;
+    bool usr1_done;
+  } ctx{&lg, 0, plant.get(), 0, sd::monotonic_ns(), &reboots, &unpowered, &sink, &on_usr1_faults, false};
   if (duration > 0) ctx.end_ns = sd::monotonic_ns() + static_cast<std::int64_t>(duration * 1e9);
   sd::run(set, g_stop, [](sd::DriveSet& s, void* u) {
     auto* c = static_cast<Ctx*>(u);
     const std::int64_t now = sd::monotonic_ns();
+    const bool usr1 = !c->usr1_done && g_usr1.load();
+    if (usr1) c->usr1_done = true;
     for (std::size_t i = 0; i < s.size(); ++i) {
       sd::SimDrive& d = s.drive(i);
+      if (usr1)
+        for (const auto& [n, code] : *c->usr1_faults)
+          if (n == d.node_id()) {
+            spdlog::warn("node {}: fault 0x{:04X} on SIGUSR1", n, code);
+            d.raise_fault(code, 0x01, *c->sink);
+          }
       for (auto& r : *c->reboots)
-        if (!r.done && r.node == d.node_id() && now - c->start_ns >= r.at_ns) {
+        if (!r.done && r.node == d.node_id() &&
+            (r.at_ns >= 0 ? now - c->start_ns >= r.at_ns : usr1)) {
           // a power cycle: what NMT reset node does, without the NMT frame on the bus
           r.done = true;
           spdlog::warn("node {}: power cycle", d.node_id());
