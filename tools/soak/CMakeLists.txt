@@ -1,0 +1,17 @@
+# delta-soak: the long run of the controller node in one process (tools/soak/soak.sh runs
+# it, plots it and RELIABILITY.md reports it). Needs the node, the simulated drives, the
+# MuJoCo plant and the closed-loop bench's figures (tools/closedloop).
+if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco AND TARGET delta_closedloop)
+  find_package(CLI11 REQUIRED)
+  add_executable(delta-soak soak.cpp)
+  target_link_libraries(delta-soak PRIVATE delta_closedloop delta_node delta_sim_drives delta_sim_mujoco
+                        CLI11::CLI11 delta_warnings)
+  target_compile_definitions(delta-soak PRIVATE DELTA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(DELTA_BUILD_TESTS AND NOT DELTA_SANITIZE)
+    # The one-minute soak (label native): same checks as the 30-minute run.
+    add_test(NAME soak.one_minute
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soak.sh 1 --exe $<TARGET_FILE:delta-soak>
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/one-minute --sample 5 --no-plot 1)
+    set_tests_properties(soak.one_minute PROPERTIES LABELS native TIMEOUT 300)
+  endif()
+endif()
