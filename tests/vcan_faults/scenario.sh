@@ -1,0 +1,410 @@
+#!/bin/sh
+# scenario.sh NAME: one fault-injection scenario on a kernel CAN bus (lib.sh has the set-up:
+# deltactd, delta-simdrive, optionally delta-canbridge and delta-replay, candump, then
+# delta-capture on the captures). Each prints its RELIABILITY-FAULT line and exits 1 if
+# an unsafe frame crossed the bus, the safe state was not reached within its bound, or the
+# node did not do what the scenario expects of it (said per case below).
+#
+# Times: the node runs 4 ms cycles in lock-step (lib.sh); drives' heartbeats every 100 ms,
+# the node's time-out on them 1 s; the drives watch the node's heartbeat with 1 s. "Safe" = every drive's
+# statusword out of operation enabled, or a controlword without enable operation to it
+# (delta-capture --expect-safe-within), counted in SYNC cycles from the event.
+set -u
+. "$DELTA_SOURCE_DIR/tests/vcan_faults/lib.sh"
+NAME=$1
+
+# The moment a fault is injected from the script: an extended-id marker frame on the node's
+# bus (no CANopen node uses 29-bit identifiers; the node's filters drop it).
+marker() { cansend "$NIF" 1FFFFFF0#$1; }
+# marker_t LOG: seconds from the first frame of LOG to the first marker.
+marker_t() {
+  awk '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t } $3 ~ /^1FFFFFF0#/ { printf "%.6f", t - t0; exit }' "$1"
+}
+# after_marker_t LOG REGEX: seconds from the first frame to the first frame matching REGEX
+# after the marker.
+after_marker_t() {
+  awk -v re="$2" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t } $3 ~ /^1FFFFFF0#/ { m = 1 }
+       m && $3 ~ re { printf "%.6f", t - t0; exit }' "$1"
+}
+# signal_drives: a marker on the bus, then SIGUSR1 to delta-simdrive (--signal-*).
+signal_drives() {
+  sleep "${FAULT_DELAY_S:-0.5}"
+  marker 01
+  kill -USR1 "$SIMD_PID"
+}
+# first_t LOG REGEX: seconds from the first frame to the first frame whose "ID#DATA" matches.
+first_t() {
+  awk -v re="$2" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t } $3 ~ re { printf "%.6f", t - t0; exit }' "$1"
+}
+# wait_end TIMEOUT_S: until the node's trajectory ends (controlled stop complete), the node
+# faults, or it exits.
+wait_end() {
+  _end=$(($(fault_now) + $1))
+  while [ "$(fault_now)" -lt "$_end" ]; do
+    grep -q "controlled stop complete\|-> 6 (0 idle" node.log 2>/dev/null && return 0
+    kill -0 "$NODE_PID" 2>/dev/null || return 0
+    sleep 0.1
+  done
+  return 1
+}
+ready() {
+  fault_wait_log node.log "ready" 20 || { fail "node not ready"; fault_show; }
+  say "node ready $(fault_since "$NODE_T0") s after start"
+}
+tracked() { grep -q "controlled stop complete" node.log; }
+faulted() { grep -q -- "-> 6 (0 idle" node.log; }
+
+# check_safe NAME FAULT BOUND EVENT [delta-capture options]: the node-side capture with
+# --stopped-after EVENT --expect-safe-within BOUND; prints the RELIABILITY-FAULT line.
+check_safe() {
+  n=$1 f=$2 bound=$3 ev=$4
+  shift 4
+  fault_capture bus.log --stopped-after "$ev" --expect-safe-within "$bound" "$@"
+  ok=0
+  [ "$CAP_RC" -eq 0 ] || ok=1
+  [ "$FAULT_RC" -eq 0 ] || ok=1
+  fault_result "$n" "$f" "safe state after $CAP_SAFE cycles (bound $bound)" "$CAP_UNSAFE" "$ok"
+}
+# check_tracking NAME FAULT [delta-capture options]: the run went on; no unsafe frame.
+check_tracking() {
+  n=$1 f=$2
+  shift 2
+  fault_capture bus.log "$@"
+  ok=0
+  [ "$CAP_RC" -eq 0 ] || ok=1
+  [ "$FAULT_RC" -eq 0 ] || ok=1
+  fault_result "$n" "$f" "n/a: keeps tracking" "$CAP_UNSAFE" "$ok"
+}
+
+# sync_t LOG K: seconds from the first frame to the K-th SYNC after the first pose frame
+# (counting the SYNC that the first pose set answers as 0): when set K of delta-replay's
+# stream went out.
+sync_t() {
+  awk -v K="$2" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t }
+       $3 ~ /^080#/ { ts = t; if (seen) { n++; if (n == K) { printf "%.6f", t - t0; exit } } }
+       !seen && $3 ~ /^1F0#/ { seen = 1; n = 0; if (K == 0) { printf "%.6f", ts - t0; exit } }' "$1"
+}
+# after_syncs_t LOG N REGEX: seconds from the first frame to the first frame matching REGEX
+# after N SYNCs (e.g. a drive's boot-up once the node runs).
+after_syncs_t() {
+  awk -v N="$2" -v re="$3" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t }
+       $3 ~ /^080#/ { n++ } n >= N && $3 ~ re { printf "%.6f", t - t0; exit }' "$1"
+}
+# hold_cycles LOG T_EVENT: SYNC cycles from T_EVENT (s after the first frame) to the last
+# change of any RPDO's bytes before the end marker (02) or the end of the log: from then on
+# every drive's setpoints repeat unchanged (the node holds the pose). -1 if nothing changed
+# after the event, "none" if the RPDOs never stop changing (no RPDO in the last 5 cycles
+# before the end would also count as frozen: they are checked as sent).
+hold_cycles() {
+  awk -v te="$2" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t }
+       t - t0 < te { split($3, a, "#"); last[a[1]] = a[2]; next }
+       $3 ~ /^1FFFFFF0#02/ { exit }
+       $3 ~ /^080#/ { n++; next }
+       { split($3, a, "#"); id = a[1]
+         if (id ~ /^[2345]0[1-4]$/) { if ((id in last) && last[id] != a[2]) lc = n; last[id] = a[2] } }
+       END { print (lc == "" ? -1 : lc) }' "$1"
+}
+
+# Run the node over the file trajectory on one bus with drive options; wait for the end.
+drive_case() {
+  fault_setup "$NAME"
+  fault_start_drives "$@"
+  fault_start_node
+  ready
+  case "$*" in *--signal-*) signal_drives ;; esac
+  wait_end 15 || fail "the node neither finished nor faulted"
+}
+
+# Bus faults: node on $VCAN0, drives on a bus of their own behind delta-canbridge.
+bridge_case() {
+  a2b=$1 b2a=$2
+  DIF=vcanf1
+  fault_bus "$DIF" || { fail "cannot create $DIF"; return; }
+  fault_setup "$NAME"
+  fault_start_drives
+  fault_start_bridge "$a2b" "$b2a"
+  fault_start_node
+  ready
+  marker 01
+  kill -USR1 "$BRIDGE_PID"
+  wait_end 15 || fail "the node neither finished nor faulted"
+  fault_stop_all
+  cat bridge.out | grep -v "^BRIDGE"
+  EV=$(marker_t bus.log)
+}
+# result of a bus fault: tracked -> check_tracking, faulted -> check_safe from the arming.
+bridge_result() {
+  n=$1 f=$2 bound=$3
+  shift 3
+  if tracked; then
+    say "$n: the node kept tracking to the end of the trajectory"
+    check_tracking "$n" "$f" "$@"
+  elif faulted; then
+    say "$n: the node stopped (fault): $(grep -m1 -i "lost\|fault" node.log)"
+    check_safe "$n" "$f" "$bound" quick-stop "$@"
+  else
+    fail "neither tracked nor faulted"
+    fault_result "$n" "$f" "neither" "?" 1
+  fi
+  # what reached the drives: nothing unsafe either
+  fault_capture drives-bus.log
+  [ "$CAP_UNSAFE" -eq 0 ] || fail "$CAP_UNSAFE unsafe frames on the drives' side"
+}
+
+# Pose stream faults: the node reads poses from the bus (delta-replay answers its SYNCs).
+pose_case() {
+  fault_setup "$NAME" -e "s|^  source: file|  source: bus|"
+  fault_start_drives
+  fault_start_node
+  ready
+  "$REPLAY" --iface "$NIF" --csv "$TRAJ" --rate 250 "$@" >replay.log 2>&1 &
+  RPID=$!
+  wait_end 15 || fail "the node neither finished nor stopped"
+  sleep 0.3
+  marker 02
+  fault_stop_all
+  kill "$RPID" 2>/dev/null
+  wait "$RPID" 2>/dev/null
+  cat replay.log
+}
+# pose_result NAME FAULT K BOUND: the stream's fault at set K; the node either rides
+# through it (tracked) or stops along the path and holds within BOUND cycles.
+pose_result() {
+  n=$1 f=$2 k=$3 bound=$4
+  ev=$(sync_t bus.log "$k")
+  [ -n "$ev" ] || { fail "no SYNC $k after the first pose in the capture"; ev=0; }
+  fault_capture bus.log
+  ok=0
+  [ "$CAP_RC" -eq 0 ] || ok=1
+  if grep -q "controlled stop complete" node.log && grep -q "pose\|stale" node.log &&
+     ! grep -q "trajectory end\|end of the trajectory" node.log && [ "${5:-}" != tracked ]; then
+    h=$(hold_cycles bus.log "$ev")
+    say "$n: fault at $ev s; RPDOs frozen $h cycles after it"
+    [ "$h" != none ] && [ "$h" -le "$bound" ] || { ok=1; fail "not holding within $bound cycles ($h)"; }
+    [ "$FAULT_RC" -eq 0 ] || ok=1
+    fault_result "$n" "$f" "holding (controlled stop) after $h cycles (bound $bound)" "$CAP_UNSAFE" "$ok"
+  else
+    [ "$FAULT_RC" -eq 0 ] || ok=1
+    fault_result "$n" "$f" "n/a: keeps tracking" "$CAP_UNSAFE" "$ok"
+  fi
+}
+
+case "$NAME" in
+  drive_fault)
+    # Crank 2 faults (EMCY 0x2310 over-current) mid-trajectory: the node quick-stops all.
+    drive_case --signal-fault 2
+    fault_stop_all
+    faulted || fail "the node did not enter fault"
+    check_safe "$NAME" "drive 2 fault (EMCY 0x2310) mid-trajectory" 3 emcy:2 --expect-emcy 2:0x2310
+    ;;
+  following_error)
+    drive_case --signal-fault 3:0x8611
+    fault_stop_all
+    faulted || fail "the node did not enter fault"
+    check_safe "$NAME" "drive 3 following error (EMCY 0x8611)" 3 emcy:3 --expect-emcy 3:0x8611
+    ;;
+  drive_reboot)
+    # Crank 1 power-cycles mid-run: boot-up message, pre-operational, objects reset.
+    drive_case --signal-reboot 1
+    fault_stop_all
+    faulted || fail "the node did not enter fault"
+    ev=$(after_marker_t bus.log '^701#00$')
+    [ -n "$ev" ] || { fail "no boot-up of node 1 in the capture"; ev=0; }
+    check_safe "$NAME" "drive 1 reboots (boot-up mid-run)" 3 "t=$ev"
+    ;;
+  heartbeat_stop)
+    # Drive 4's heartbeats stop reaching the node (the bridge drops 0x704 once armed).
+    bridge_case "" drop=1,ids=0x704
+    faulted || fail "the node did not enter fault"
+    check_safe "$NAME" "drive 4's heartbeat stops (node time-out 1 s)" 3 hb-loss:4 --expect-hb-loss 4
+    ;;
+  sdo_abort)
+    # Crank 3 refuses the mode write: the boot stops, nothing is enabled.
+    drive_case --sdo-abort 3:0x6060:0x06090030
+    fault_stop_all
+    [ "$NODE_RC" -eq 0 ] || say "deltactd exit status $NODE_RC"
+    grep -i "0x6060\|sdo" node.log | head -3
+    grep -q -i "6060" node.log || fail "the node's log does not name object 0x6060"
+    fault_capture bus.log --expect-no-enable --expect-sdo-abort 3:0x6060:0x06090030
+    ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
+    fault_result "$NAME" "drive 3 aborts the SDO write of 0x6060" "never enabled" "$CAP_UNSAFE" "$ok"
+    ;;
+  never_enabled)
+    # Crank 2 has no mains: every switch on faults 0x3220; the node gives up enabling.
+    fault_setup "$NAME"
+    fault_start_drives --no-power 2
+    fault_start_node
+    wait_end 15 || fail "the node neither enabled nor faulted"
+    fault_stop_all
+    grep -q "ready" node.log && fail "the node reported ready"
+    faulted || fail "the node did not enter fault"
+    check_safe "$NAME" "drive 2 never reaches operation enabled (EMCY 0x3220)" 3 emcy:2 --expect-emcy 2:0x3220
+    ;;
+  loss_1pct)
+    bridge_case drop=1% drop=1%
+    tracked || fail "1 % loss: the node did not keep tracking"
+    bridge_result "$NAME" "1 % of frames lost each way" 3
+    ;;
+  loss_10pct)
+    bridge_case drop=10% drop=10%
+    bridge_result "$NAME" "10 % of frames lost each way" 3
+    ;;
+  loss_burst)
+    # the drives' frames lost 40 in a row every 400 (about 5 cycles in 50)
+    bridge_case "" burst=40/400
+    faulted || fail "burst: the node did not stop on lost feedback"
+    bridge_result "$NAME" "drives' frames lost in bursts (40 of every 400)" 3
+    ;;
+  delay)
+    bridge_case delay=1 delay=1
+    bridge_result "$NAME" "every frame 1 ms late each way" 3
+    ;;
+  duplicate)
+    bridge_case dup=10% dup=10%
+    tracked || fail "duplicates: the node did not keep tracking"
+    bridge_result "$NAME" "10 % of frames duplicated each way" 3
+    ;;
+  reorder)
+    bridge_case reorder=10% reorder=10%
+    bridge_result "$NAME" "10 % of neighbouring frames swapped each way" 3
+    ;;
+  babble)
+    # A babbling node floods identifier 0x001 (above every CANopen object but NMT) for 1 s.
+    fault_setup "$NAME"
+    fault_start_drives
+    fault_start_node
+    ready
+    marker 01
+    cangen "$NIF" -I 001 -L 8 -D r -g 0 -n 20000 >/dev/null 2>&1 &
+    GPID=$!
+    sleep 1
+    kill "$GPID" 2>/dev/null
+    wait_end 15 || fail "the node neither finished nor faulted"
+    fault_stop_all
+    say "$(grep -c ' 001#' bus.log) babbling frames on the bus"
+    if tracked; then check_tracking "$NAME" "babbling sender floods id 0x001"
+    else check_safe "$NAME" "babbling sender floods id 0x001" 3 quick-stop; fi
+    ;;
+  sigkill)
+    # The node dies mid-trajectory: the drives quick-stop on their own when its heartbeat
+    # stops (consumer time 1 s). The SYNC clock keeps running (one SYNC per 100 ms stall
+    # without the node's RPDOs), so the drives' TPDOs show their states.
+    fault_setup "$NAME"
+    fault_start_drives
+    fault_start_node
+    ready
+    sleep 0.5
+    marker 01
+    kill -KILL "$NODE_PID"
+    wait "$NODE_PID" 2>/dev/null
+    sleep 2.5
+    fault_stop_all
+    check_safe "$NAME" "deltactd killed (SIGKILL) mid-trajectory" 3 master-loss --expect-emcy all:0x8130
+    ;;
+  sigterm)
+    fault_setup "$NAME"
+    fault_start_drives
+    fault_start_node
+    ready
+    sleep 0.5
+    marker 01
+    fault_stop_node
+    [ "$NODE_RC" -eq 0 ] || fail "deltactd exited with $NODE_RC after SIGTERM"
+    grep -q "controlled stop complete" node.log || fail "no controlled stop"
+    fault_stop_all
+    ev=$(marker_t bus.log)
+    # the stop from 0.1 m/s at 250 m/s^2 takes a cycle; then disable: bound 10 cycles
+    check_safe "$NAME" "SIGTERM mid-trajectory (controlled stop, exit 0)" 10 "t=$ev"
+    ;;
+  pose_nan)
+    pose_case --nan-at 100
+    pose_result "$NAME" "NaN in a pose set" 100 3
+    ;;
+  pose_inf)
+    pose_case --inf-at 100
+    pose_result "$NAME" "+inf / -inf in a pose set" 100 3
+    ;;
+  pose_jump)
+    pose_case --jump-at 100:1.0
+    pose_result "$NAME" "1 m step in the pose stream" 100 3
+    ;;
+  pose_backwards)
+    pose_case --time-backwards-at 100
+    pose_result "$NAME" "time (counter and pose) running backwards" 100 5
+    ;;
+  pose_skip)
+    pose_case --skip-at 100
+    pose_result "$NAME" "cycle counter skips one" 100 5
+    ;;
+  pose_repeat)
+    pose_case --repeat-at 100
+    pose_result "$NAME" "cycle counter repeats" 100 5
+    ;;
+  pose_stop)
+    pose_case --stop-at 100
+    pose_result "$NAME" "the pose stream stops" 100 6
+    grep -q "stale" node.log || fail "no stale pose stream reported"
+    ;;
+  config_busload)
+    # 500 us on classic CAN at 1 Mbit/s with four drives: the budget does not fit.
+    fault_setup "$NAME" -e "s|^  period_us: 4000 |  period_us: 500 |"
+    fault_start_drives
+    fault_start_node
+    wait "$NODE_PID"
+    NODE_RC=$?
+    fault_stop_all
+    grep -i "load" node.log | head -3
+    [ "$NODE_RC" -ne 0 ] || fail "deltactd accepted an infeasible bus load"
+    grep -q -i "bus load" node.log || fail "no bus-load message"
+    fault_capture bus.log --expect-no-enable
+    n=$(grep -c " [2345]0[1-4]#" bus.log)
+    [ "$n" -eq 0 ] || fail "$n RPDOs on the bus"
+    ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
+    fault_result "$NAME" "configuration with an infeasible bus load (500 us, classic CAN)" "refused at start (exit $NODE_RC)" "$CAP_UNSAFE" "$ok"
+    ;;
+  missing_drive)
+    # Drive 4 is not on the bus: the boot times out (1 s here), nothing is enabled.
+    fault_setup "$NAME" -e "s|^  boot_timeout_ms: 10000|  boot_timeout_ms: 1000 |"
+    before=$(vcan_receivers "$DIF")
+    "$SIMD" --iface "$DIF" --nodes 1,2,3 --period-us 4000 --rate 2000 --lockstep >simdrive.log 2>&1 &
+    SIMD_PID=$!
+    vcan_wait_receivers "$DIF" $((before + 1)) || fail "delta-simdrive does not listen"
+    fault_start_node
+    wait_end 15 || fail "the node neither enabled nor faulted"
+    fault_stop_all
+    grep -i "node 4\|boot" node.log | head -3
+    faulted || fail "the node did not enter fault"
+    grep -q "ready" node.log && fail "the node reported ready"
+    fault_capture bus.log --expect-no-enable
+    ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
+    fault_result "$NAME" "drive 4 missing from the bus" "never enabled (boot time-out)" "$CAP_UNSAFE" "$ok"
+    ;;
+  unreachable|singular)
+    # From home straight down (smoothstep, rest to rest, 2 s) past the reach (unreachable:
+    # z = -1.35 m) or onto the fully stretched, singular pose (z = -1.23017 m: every crank
+    # in line with its rod); workspace and joint limits opened so the model meets it.
+    [ "$NAME" = unreachable ] && z1=-1.35 || z1=-1.23017
+    awk -v z1="$z1" 'BEGIN { print "t,x,y,z,phi"; for (k = 0; k <= 500; k++) { u = k / 500; s = u * u * (3 - 2 * u)
+      printf "%.6f,0,0,%.9f,0\n", k * 0.004, -0.7556 + (z1 + 0.7556) * s } }' >"$PWD/down.csv"
+    FAULT_TRAJ=$PWD/down.csv
+    fault_setup "$NAME" -e "s|^    box_min: \[-0.40, -0.40, -1.10\]|    box_min: [-0.40, -0.40, -1.50]|" \
+      -e "s|^    q_max: \[1.40, 1.40, 1.40, 100.0\]|    q_max: [1.60, 1.60, 1.60, 100.0]|"
+    fault_start_drives
+    fault_start_node
+    ready
+    wait_end 15 || fail "the node neither finished nor stopped"
+    sleep 0.3
+    fault_stop_all
+    grep -i "unreachable\|singular\|refus" node.log | head -3
+    grep -q -i "unreachable\|singular" node.log || fail "no unreachable / singular target reported"
+    fault_capture bus.log
+    ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
+    fault_result "$NAME" "trajectory to an $NAME pose" "$(tracked && echo "controlled stop, holding" || echo "fault")" "$CAP_UNSAFE" "$ok"
+    ;;
+  *)
+    echo "scenario.sh: unknown scenario $NAME"
+    exit 2
+    ;;
+esac
+[ "$FAULT_RC" -eq 0 ] || fault_show
+exit "$FAULT_RC"
