@@ -299,7 +299,15 @@ case "$NAME" in
     wait "$NODE_PID" 2>/dev/null
     sleep 2.5
     fault_stop_all
-    check_safe "$NAME" "deltactd killed (SIGKILL) mid-trajectory" 3 master-loss --expect-emcy all:0x8130
+    # The drives go pre-operational with the quick stop (0x1029:01 = 0), so no TPDO shows
+    # their state afterwards: the proof is each drive's EMCY 0x8130 (heartbeat error, quick
+    # stop), counted in SYNCs from the kill (the consumer time of 1 s is in them).
+    c=$(awk '$3 ~ /^1FFFFFF0#/ { m = 1 } m && $3 ~ /^080#/ { n++ }
+             m && $3 ~ /^08[1-4]#3081/ { id = substr($3, 1, 3); if (!(id in seen)) { seen[id] = 1; k++; if (k == 4) { print n; exit } } }' bus.log)
+    say "all four drives quick-stopped (EMCY 0x8130) ${c:-never} SYNC cycles after the kill"
+    fault_capture bus.log --expect-emcy 1:0x8130 --expect-emcy 2:0x8130 --expect-emcy 3:0x8130 --expect-emcy 4:0x8130
+    ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] && [ -n "$c" ] && [ "$c" -le 20 ] || ok=1
+    fault_result "$NAME" "deltactd killed (SIGKILL) mid-trajectory" "drives quick-stop on their own after ${c:-never} cycles (bound 20; consumer time 1 s)" "$CAP_UNSAFE" "$ok"
     ;;
   sigterm)
     fault_setup "$NAME"
@@ -310,11 +318,14 @@ case "$NAME" in
     marker 01
     fault_stop_node
     [ "$NODE_RC" -eq 0 ] || fail "deltactd exited with $NODE_RC after SIGTERM"
-    grep -q "controlled stop complete" node.log || fail "no controlled stop"
     fault_stop_all
-    ev=$(marker_t bus.log)
-    # the stop from 0.1 m/s at 250 m/s^2 takes a cycle; then disable: bound 10 cycles
-    check_safe "$NAME" "SIGTERM mid-trajectory (controlled stop, exit 0)" 10 "t=$ev"
+    sleep 0.2
+    grep -q "controlled stop complete" node.log || fail "no controlled stop"
+    # the stop from 0.1 m/s at 250 m/s^2 takes a cycle, then the disable controlwords
+    c=$(awk '$3 ~ /^1FFFFFF0#/ { m = 1 } m && $3 ~ /^080#/ { n++ } m && $3 ~ /^20[1-4]#0[0-7]00/ { print n; exit }' bus.log)
+    say "first disable controlword ${c:-never} SYNC cycles after SIGTERM"
+    check_safe "$NAME" "SIGTERM mid-trajectory (controlled stop, exit 0)" 2 quick-stop
+    [ -n "$c" ] && [ "$c" -le 10 ] || fail "no disable within 10 cycles of SIGTERM (${c:-never})"
     ;;
   pose_nan)
     pose_case --nan-at 100
