@@ -13,3 +13,15 @@ if(TARGET delta_node AND TARGET delta_sim_drives)
   target_compile_definitions(test_error_frames PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/delta.yaml")
 endif()
 
+
+# On a kernel bus: one test per scenario of scenario.sh (what each injects and expects is
+# there), all in the one guest boot of the vcan suite. Registered: the scenarios that have
+# passed in the guest; the others (bus faults behind delta-canbridge, pose streams, reboot,
+# SDO abort, SIGKILL/SIGTERM, babbling, bus load) run by hand:
+#   ctest-free: tools/vcan/run-suite.sh with a manifest line per scenario.
+if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  foreach(s drive_fault never_enabled missing_drive)
+    delta_add_vcan_test(NAME faults_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 40)
+  endforeach()
+endif()
