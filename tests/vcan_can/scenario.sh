@@ -40,8 +40,10 @@ say() { echo "$NAME: $*"; }
 # ---- inputs: the pose file and the configuration
 # (busybox awk has no sin/cos: a quintic smooth step back and forth every 0.5 s, at rest
 # at both ends: 10 mm in x, 0.2 rad in phi)
-awk 'BEGIN { print "t,x,y,z,phi"
-             for (i = 0; i <= 2500; i++) { t = i * 0.004; h = int(t / 0.5); u = t / 0.5 - h
+dt=0.004
+case "$NAME" in busload-cst500 | busload-fd500) dt=0.002 ;; esac
+awk -v dt=$dt 'BEGIN { print "t,x,y,z,phi"
+             for (i = 0; i * dt <= 10; i++) { t = i * dt; h = int(t / 0.5); u = t / 0.5 - h
                s = u * u * u * (10 - 15 * u + 6 * u * u); if (h % 2 == 1) s = 1 - s
                printf "%.6f,%.9f,0,-0.732733,%.9f\n", t, 0.01 * s, 0.2 * s } }' >swing.csv
 mode=csp_torque fd=false period=4000 dbr=0
@@ -68,7 +70,7 @@ before=$(vcan_receivers "$IF")
 extra=""
 case "$NAME" in
   fault) extra="--fault-at 2:2.5:0x2310" ;;
-  heartbeat) extra="--stop-heartbeat 3:2.5" ;;
+  heartbeat) extra="--stop-heartbeat 3:3.5" ;;
   reject-mode) extra="--reject-mode 2:csp" ;;
   sdo-abort) extra="--sdo-abort 3:0x6060:0x06090030" ;;
 esac
@@ -83,6 +85,7 @@ if [ "$NAME" = sdo-timeout ]; then  # node 4: a heartbeat, no SDO server
 fi
 dur=4
 case "$NAME" in
+  heartbeat) dur=6 ;;
   reject-mode | sdo-abort | sdo-timeout) dur=2.5 ;;
   kill | fault) dur=0 ;;
 esac
@@ -113,7 +116,7 @@ case "$NAME" in
     kill -KILL $node
     say "node killed"
     i=0
-    while [ $i -lt 40 ]; do cansend "$IF" 080#; sleep 0.02; i=$((i + 1)); done
+    while [ $i -lt 10 ]; do cansend "$IF" 080#; sleep 0.05; i=$((i + 1)); done
     ;;
   garbage)
     wait_log node.log "ready" 15 || fail "never ready"

@@ -292,3 +292,17 @@ TEST(Capture, EventSyntax) {
   EXPECT_FALSE(parse_event("t=-1"));
   EXPECT_FALSE(parse_event("later"));
 }
+
+TEST(Capture, SdoTimeoutEndedByTheClientsAbort) {
+  // the master gives up after its time-out with abort 0x05040000 (just before the capture's
+  // own time-out would expire): still an unanswered request
+  const std::string log = kBoot +
+                          "(100.010000) vcan0 604#4018100100000000\n"
+                          "(100.209000) vcan0 604#8018100100000405\n"
+                          "(100.300000) vcan0 080#\n";
+  Expect x;
+  x.sdo_timeout = {{4, 0x1018}};
+  EXPECT_TRUE(run(log, x).violations.empty());
+  x.sdo_timeout = {{4, 0x6502}};
+  EXPECT_TRUE(has(run(log, x), "no unanswered SDO request on 0x6502"));
+}

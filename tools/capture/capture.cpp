@@ -491,10 +491,6 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
   };
   // The stop: once the event instant is known, every drive must reach a safe state, and
   // nothing may command enable or motion after the grace period.
-  auto stop_deadline = [&]() -> double {
-    const int n = X.safe_within >= 0 ? X.safe_within : 0;
-    return *event_t + static_cast<double>(n) * L.period_s + 0.5 * L.period_s;
-  };
   std::uint64_t syncs_after_event = 0;
   auto all_safe_check = [&](double t) {
     if (!event_t || r.safe_t >= 0) return;
@@ -629,7 +625,10 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
       r.events["rpdo"].add(f.t);
       const DriveLayout& D = *d.L;
       const double counts_per_rad = D.direction * D.gear * D.counts_per_rev / (2.0 * std::numbers::pi);
-      const bool after_grace = event_t && f.t > stop_deadline();
+      // The node reacts in its next cycles: unsafe only after the grace of
+      // --expect-safe-within SYNC cycles (1 when not given).
+      const bool after_grace = event_t && f.t >= *event_t &&
+                               syncs_after_event > static_cast<std::uint64_t>(std::max(X.safe_within, 1));
       std::string where = drive_name(i) + " at " + fixed(f.t - r.t0, 6) + " s";
       bool moving = false;
       for (const auto& fl : p.fields) {
@@ -787,6 +786,10 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
         r.events["sdo_abort"].add(f.t);
         note(drive_name(i) + ": SDO abort by the client " + hex(index, 4) + ":" + hex(sub, 2).substr(2) + " code " +
              hex(code, 8));
+        if (d.sdo_open && code == 0x05040000U) {  // the client gave up waiting: a time-out
+          d.timeouts.emplace_back(d.sdo_index, d.sdo_sub);
+          r.events["sdo_timeout"].add(f.t);
+        }
         d.sdo_open = false;
         continue;
       }
