@@ -383,7 +383,9 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
   for (std::size_t j = 0; j < kDrives; ++j) {
     const auto& d = in.drives[j];
     const bool ok = d.fresh && std::isfinite(d.position) && std::isfinite(d.velocity);
-    stale_feedback_[j] = ok ? 0 : stale_feedback_[j] + 1;
+    // Counted only while the drives are on: a pre-operational drive sends no TPDO, and the
+    // cycles of the boot must not count against its first feedback once enabling starts.
+    stale_feedback_[j] = ok || !drives_on ? 0 : stale_feedback_[j] + 1;
     if (!drives_on) continue;
     const int idx = static_cast<int>(j);
     if (d.state == State::Fault || d.state == State::FaultReactionActive) {

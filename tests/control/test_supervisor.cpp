@@ -294,6 +294,44 @@ TEST(Supervisor, LostFeedbackDisables) {
   expect_all_commands(r.out, DriveCommand::Disable);
 }
 
+// A drive that sends no TPDO while the bus boots (pre-operational) and its first one a
+// cycle after enabling began: the boot's cycles do not count as lost feedback; feedback
+// missing for longer than the time-out once enabling runs still disables.
+TEST(Supervisor, FeedbackBeforeEnablingIsNotCountedAsLost) {
+  for (const std::uint32_t late : {1u, 5u}) {
+    Rig r;
+    r.make();
+    const Vec4 q0 = joints_at(r.P, delta::model::test_trajectory(0.0));
+    r.set_actual(q0, Vec4::Zero(), State::SwitchOnDisabled);
+    r.in.drives[2].fresh = false;
+    r.in.cmd.start = true;
+    r.step();
+    for (int k = 0; k < 100; ++k) {
+      r.in.drives[2].fresh = false;
+      r.step();
+      ASSERT_EQ(r.out.state, SupervisorState::Booting) << k;
+    }
+    r.in.bus_ready = true;
+    r.in.drives[2].fresh = false;
+    r.step();
+    ASSERT_EQ(r.out.state, SupervisorState::Enabling);
+    for (std::uint32_t k = 0; k < late; ++k) {
+      r.in.drives[2].fresh = false;
+      r.step();
+    }
+    if (late <= r.cfg.feedback_timeout_cycles) {
+      EXPECT_EQ(r.out.state, SupervisorState::Enabling);
+      EXPECT_FALSE(has_event(r.out, EventCode::FeedbackLost));
+      r.set_actual(q0, Vec4::Zero(), State::OperationEnabled);
+      r.step();
+      EXPECT_EQ(r.out.state, SupervisorState::Running);
+    } else {
+      EXPECT_EQ(r.out.state, SupervisorState::Fault);
+      EXPECT_EQ(r.c->stats().event_counts[static_cast<std::size_t>(EventCode::FeedbackLost)], 1u);
+    }
+  }
+}
+
 TEST(Supervisor, DriveThatNeverEnablesTimesOut) {
   Rig r;
   r.cfg.enable_timeout_cycles = 100;
