@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
 # Runs the unit tests under sanitizers:
-#   build-asan  AddressSanitizer + UndefinedBehaviorSanitizer (+ LeakSanitizer), every
-#               native test (ctest -L native)
+#   build-asan  AddressSanitizer + UndefinedBehaviorSanitizer (+ LeakSanitizer):
+#                 asan  the test command's subset (DELTA_ASAN_TARGETS below)
+#                 full  every native test (ctest -L native over tests/all)
 #   build-tsan  ThreadSanitizer, the test binaries with threads: the real-time layer
 #               (queues, log hand-off, statistics, clocks), the loopback bus and the
 #               simulated drive sets (DELTA_TSAN_TESTS to change the list)
 # Both -O1 -g, -fno-sanitize-recover=all: the first report fails the test.
 #
-#   bash tools/sanitize.sh            both
-#   bash tools/sanitize.sh asan|tsan  one of them
+#   bash tools/sanitize.sh                 asan and tsan (what the test command runs)
+#   bash tools/sanitize.sh asan|full|tsan  one of them
 #
 # Environment: DELTA_CXX (default g++; clang++ works too), DELTA_JOBS (default 2).
-# Results: build-asan/sanitize.tsv and build-tsan/sanitize.tsv (RELIABILITY.md's table).
+# Results: build-asan/sanitize.tsv (asan), build-asan/sanitize-full.tsv (full),
+# build-tsan/sanitize.tsv (RELIABILITY.md's table).
 # Exit status 1 if a sanitizer reported anything or a test failed.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -19,6 +21,18 @@ JOBS=${DELTA_JOBS:-2}
 CXX_=${DELTA_CXX:-g++}
 case "$CXX_" in *clang*) CC_=clang ;; *) CC_=gcc ;; esac
 WHAT=${1:-all}
+
+# The test command's ASan subset: the unit and integration tests of every layer (model,
+# configuration and its parsers, CANopen, transports, real-time layer, control laws and
+# supervisor, node with its closed loop and status socket, simulated drives, the replay
+# stream). Left out, to the full run: the MuJoCo tests (test_mujoco, test_mujoco_alloc,
+# test_delta_plant) and the closed-loop bench (closedloop_bench, csp_interpolation), which
+# build MuJoCo's plant and run seconds of RK4 simulation per test (minutes under ASan),
+# and the two tests of programs (test_model_estimator, test_delta_model_cli) that build
+# the delta-model tool; their code is outside the node's control path.
+ASAN_TARGETS=${DELTA_ASAN_TARGETS:-"tests/model/all test_config_yaml test_config_robot test_config_trajectory_csv \
+test_canopen test_canopen_noalloc test_canopen_simdrive io_tests rt_unit_test rt_guard_test tests/control/all \
+node_config node_status node_cycle_guard node_closed_loop test_sim_drives test_replay_stream"}
 
 # The binaries that start threads (tests/rt, tests/io, tests/sim).
 TSAN_TESTS=${DELTA_TSAN_TESTS:-"rt_unit_test io_tests test_sim_drives"}
@@ -34,8 +48,14 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detec
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 export TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
 
+# ccache when it is there (a warm cache makes the second run mostly hits).
+LAUNCHER=()
+if command -v ccache >/dev/null; then
+  LAUNCHER=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
+
 configure() {  # configure BUILD SANITIZERS
-  CC=$CC_ CXX=$CXX_ cmake -S "$ROOT" -B "$1" -G Ninja -DDELTA_SANITIZE="$2" \
+  CC=$CC_ CXX=$CXX_ cmake -S "$ROOT" -B "$1" -G Ninja -DDELTA_SANITIZE="$2" "${LAUNCHER[@]}" \
     -DDELTA_WERROR=OFF -DDELTA_BUILD_BENCHMARKS=OFF -DDELTA_FUZZ_TEST=OFF \
     -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DCMAKE_C_FLAGS_DEBUG="-O1 -g" \
     >"$1/configure.log" 2>&1 || { cat "$1/configure.log" >&2; return 1; }
@@ -43,18 +63,24 @@ configure() {  # configure BUILD SANITIZERS
 
 rc=0
 
-run_asan() {
-  local B=$ROOT/build-asan t0 t1 out status
+run_asan() {  # run_asan asan|full
+  local B=$ROOT/build-asan t0 t1 out status scope=$1 tsv targets label
   mkdir -p "$B"
   t0=$(date +%s)
   configure "$B" "address,undefined"
-  # Only what the tests need: the targets under tests/ (and, through their
-  # dependencies, the libraries and the programs they run), not every program.
-  # Keep going past a test that does not build (its tests show up as *_NOT_BUILT and are
-  # counted as build failures, not run).
+  # Only what the tests need: the test targets (and, through their dependencies, the
+  # libraries and the programs they run), not every program. Keep going past a test that
+  # does not build (its tests show up as *_NOT_BUILT and are counted as build failures,
+  # not run); tests of binaries not in the scope are *_NOT_BUILT too and not run.
+  if [ "$scope" = full ]; then
+    targets=tests/all; tsv=$B/sanitize-full.tsv; label="ctest -L native (all)"
+  else
+    targets=$ASAN_TARGETS; tsv=$B/sanitize.tsv; label="ctest -L native (tests of model, config, canopen, io, rt, control, node, sim, replay)"
+  fi
   local build_failed=0
-  cmake --build "$B" -j "$JOBS" --target tests/all -- -k 0 >"$B/build.log" 2>&1 || build_failed=1
-  out=$B/ctest.log
+  # shellcheck disable=SC2086
+  cmake --build "$B" -j "$JOBS" --target $targets -- -k 0 >"$B/build.log" 2>&1 || build_failed=1
+  out=$B/ctest-$scope.log
   status=ok
   if [ "$build_failed" -ne 0 ]; then
     echo "asan: some test targets did not build (see $B/build.log):" >&2
@@ -68,9 +94,9 @@ run_asan() {
   summary=$(grep -E 'tests passed, [0-9]+ tests failed out of' "$out" | tail -1)
   total=$(sed -n 's/.*out of \([0-9]*\).*/\1/p' <<<"$summary")
   passed=$(( ${total:-0} - $(sed -n 's/.* \([0-9]*\) tests failed.*/\1/p' <<<"$summary") ))
-  printf 'ASan+UBSan (%s -O1)\tctest -L native\t%s\t%s\t%s\t%s\n' "$CXX_" "${total:-0}" "$passed" \
-    "$((t1 - t0))" "$status" >"$B/sanitize.tsv"
-  echo "asan: $summary ($((t1 - t0)) s incl. build)"
+  printf 'ASan+UBSan (%s -O1)\t%s\t%s\t%s\t%s\t%s\n' "$CXX_" "$label" "${total:-0}" "$passed" \
+    "$((t1 - t0))" "$status" >"$tsv"
+  echo "asan ($scope): $summary ($((t1 - t0)) s incl. build)"
   if [ "$status" != ok ]; then
     grep -E -A3 'ERROR: AddressSanitizer|ERROR: LeakSanitizer|runtime error|\*\*\*Failed|\*\*\*Exception' "$out" | head -60 >&2
     return 1
@@ -107,9 +133,10 @@ run_tsan() {
 }
 
 case "$WHAT" in
-  asan) run_asan || rc=1 ;;
+  asan) run_asan asan || rc=1 ;;
+  full) run_asan full || rc=1 ;;
   tsan) run_tsan || rc=1 ;;
-  all) run_asan || rc=1; run_tsan || rc=1 ;;
-  *) echo "usage: $0 [asan|tsan]" >&2; exit 2 ;;
+  all) run_asan asan || rc=1; run_tsan || rc=1 ;;
+  *) echo "usage: $0 [asan|full|tsan]" >&2; exit 2 ;;
 esac
 exit $rc

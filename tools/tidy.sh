@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# clang-tidy over src/ with the committed .clang-tidy (every warning is an error).
+# clang-tidy over src/ and the C++ of tools/ with the committed .clang-tidy (every
+# warning is an error). Not in the test command: a full pass takes about 45 s per file
+# on these 2 cores (the configured check set runs the static analyzer), so an hour for
+# everything; run it before a release or after touching many files.
 # Uses a configure-only clang build tree, build-fuzz/tidy, for compile_commands.json
 # (nothing is compiled). Writes build-fuzz/tidy/tidy.tsv for RELIABILITY.md.
 #
-#   bash tools/tidy.sh              every source file under src/
+#   bash tools/tidy.sh              every source file under src/ and tools/
 #   bash tools/tidy.sh FILE...      only these
 # Environment: DELTA_JOBS (default 2).
 set -euo pipefail
@@ -19,7 +22,7 @@ CC=clang CXX=clang++ cmake -S "$ROOT" -B "$B" -G Ninja -DDELTA_BUILD_TESTS=OFF \
 if [ $# -gt 0 ]; then
   files=("$@")
 else
-  mapfile -t files < <(cd "$ROOT" && find src -name '*.cpp' | sort)
+  mapfile -t files < <(cd "$ROOT" && find src tools -name '*.cpp' | sort)
 fi
 t0=$(date +%s)
 log=$B/tidy.log
@@ -38,7 +41,9 @@ t1=$(date +%s)
 warnings=$(grep -c -E ': (warning|error): ' "$log" || true)
 status=ok
 [ "$fail" -eq 0 ] || status=FAILED
-printf 'clang-tidy (.clang-tidy)\tsrc/ (%d files)\t%s\t%s\t%s\n' "${#files[@]}" "$warnings" \
+scope="src/ and tools/ (${#files[@]} files)"
+[ $# -eq 0 ] || scope="${#files[@]} files named: $*"
+printf 'clang-tidy (.clang-tidy)\t%s\t%s\t%s\t%s\n' "$scope" "$warnings" \
   "$((t1 - t0))" "$status" >"$B/tidy.tsv"
 echo "tidy: ${#files[@]} files, $warnings warnings, $fail files failing ($((t1 - t0)) s)"
 if [ "$status" != ok ]; then

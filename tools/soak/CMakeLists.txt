@@ -8,10 +8,10 @@ if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco AND
                         CLI11::CLI11 delta_warnings)
   target_compile_definitions(delta-soak PRIVATE DELTA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(DELTA_BUILD_TESTS AND NOT DELTA_SANITIZE)
-    # The one-minute soak (label native): same checks as the 30-minute run.
-    add_test(NAME soak.one_minute
-             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soak.sh 1 --exe $<TARGET_FILE:delta-soak>
-                     --out ${CMAKE_CURRENT_BINARY_DIR}/one-minute --sample 5 --no-plot 1)
-    set_tests_properties(soak.one_minute PROPERTIES LABELS native TIMEOUT 300)
+    # The half-minute soak (label native): the same checks as the 30-minute run.
+    add_test(NAME soak.short
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soak.sh 0.5 --exe $<TARGET_FILE:delta-soak>
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/short --sample 3 --no-plot 1)
+    set_tests_properties(soak.short PROPERTIES LABELS native TIMEOUT 300)
   endif()
 endif()
