@@ -233,8 +233,8 @@ case "$NAME" in
     say "computed by the node: $computed (load %, us per cycle); captured: $cap_pct % over the window, $cap_us us per SYNC interval, $fpc frames per cycle"
     echo "BUSLOAD $NAME computed_pct=${computed% *} computed_us=${computed#* } captured_us=$cap_us captured_pct=$cap_pct frames_per_cycle=$fpc"
     [ -n "$computed" ] || fail "no bus load line in the node's log"
-    # the same frames with the same bits: bus time per cycle within 2 % (the heartbeats'
-    # phase in a short window, boot SDOs outside it)
+    # the same frames with the same bits: bus time per cycle within 2 % (heartbeats counted
+    # per configured period, their phase in a short window; boot SDOs outside it)
     awk -v c="${computed#* }" -v m="$cap_us" 'BEGIN { d = (m - c) / c; if (d < 0) d = -d; exit !(d <= 0.02) }' ||
       fail "captured bus time per cycle $cap_us us vs computed ${computed#* } us"
     ;;

@@ -437,6 +437,7 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
   std::vector<double> sync_times;
   struct FrameTime {
     double t, plain_s, worst_s, worst_bits;
+    bool timed;  ///< heartbeat / boot-up: produced on the clock, not per SYNC
   };
   std::vector<FrameTime> frame_times;
   bool master_hb_seen = false;
@@ -531,7 +532,8 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
     const double worst_s = b.worst.nominal / L.nominal_bps + b.worst.data / dbps;
     r.busy_plain_s += plain_s;
     r.busy_worst_s += worst_s;
-    frame_times.push_back(FrameTime{f.t, plain_s, worst_s, b.worst.nominal + b.worst.data});
+    frame_times.push_back(
+        FrameTime{f.t, plain_s, worst_s, b.worst.nominal + b.worst.data, !f.ext && (f.id & 0x780U) == 0x700U});
     r.busy_actual_s += b.actual.nominal / L.nominal_bps + b.actual.data / dbps;
     r.per_id[f.ext ? (f.id | 0x80000000U) : f.id]++;
     check_hb_gaps(f.t);
@@ -684,8 +686,8 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
           case 0x60B2:
           case 0x6071: {
             const double ref = fl.index == 0x60B2 && D.offset_ref_mNm > 0 ? D.offset_ref_mNm : d.rated;
-            if (ref <= 0) {
-              violation(where + ": torque setpoint before the rated torque (0x6076) is known");
+            if (ref <= 0) {  // zero needs no scale
+              if (raw != 0) violation(where + ": torque setpoint before the rated torque (0x6076) is known");
               break;
             }
             const double per_mille = ref * 1e-6 * D.gear;  // N m at the joint per unit
@@ -841,20 +843,30 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
   if (sync_times.size() >= 2) {
     // Frames from the first SYNC up to the last one (exclusive), per SYNC interval.
     const double a = sync_times.front(), z = sync_times.back();
-    double plain = 0, worst = 0, bits = 0, n = 0;
+    // Heartbeats come on the clock, everything else per SYNC: the bus time of one cycle is
+    // the per-SYNC frames per SYNC interval plus the heartbeats per configured period (so
+    // the figure does not depend on late SYNCs of a slow node).
+    double plain = 0, worst = 0, bits = 0, n = 0, worst_t = 0, bits_t = 0, n_t = 0;
     for (const auto& ft : frame_times) {
       if (ft.t < a || ft.t >= z) continue;
       plain += ft.plain_s;
       worst += ft.worst_s;
-      bits += ft.worst_bits;
-      n += 1;
+      if (ft.timed) {
+        worst_t += ft.worst_s;
+        bits_t += ft.worst_bits;
+        n_t += 1;
+      } else {
+        bits += ft.worst_bits;
+        n += 1;
+      }
     }
     const double cycles = static_cast<double>(sync_times.size() - 1);
+    const double per = L.period_s / (z - a);  // configured periods in the window, inverse
     r.cycle_load_plain = plain / (z - a);
     r.cycle_load_worst = worst / (z - a);
-    r.cycle_bits_worst = bits / cycles;
-    r.cycle_busy_worst_s = worst / cycles;
-    r.frames_per_cycle = n / cycles;
+    r.cycle_bits_worst = bits / cycles + bits_t * per;
+    r.cycle_busy_worst_s = (worst - worst_t) / cycles + worst_t * per;
+    r.frames_per_cycle = n / cycles + n_t * per;
   }
 
   // ---- the stop

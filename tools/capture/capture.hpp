@@ -187,7 +187,9 @@ struct Result {
   double busload_plain = 0, busload_worst = 0, busload_actual = 0;  ///< over [t0, t1]
   /// Over the streaming window (first to last SYNC), per SYNC period.
   double cycle_load_plain = 0, cycle_load_worst = 0, cycle_bits_worst = 0, frames_per_cycle = 0;
-  double cycle_busy_worst_s = 0;  ///< bus time per SYNC interval, worst-case stuffing (independent of timing)
+  /// Bus time of one cycle, worst-case stuffing: per-SYNC frames per SYNC interval plus
+  /// heartbeats per configured period (comparable with the node's computed budget).
+  double cycle_busy_worst_s = 0;
   std::uint64_t syncs = 0;
   std::uint64_t rpdos = 0, tpdos = 0, setpoints = 0;
   std::uint64_t enabled_cycles = 0;  ///< SYNCs while every drive reported operation enabled
