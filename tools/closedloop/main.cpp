@@ -189,8 +189,8 @@ cl::Result result_of(const RunSpec& s, const cl::Metrics& m) {
   r["name"] = s.name;
   r["mode"] = s.mode;
   r["reduction"] = std::to_string(s.reduction);
-  r["belief"] = fmt::format("{:.17g}", s.belief);
-  r["payload"] = fmt::format("{:.17g}", s.payload);
+  r["belief"] = fmt::format("{}", s.belief);  // shortest text that reads back exactly
+  r["payload"] = fmt::format("{}", s.payload);
   r["samples"] = std::to_string(m.samples);
   r["rms_m"] = fmt::format("{:.17g}", m.rms_m);
   r["max_m"] = fmt::format("{:.17g}", m.max_m);
