@@ -148,7 +148,9 @@ std::string handle_status_request(const std::string& line_in, const Peer& peer, 
   if (line == "status" || line.empty()) return status(false);
   if (line == "status json") return status(true);
   const bool allowed = peer.uid == 0 || peer.uid == owner.uid || peer.gid == owner.gid;
-  const bool command = line == "start" || line == "stop" || line == "reset" || line.rfind("payload", 0) == 0;
+  // "payload" alone or "payload " and the number: "payload12" is no command (it was read as 2 kg).
+  const bool command =
+      line == "start" || line == "stop" || line == "reset" || line == "payload" || line.rfind("payload ", 0) == 0;
   if (!command) return "error: unknown request '" + line + "' (expected status, status json, start, stop, reset, payload KG)\n";
   if (!allowed) return "error: permission denied (commands need the daemon's user or group)\n";
   if (line == "start") {
