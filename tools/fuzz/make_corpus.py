@@ -359,10 +359,27 @@ def pose_frames():
           b"".join(u8(0) + f + u16(1) for f in pose_classic(1, 0.3, 0.3, -0.5, 1.0, base=0x300)) + take)
 
 
+def status_request():
+    """Byte 0 the peer (0 root, 1 the daemon's user, 2 its group, 3 a stranger), byte 1
+    statistics attached (bit 0), then the request as a client writes it."""
+    reqs = {
+        "status": b"status\n", "status_json": b"status json\n", "empty": b"\n",
+        "start": b"start\n", "stop": b"stop\r\n", "reset": b"reset   \n",
+        "payload": b"payload 0.5\n", "payload_bad": b"payload 1e999\n", "payload_neg": b"payload -1\n",
+        "payload_none": b"payload\n", "unknown": b"move 1 2 3\n", "two_lines": b"status\nstart\n",
+        "payload_no_blank": b"payload99\n",  # once read as 9 kg
+    }
+    for i, (name, r) in enumerate(sorted(reqs.items())):
+        write("status_request", name + ".bin", u8(i % 4) + u8(i % 2) + r)
+    write("status_request", "stranger_start.bin", u8(3) + u8(0) + b"start\n")
+    write("status_request", "stranger_payload.bin", u8(3) + u8(1) + b"payload 2\n")
+
+
 def main():
     if OUT.exists():
         shutil.rmtree(OUT)
-    for gen in (config_yaml, trajectory_csv, canopen_codecs, pdo, sdo_client, sim_drive, master, pose_frames):
+    for gen in (config_yaml, trajectory_csv, canopen_codecs, pdo, sdo_client, sim_drive, master, pose_frames,
+                status_request):
         gen()
     n = sum(1 for _ in OUT.rglob("*") if _.is_file())
     print("make_corpus: %d seeds in %s" % (n, OUT.relative_to(ROOT)))
