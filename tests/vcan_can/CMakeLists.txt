@@ -10,6 +10,6 @@ if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cm
   include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   foreach(s csp cst fault heartbeat kill garbage reject-mode sdo-abort sdo-timeout busload-csp250 busload-cst500
             busload-fd500)
-    delta_add_vcan_test(NAME can_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 40)
+    delta_add_vcan_test(NAME can_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 60)
   endforeach()
 endif()

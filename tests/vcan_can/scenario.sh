@@ -222,8 +222,8 @@ case "$NAME" in
     # the node's figure: "bus load X % of the cycle (Y us)"
     computed=$(sed -n 's/.*bus load \([0-9.]*\) % of the cycle (\([0-9.]*\) us).*/\1 \2/p' node.log | head -n 1)
     # streaming window: from 0.2 s after the first enable-operation RPDO to the last one
-    t_a=$(awk '/ 20[1-4]#0F00/ { sub(/^\(/, "", $1); sub(/\)$/, "", $1); printf "%.6f\n", $1 + 0.2; exit }' bus.log)
-    t_z=$(awk '/ 20[1-4]#0F00/ { sub(/^\(/, "", $1); sub(/\)$/, "", $1); t = $1 } END { printf "%.6f\n", t }' bus.log)
+    t_a=$(awk '/ 20[1-4]#(#[0-9A-F])?0F00/ { sub(/^\(/, "", $1); sub(/\)$/, "", $1); printf "%.6f\n", $1 + 0.2; exit }' bus.log)
+    t_z=$(awk '/ 20[1-4]#(#[0-9A-F])?0F00/ { sub(/^\(/, "", $1); sub(/\)$/, "", $1); t = $1 } END { printf "%.6f\n", t }' bus.log)
     awk -v a="$t_a" -v z="$t_z" '{ t = substr($1, 2, length($1) - 2) + 0 } t >= a && t <= z' bus.log >window.log
     "$CAP" window.log --config run.yaml --quiet >capture.txt 2>&1
     cat capture.txt
