@@ -273,6 +273,12 @@ void Master::restart_boot(Drive& d, bool send_reset) {
   d.st.heartbeat_monitored = false;
   d.driver.disable();
   d.st.boot = BootStep::Idle;
+  // A drive booting again is in none of the states its last statusword showed (a restarted
+  // drive is switch-on disabled at best, and sends no TPDO until operational): its state is
+  // unknown, so that the supervisor sees it out of operation enabled at once.
+  d.pv.statusword = 0;
+  d.st.statusword = 0;
+  d.st.state = cia402::decode_state(0);
 }
 
 void Master::nmt(NmtCommand cmd, std::uint8_t node) {

@@ -434,6 +434,24 @@ TEST(Master, DriveRestartIsDetectedAndRebooted) {
   EXPECT_EQ(r.drives[0].od_.at({0x1600, 0}), 2u);  // configured again
 }
 
+// A drive that restarts while enabled is no longer reported in operation enabled: the
+// supervisor quick-stops the others in the same cycle instead of waiting for lost feedback.
+TEST(Master, RestartedDriveIsNotReportedEnabled) {
+  Rig r(1);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  ASSERT_TRUE(r.m->enable_all(r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+  ASSERT_EQ(r.m->feedback(0).state, cia402::State::OperationEnabled);
+  r.drives[0] = FakeDrive(1);
+  r.bus.port(1).send(make_heartbeat(1, NmtState::BootUp));
+  r.step();
+  EXPECT_EQ(r.m->status(0).error.kind, DriveErrorKind::UnexpectedBootUp);
+  EXPECT_NE(r.m->feedback(0).state, cia402::State::OperationEnabled);
+  EXPECT_NE(r.m->status(0).state, cia402::State::OperationEnabled);
+  EXPECT_FALSE(r.m->all_enabled());
+}
+
 TEST(Master, BootWithoutResetAcceptsARunningDrive) {
   Rig r(1);
   r.drives[0].od_[{0x1017, 0}] = 20;  // already producing heartbeats, operational
