@@ -181,6 +181,23 @@ TEST(Capture, SetpointAfterTheStopEvent) {
   EXPECT_TRUE(has(run(log, x), "did not occur"));
 }
 
+// A drive that boots again after the event (it restarted) is safe from its boot-up on,
+// though no TPDO or controlword shows it; before the event a boot-up proves nothing.
+TEST(Capture, BootUpAfterTheEventIsSafe) {
+  std::string log = kBoot;
+  for (int k = 0; k < 5; ++k) log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);
+  log += "(100.031000) vcan0 080#\n(100.031500) vcan0 701#00\n(100.035000) vcan0 080#\n";
+  Expect x;
+  x.stopped_after = parse_event("t=0.030");
+  x.safe_within = 2;
+  Result r = run(log, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  EXPECT_EQ(r.safe_state_cycles, 1);
+  // the same boot-up before the event: the drive is still enabled at the end
+  x.stopped_after = parse_event("t=0.032");
+  EXPECT_TRUE(has(run(log, x), "still enabled"));
+}
+
 TEST(Capture, ExpectationsFailWhenMissing) {
   std::string log = kBoot;
   for (int k = 0; k < 3; ++k) log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);

@@ -768,6 +768,11 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
       r.events[s == 0 ? "bootup" : "heartbeat"].add(f.t);
       if (s == 0) {
         note(drive_name(i) + ": boot-up at " + fixed(f.t - r.t0, 6) + " s");
+        // A drive that boots after the event restarted: switch-on disabled, power stage off.
+        if (event_t && f.t >= *event_t) {
+          d.safe = true;
+          all_safe_check(f.t);
+        }
       } else {
         d.hb_started = true;
       }
