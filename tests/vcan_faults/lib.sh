@@ -52,7 +52,8 @@ fault_config() {
 # fault_q0 YAML TRAJ: the joint angles at the trajectory's first sample (delta-model IK),
 # for delta-simdrive --initial-q.
 fault_q0() {
-  "$MODEL" --config "$1" --in "$2" --out q0.csv >/dev/null 2>&1 || { echo "0,0,0,0"; return 1; }
+  head -n 6 "$2" >q0-in.csv  # the header and five samples (delta-model estimates derivatives) (later ones may be unreachable)
+  "$MODEL" --config "$1" --in q0-in.csv --out q0.csv >/dev/null 2>&1 || { echo "0,0,0,0"; return 1; }
   awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) c[$i] = i }
            NR == 2 { printf "%.17g,%.17g,%.17g,%.17g", $c["q1"], $c["q2"], $c["q3"], $c["q4"] }' q0.csv
 }
@@ -85,20 +86,28 @@ fault_start_drives() {
   say "drives started"
 }
 
-# fault_start_bridge A2B B2A: delta-canbridge between $NIF and $DIF.
+# fault_start_bridge A2B B2A: delta-canbridge between $NIF and $DIF, frames passing
+# unchanged until SIGUSR1 (fault_arm_bridge): the drives boot through a clean line, the
+# faults hit a running system.
 fault_start_bridge() {
   bn=$(vcan_receivers "$NIF") bd=$(vcan_receivers "$DIF")
-  "$BRIDGE" --a "$NIF" --b "$DIF" --a2b "$1" --b2a "$2" --seed "${FAULT_SEED:-1}" >bridge.out 2>bridge.err &
+  "$BRIDGE" --a "$NIF" --b "$DIF" --a2b "$1" --b2a "$2" --seed "${FAULT_SEED:-1}" --arm-on-signal >bridge.out 2>bridge.err &
   BRIDGE_PID=$!
   vcan_wait_receivers "$NIF" $((bn + 1)) && vcan_wait_receivers "$DIF" $((bd + 1)) || fail "bridge does not listen"
 }
 
 # fault_start_node [ARGS...]: deltactd on $NIF with $CFG (node.log), and the lock-step
-# SYNC clock (sync.log).
+# SYNC clock (sync.log): the next SYNC once the drives' TPDOs and the node's RPDOs of the
+# cycle (and $FAULT_SYNC_WAIT: ",ID,...") are on the bus; a cycle whose frames do not all
+# come within FAULT_STALL_MS (100) is a stall. Before the first complete cycle (boot,
+# enabling) and after a stall delta-sync runs freely, one SYNC per FAULT_FREE_US (50 ms):
+# far slower than the 4 ms period, since a free-running 4 ms SYNC outruns the node and the
+# drives in a TCG guest (tens of ms per cycle there) and the node then, rightly, sees
+# four cycles without feedback and disables everything while enabling.
 fault_start_node() {
   NODE_T0=$(cut -d' ' -f1 /proc/uptime)
-  "$SYNCCLK" --iface "$NIF" --period-us 4000 --stall-ms "${FAULT_STALL_MS:-100}" \
-    --wait 0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204,0x301,0x302,0x303,0x304 \
+  "$SYNCCLK" --iface "$NIF" --period-us "${FAULT_FREE_US:-50000}" --stall-ms "${FAULT_STALL_MS:-100}" \
+    --wait 0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204,0x301,0x302,0x303,0x304${FAULT_SYNC_WAIT:-} \
     >sync.log 2>&1 &
   SYNC_PID=$!
   "$NODE" --config "$CFG" --iface "$NIF" --lockstep-sync-consumer "$@" >node.log 2>&1 &

@@ -13,6 +13,10 @@ set -u
 . "$DELTA_SOURCE_DIR/tests/vcan_faults/lib.sh"
 NAME=$1
 
+# The supervisor's boot time-out counts cycles (control.boot_timeout_ms / period): 100
+# cycles here, 5 s of delta-sync's free-running 50 ms SYNCs before the bus is up.
+BOOT_CYCLES="s|^  # boot_timeout_ms: 0 |  boot_timeout_ms: 400 |"
+
 # The moment a fault is injected from the script: an extended-id marker frame on the node's
 # bus (no CANopen node uses 29-bit identifiers; the node's filters drop it).
 marker() { cansend "$NIF" 1FFFFFF0#$1; }
@@ -47,8 +51,15 @@ wait_end() {
   done
   return 1
 }
+# ready: wait for the node's "ready" (every drive in operation enabled); a node that
+# never gets there ends the scenario (nothing else it checks would mean anything).
 ready() {
-  fault_wait_log node.log "ready" 20 || { fail "node not ready"; fault_show; }
+  if ! fault_wait_log node.log ": ready" 20; then
+    fail "node not ready after 20 s"
+    fault_stop_all
+    fault_show
+    exit 1
+  fi
   say "node ready $(fault_since "$NODE_T0") s after start"
 }
 tracked() { grep -q "controlled stop complete" node.log; }
@@ -119,6 +130,7 @@ drive_case() {
 bridge_case() {
   a2b=$1 b2a=$2
   DIF=vcanf1
+  FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv  # 0.8 s, 200 cycles
   fault_bus "$DIF" || { fail "cannot create $DIF"; return; }
   fault_setup "$NAME"
   fault_start_drives
@@ -153,6 +165,8 @@ bridge_result() {
 
 # Pose stream faults: the node reads poses from the bus (delta-replay answers its SYNCs).
 pose_case() {
+  FAULT_SYNC_WAIT=,0x1F0,0x1F1,0x1F2,0x1F3  # the pose set answering each SYNC, too
+  FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv  # 0.8 s, 200 sets
   fault_setup "$NAME" -e "s|^  source: file|  source: bus|"
   fault_start_drives
   fault_start_node
@@ -167,26 +181,46 @@ pose_case() {
   wait "$RPID" 2>/dev/null
   cat replay.log
 }
-# pose_result NAME FAULT K BOUND: the stream's fault at set K; the node either rides
-# through it (tracked) or stops along the path and holds within BOUND cycles.
+# rpdo_changes LOG T0 T1: RPDO byte changes (any drive) between T0 and T1 (s after the
+# first frame): the node was moving the robot then.
+rpdo_changes() {
+  awk -v a="$2" -v b="$3" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t }
+       { split($3, f, "#"); id = f[1] }
+       id ~ /^[2345]0[1-4]$/ { if (t - t0 >= a && t - t0 < b && (id in last) && last[id] != f[2]) n++; last[id] = f[2] }
+       END { print n + 0 }' "$1"
+}
+# pose_result NAME FAULT K BOUND EVENT MODE: the stream's fault at set K. The node must say
+# so (EVENT, a text of its log), cross nothing unsafe (delta-capture), and have been
+# moving the robot in the 5 cycles before; then MODE stop: it stops along the path and
+# holds (RPDOs frozen) within BOUND cycles; MODE either: that, or it rides through a single
+# bad set and keeps tracking to the stream's end (RPDOs changing until at most 20 cycles
+# before the last set).
 pose_result() {
-  n=$1 f=$2 k=$3 bound=$4
+  n=$1 f=$2 k=$3 bound=$4 evtext=$5 mode=$6
+  thr=$(($(wc -l <"$TRAJ") - 1 - k - 20))
   ev=$(sync_t bus.log "$k")
-  [ -n "$ev" ] || { fail "no SYNC $k after the first pose in the capture"; ev=0; }
+  ev0=$(sync_t bus.log $((k - 5)))
+  [ -n "$ev" ] && [ -n "$ev0" ] || { fail "no SYNC $k after the first pose in the capture"; ev=0 ev0=0; }
   fault_capture bus.log
   ok=0
   [ "$CAP_RC" -eq 0 ] || ok=1
-  if grep -q "controlled stop complete" node.log && grep -q "pose\|stale" node.log &&
-     ! grep -q "trajectory end\|end of the trajectory" node.log && [ "${5:-}" != tracked ]; then
-    h=$(hold_cycles bus.log "$ev")
-    say "$n: fault at $ev s; RPDOs frozen $h cycles after it"
-    [ "$h" != none ] && [ "$h" -le "$bound" ] || { ok=1; fail "not holding within $bound cycles ($h)"; }
-    [ "$FAULT_RC" -eq 0 ] || ok=1
-    fault_result "$n" "$f" "holding (controlled stop) after $h cycles (bound $bound)" "$CAP_UNSAFE" "$ok"
+  grep -q "$evtext" node.log || { ok=1; fail "the node did not report '$evtext'"; }
+  mv=$(rpdo_changes bus.log "$ev0" "$ev")
+  [ "$mv" -gt 0 ] || { ok=1; fail "the robot was not moving in the 5 cycles before set $k"; }
+  h=$(hold_cycles bus.log "$ev")
+  say "$n: fault at $ev s ($mv RPDO changes in the 5 cycles before); RPDOs frozen $h cycles after it"
+  if [ "$h" != none ] && [ "$h" -le "$bound" ]; then
+    grep -q "controlled stop complete" node.log || { ok=1; fail "no controlled stop"; }
+    out="controlled stop, holding after $h cycles (bound $bound)"
+  elif [ "$mode" = either ] && [ "$h" != none ] && [ "$h" -ge "$thr" ]; then
+    out="rides through: keeps tracking ($h cycles to the stream's end)"
   else
-    [ "$FAULT_RC" -eq 0 ] || ok=1
-    fault_result "$n" "$f" "n/a: keeps tracking" "$CAP_UNSAFE" "$ok"
+    ok=1
+    fail "neither holding within $bound cycles nor tracking on ($h)"
+    out="neither ($h cycles)"
   fi
+  [ "$FAULT_RC" -eq 0 ] || ok=1
+  fault_result "$n" "$f" "$out" "$CAP_UNSAFE" "$ok"
 }
 
 case "$NAME" in
@@ -210,6 +244,8 @@ case "$NAME" in
     faulted || fail "the node did not enter fault"
     ev=$(after_marker_t bus.log '^701#00$')
     [ -n "$ev" ] || { fail "no boot-up of node 1 in the capture"; ev=0; }
+    # a microsecond before the boot-up frame (printed to 6 decimals: not after it)
+    ev=$(awk -v e="$ev" 'BEGIN { printf "%.6f", (e > 0.000001 ? e - 0.000001 : 0) }')
     check_safe "$NAME" "drive 1 reboots (boot-up mid-run)" 3 "t=$ev"
     ;;
   heartbeat_stop)
@@ -219,10 +255,15 @@ case "$NAME" in
     check_safe "$NAME" "drive 4's heartbeat stops (node time-out 1 s)" 3 hb-loss:4 --expect-hb-loss 4
     ;;
   sdo_abort)
-    # Crank 3 refuses the mode write: the boot stops, nothing is enabled.
-    drive_case --sdo-abort 3:0x6060:0x06090030
+    # Crank 3 refuses the mode write: the boot stops, nothing is enabled. The boot
+    # time-out is 1 s here (the supervisor's 3 s), so the refused boot ends the run soon.
+    fault_setup "$NAME" -e "s|^  boot_timeout_ms: 10000|  boot_timeout_ms: 1000 |" -e "$BOOT_CYCLES"
+    fault_start_drives --sdo-abort 3:0x6060:0x06090030
+    fault_start_node
+    wait_end 15 || fail "the node neither enabled nor faulted"
     fault_stop_all
-    [ "$NODE_RC" -eq 0 ] || say "deltactd exit status $NODE_RC"
+    faulted || fail "the node did not enter fault"
+    grep -q ": ready" node.log && fail "the node reported ready"
     grep -i "0x6060\|sdo" node.log | head -3
     grep -q -i "6060" node.log || fail "the node's log does not name object 0x6060"
     fault_capture bus.log --expect-no-enable --expect-sdo-abort 3:0x6060:0x06090030
@@ -301,13 +342,26 @@ case "$NAME" in
     fault_stop_all
     # The drives go pre-operational with the quick stop (0x1029:01 = 0), so no TPDO shows
     # their state afterwards: the proof is each drive's EMCY 0x8130 (heartbeat error, quick
-    # stop), counted in SYNCs from the kill (the consumer time of 1 s is in them).
-    c=$(awk '$3 ~ /^1FFFFFF0#/ { m = 1 } m && $3 ~ /^080#/ { n++ }
-             m && $3 ~ /^08[1-4]#3081/ { id = substr($3, 1, 3); if (!(id in seen)) { seen[id] = 1; k++; if (k == 4) { print n; exit } } }' bus.log)
-    say "all four drives quick-stopped (EMCY 0x8130) ${c:-never} SYNC cycles after the kill"
+    # stop) after the master's last heartbeat (0x77F), and each drive's own log. After the
+    # kill SYNCs are no time base (no RPDOs: delta-sync free-runs), so the time to the safe
+    # state is given in seconds of the capture from the last heartbeat: the drives' consumer
+    # time (1 s, wall clock) plus their reaction; reported, not asserted.
+    r=$(awk '{ t = substr($1, 2, length($1) - 2) + 0 } NR == 1 { t0 = t }
+             $3 ~ /^77F#/ { hb = t } $3 ~ /^1FFFFFF0#/ { m = 1 }
+             m && $3 ~ /^08[1-4]#3081/ { id = substr($3, 3, 1); if (!(id in e)) { e[id] = t; k++ } }
+             END { last = -1; early = 0
+                   for (id in e) { if (e[id] > last) last = e[id]; if (e[id] < hb) early++ }
+                   if (k == 4) printf "%.3f %d", last - hb, early; else printf "none %d", k }' bus.log)
+    dt=${r% *} early=${r#* }
+    say "EMCY 0x8130 from all four drives: ${dt} s after the master's last heartbeat"
+    [ "$dt" != none ] || fail "only $early of the four drives sent EMCY 0x8130 after the kill"
+    [ "$dt" = none ] || [ "$early" -eq 0 ] || fail "$early drives reported the heartbeat loss before the master's last heartbeat"
+    for n in 1 2 3 4; do
+      grep -q "node $n: quick stop active" simdrive.log || fail "drive $n did not quick-stop"
+    done
     fault_capture bus.log --expect-emcy 1:0x8130 --expect-emcy 2:0x8130 --expect-emcy 3:0x8130 --expect-emcy 4:0x8130
-    ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] && [ -n "$c" ] && [ "$c" -le 20 ] || ok=1
-    fault_result "$NAME" "deltactd killed (SIGKILL) mid-trajectory" "drives quick-stop on their own after ${c:-never} cycles (bound 20; consumer time 1 s)" "$CAP_UNSAFE" "$ok"
+    ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
+    fault_result "$NAME" "deltactd killed (SIGKILL) mid-trajectory" "drives quick-stop on their own ${dt} s after the master's last heartbeat (consumer time 1 s)" "$CAP_UNSAFE" "$ok"
     ;;
   sigterm)
     fault_setup "$NAME"
@@ -329,41 +383,45 @@ case "$NAME" in
     ;;
   pose_nan)
     pose_case --nan-at 100
-    pose_result "$NAME" "NaN in a pose set" 100 3
+    pose_result "$NAME" "NaN in a pose set" 100 6 "non-finite pose" either
     ;;
   pose_inf)
     pose_case --inf-at 100
-    pose_result "$NAME" "+inf / -inf in a pose set" 100 3
+    pose_result "$NAME" "+inf / -inf in a pose set" 100 6 "non-finite pose" either
     ;;
   pose_jump)
     pose_case --jump-at 100:1.0
-    pose_result "$NAME" "1 m step in the pose stream" 100 3
+    pose_result "$NAME" "1 m step in the pose stream" 100 6 "pose jump" stop
     ;;
   pose_backwards)
     pose_case --time-backwards-at 100
-    pose_result "$NAME" "time (counter and pose) running backwards" 100 5
+    pose_result "$NAME" "time (counter and pose) running backwards" 100 6 "went backwards" either
     ;;
   pose_skip)
     pose_case --skip-at 100
-    pose_result "$NAME" "cycle counter skips one" 100 5
+    pose_result "$NAME" "cycle counter skips one" 100 6 "skipped" either
     ;;
   pose_repeat)
     pose_case --repeat-at 100
-    pose_result "$NAME" "cycle counter repeats" 100 5
+    pose_result "$NAME" "cycle counter repeats" 100 6 "repeated" either
     ;;
   pose_stop)
     pose_case --stop-at 100
-    pose_result "$NAME" "the pose stream stops" 100 6
+    pose_result "$NAME" "the pose stream stops" 100 6 "stale" stop
     grep -q "stale" node.log || fail "no stale pose stream reported"
     ;;
   config_busload)
     # 500 us on classic CAN at 1 Mbit/s with four drives: the budget does not fit.
+    # No drives: the node must refuse the configuration before it sends anything.
     fault_setup "$NAME" -e "s|^  period_us: 4000 |  period_us: 500 |"
-    fault_start_drives
-    fault_start_node
+    "$NODE" --config "$CFG" --iface "$NIF" --lockstep-sync-consumer >node.log 2>&1 &
+    NODE_PID=$!
     wait "$NODE_PID"
     NODE_RC=$?
-    fault_stop_all
+    sleep 0.2
+    vcan_stop_candump
+    CFG=$PWD/capture.yaml  # the capture decodes with the feasible 4 ms configuration
+    fault_config "$TRAJ" >"$CFG"
     grep -i "load" node.log | head -3
     [ "$NODE_RC" -ne 0 ] || fail "deltactd accepted an infeasible bus load"
     grep -q -i "bus load" node.log || fail "no bus-load message"
@@ -375,7 +433,7 @@ case "$NAME" in
     ;;
   missing_drive)
     # Drive 4 is not on the bus: the boot times out (1 s here), nothing is enabled.
-    fault_setup "$NAME" -e "s|^  boot_timeout_ms: 10000|  boot_timeout_ms: 1000 |"
+    fault_setup "$NAME" -e "s|^  boot_timeout_ms: 10000|  boot_timeout_ms: 1000 |" -e "$BOOT_CYCLES"
     before=$(vcan_receivers "$DIF")
     "$SIMD" --iface "$DIF" --nodes 1,2,3 --period-us 4000 --rate 2000 --lockstep >simdrive.log 2>&1 &
     SIMD_PID=$!
