@@ -34,10 +34,10 @@
 #include <unistd.h>
 
 #include <array>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -91,7 +91,9 @@ std::string substitute(const std::string& text, const std::string& prefix, const
   bool done = false;
   while (std::getline(in, line)) {
     if (!done && line.rfind(prefix, 0) == 0) {
-      line = prefix + " " + value;
+      line = prefix;
+      line += ' ';
+      line += value;
       done = true;
     }
     out += line + "\n";
@@ -185,10 +187,10 @@ struct PassFigures {
   bool states_ok = false;
   std::string states;
   [[nodiscard]] bool same_as(const PassFigures& o) const {
-    // memcmp: identical to the last bit (and NaN equal to itself).
-    return cycles == o.cycles && samples == o.samples && std::memcmp(&rms_m, &o.rms_m, sizeof rms_m) == 0 &&
-           std::memcmp(&max_m, &o.max_m, sizeof max_m) == 0 && std::memcmp(&rms_q, &o.rms_q, sizeof rms_q) == 0 &&
-           states == o.states;
+    // The bit patterns: identical to the last bit (and NaN equal to itself).
+    auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
+    return cycles == o.cycles && samples == o.samples && bits(rms_m) == bits(o.rms_m) &&
+           bits(max_m) == bits(o.max_m) && bits(rms_q) == bits(o.rms_q) && states == o.states;
   }
 };
 
@@ -429,6 +431,8 @@ int run(const Options& o) {
     }
   }
   const PassFigures& a = passes.front();
+  unsigned long long total_cycles = 0;
+  for (const auto& p : passes) total_cycles += p.cycles;
   const PassFigures& z = passes.back();
   const bool ok = failed.empty();
   {
@@ -437,7 +441,7 @@ int run(const Options& o) {
     char b[1024];
     std::snprintf(b, sizeof b, "%.0f\t%zu\t%llu\t%ld\t%ld\t%ld\t%ld\t%llu\t%llu\t%.17g\t%.17g\t%zu\t%s\n",
                   samples.back().t, passes.size(),
-                  static_cast<unsigned long long>(a.cycles * passes.size()), rss_warm, rss_max,
+                  total_cycles, rss_warm, rss_max,
                   samples.front().fds, samples.back().fds, static_cast<unsigned long long>(ov_warm),
                   static_cast<unsigned long long>(samples.back().overruns), a.rms_m, z.rms_m, differing,
                   ok ? "ok" : "FAILED");
@@ -451,7 +455,7 @@ int run(const Options& o) {
               static_cast<unsigned long long>(z.cycles));
   std::printf("\nsoak: %.0f s, %zu passes (%llu node cycles), RSS %ld KiB after warm-up (%zu samples), max %ld, "
               "min %ld (bound +%.0f KiB), fds %ld, overruns %llu, passes differing from the first: %zu\n",
-              samples.back().t, passes.size(), static_cast<unsigned long long>(a.cycles * passes.size()), rss_warm,
+              samples.back().t, passes.size(), total_cycles, rss_warm,
               warm, rss_max, rss_min, o.rss_bound_kib, samples.back().fds,
               static_cast<unsigned long long>(samples.back().overruns), differing);
   for (const auto& s : failed) std::fprintf(stderr, "soak: FAILED: %s\n", s.c_str());
