@@ -99,7 +99,9 @@ reasons are in the file), every warning an error (tools/tidy.sh).
 TAIL
   echo "| Tool | Scope | Warnings | Time [s] | Result | Measured |"
   echo "|---|---|---:|---:|---|---|"
-  [ -s "$TIDY_TSV" ] && awk -F'\t' -v w="$(when "$TIDY_TSV")" '{printf "| %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, w}' "$TIDY_TSV"
+  for t in "$TIDY_TSV" "$(dirname "$TIDY_TSV")/tidy-files.tsv"; do
+    [ -s "$t" ] && awk -F'\t' -v w="$(when "$t")" '{printf "| %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, w}' "$t"
+  done
   cat <<'SOAK'
 
 ## Soak

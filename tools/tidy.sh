@@ -4,7 +4,8 @@
 # on these 2 cores (the configured check set runs the static analyzer), so an hour for
 # everything; run it before a release or after touching many files.
 # Uses a configure-only clang build tree, build-fuzz/tidy, for compile_commands.json
-# (nothing is compiled). Writes build-fuzz/tidy/tidy.tsv for RELIABILITY.md.
+# (nothing is compiled). Writes build-fuzz/tidy/tidy.tsv (tidy-files.tsv for named files)
+# for RELIABILITY.md.
 #
 #   bash tools/tidy.sh              every source file under src/ and tools/
 #   bash tools/tidy.sh FILE...      only these
@@ -43,8 +44,11 @@ status=ok
 [ "$fail" -eq 0 ] || status=FAILED
 scope="src/ and tools/ (${#files[@]} files)"
 [ $# -eq 0 ] || scope="${#files[@]} files named: $*"
+# A full pass writes tidy.tsv; a pass over named files tidy-files.tsv (beside it).
+tsv=$B/tidy.tsv
+[ $# -eq 0 ] || tsv=$B/tidy-files.tsv
 printf 'clang-tidy (.clang-tidy)\t%s\t%s\t%s\t%s\n' "$scope" "$warnings" \
-  "$((t1 - t0))" "$status" >"$B/tidy.tsv"
+  "$((t1 - t0))" "$status" >"$tsv"
 echo "tidy: ${#files[@]} files, $warnings warnings, $fail files failing ($((t1 - t0)) s)"
 if [ "$status" != ok ]; then
   grep -E ': (warning|error): ' "$log" | sort -u | head -80 >&2
