@@ -2,6 +2,9 @@
 # The test command: installs what is missing, builds, runs every test (native, the
 # CAN-bus tests — in a QEMU guest when this kernel has no vcan —, the fuzz targets for a
 # bounded time), then the threaded tests under ThreadSanitizer.
+# Not here yet: ASan + UBSan (`bash tools/sanitize.sh asan`, the subset meant for this
+# command, and `full`): no run of it has completed on this machine, so neither its cold
+# cost nor its result is known (RELIABILITY.md's Sanitizers table has the state).
 # Extra arguments go to ctest (e.g. -L native, -R Model).
 set -euo pipefail
 cd "$(dirname "$0")/.."
