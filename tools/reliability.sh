@@ -88,6 +88,10 @@ MID
   for t in "${SAN_TSVS[@]}" "$ROOT/build-asan/sanitize-full.tsv"; do
     [ -s "$t" ] && awk -F'\t' -v w="$(when "$t")" '{printf "| %s | %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $6, w}' "$t"
   done
+  if [ ! -s "$ROOT/build-asan/sanitize.tsv" ] && [ ! -s "$ROOT/build-asan/sanitize-full.tsv" ]; then
+    echo
+    echo "ASan + UBSan: no completed run yet (\`bash tools/sanitize.sh asan\`, \`full\`)."
+  fi
   cat <<'TAIL'
 
 ## Static analysis
