@@ -37,6 +37,18 @@ fi
 # the robot starts at rest where the trajectory starts
 P0=$(awk -F, 'NR == 2 { printf "%.17g,%.17g,%.17g", $2, $3, $4 }' "$OUT/$NAME-trajectory.csv")
 sh "$S/tools/closedloop/make-config.sh" "$MODE" "$RED" "$BELIEF" "$OUT/$NAME-trajectory.csv" >"$OUT/$NAME.yaml" || exit 1
+# Until delta-sync locks (its first cycle with every --wait frame, once the node sends its
+# RPDOs while enabling) it sends SYNC freely, one per PRELOCK_US of wall-clock time. In a
+# loaded TCG guest a 4 ms pace outran the processes: the drives' TPDOs came late for four
+# cycles and the node's feedback watchdog (3 cycles) faulted the run while enabling, or a
+# CST robot, its brake released at zero torque, sagged for more cycles than in process.
+# So the free SYNCs are paced slowly enough for each cycle to complete, and the watchdog
+# gets 100 cycles for the free-running stretch (in lock-step every cycle's feedback is
+# fresh: delta-sync waits for the TPDOs). The watchdog is the only key that differs from
+# the in-process run of delta-closedloop sim.
+PRELOCK_US=${CLOSEDLOOP_PRELOCK_US:-50000}
+sed -i 's/^  feedback_timeout_cycles: .*/  feedback_timeout_cycles: 100/' "$OUT/$NAME.yaml"
+grep -q '^  feedback_timeout_cycles: 100$' "$OUT/$NAME.yaml" || { echo "FAIL $NAME: no feedback_timeout_cycles in the bench file"; exit 1; }
 
 case "$MODE" in
   cst_*) WAIT=0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204 ;;
@@ -48,7 +60,7 @@ vcan_start_candump "$IF" "$OUT/$NAME-bus.log" || exit 1
 "$SIMD" --iface "$IF" --node-config "$OUT/$NAME.yaml" --lockstep --brake --plant delta --payload 0.5 \
   --initial-pose "$P0" --rate "$RATE" 2>"$OUT/$NAME-simdrive.log" &
 sim=$!
-"$SYNC" --iface "$IF" --wait "$WAIT" --period-us 4000 --stall-ms 5000 >"$OUT/$NAME-sync.log" 2>&1 &
+"$SYNC" --iface "$IF" --wait "$WAIT" --period-us "$PRELOCK_US" --stall-ms 5000 >"$OUT/$NAME-sync.log" 2>&1 &
 syn=$!
 "$NODE" --config "$OUT/$NAME.yaml" --iface "$IF" --telemetry "$OUT/$NAME-telemetry.csv" \
   --lockstep-sync-consumer >"$OUT/$NAME-deltactd.log" 2>&1 &
@@ -62,6 +74,8 @@ LIMIT_S=${CLOSEDLOOP_LIMIT_S:-300}
 t0=$(date +%s) next=10
 while ! grep -q "controlled stop complete" "$OUT/$NAME-deltactd.log" 2>/dev/null; do
   if ! kill -0 $node 2>/dev/null; then fail "deltactd ended early"; break; fi
+  # A fault ends the run at once (the node would wait for a reset until LIMIT_S).
+  if grep -q 'state [0-9] -> 6 ' "$OUT/$NAME-deltactd.log" 2>/dev/null; then fail "the node faulted"; break; fi
   el=$(( $(date +%s) - t0 ))
   if [ $el -ge "$LIMIT_S" ]; then fail "no end of the trajectory after $LIMIT_S s"; break; fi
   if [ $el -ge $next ]; then
