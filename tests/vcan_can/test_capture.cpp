@@ -323,3 +323,118 @@ TEST(Capture, SdoTimeoutEndedByTheClientsAbort) {
   x.sdo_timeout = {{4, 0x6502}};
   EXPECT_TRUE(has(run(log, x), "no unanswered SDO request on 0x6502"));
 }
+
+namespace {
+
+// One cycle of all four drives: SYNC, then per node RPDO1 (cw, target), RPDO2 (velocity
+// offset, torque offset 0: no rated torque needed), TPDO1 (statusword, position).
+std::string cycle4(double t, const std::string& tpdo1) {
+  std::string s;
+  char b[200];
+  std::snprintf(b, sizeof b, "(%.6f) vcan0 080#\n", t);
+  s += b;
+  for (int n = 1; n <= 4; ++n) {
+    std::snprintf(b, sizeof b, "(%.6f) vcan0 20%d#0F0000000000\n(%.6f) vcan0 30%d#000000000000\n(%.6f) vcan0 18%d#%s\n",
+                  t + 1e-4 * n, n, t + 1e-4 * n + 2e-5, n, t + 1e-4 * n + 4e-5, n, tpdo1.c_str());
+    s += b;
+  }
+  return s;
+}
+
+// Worst-case bit count of a classic base frame with n data bytes (capture.hpp).
+double worst_bits(int n) { return 47 + 8 * n + (34 + 8 * n - 1) / 4; }
+
+}  // namespace
+
+// The streaming window: the first run of SYNCs with every drive reported enabled, SKIP
+// SYNCs in; per-SYNC frames per cycle, heartbeats per configured period.
+TEST(Capture, LoadWindowOverTheEnabledRun) {
+  std::string log;
+  double t = 100.0;
+  for (int k = 0; k < 3; ++k, t += 0.004) log += cycle4(t, "310200000000");  // ready to switch on
+  for (int k = 0; k < 10; ++k, t += 0.004) {
+    log += cycle4(t, kEnabled);
+    if (k == 5 || k == 7) {  // two heartbeats inside the window
+      char b[64];
+      std::snprintf(b, sizeof b, "(%.6f) vcan0 701#05\n", t + 0.002);
+      log += b;
+    }
+  }
+  for (int k = 0; k < 3; ++k, t += 0.004) log += cycle4(t, "310200000000");
+  Expect x;
+  x.window_skip = 2;
+  const Result r = run(log, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  ASSERT_TRUE(r.window.found);
+  // enabled statuswords of cycles 3..12 -> all-enabled SYNCs 4..13; from SYNC 6 to SYNC 13
+  EXPECT_EQ(r.window.cycles, 7u);
+  EXPECT_NEAR(r.window.t_a - r.t0, 6 * 0.004, 1e-9);
+  EXPECT_NEAR(r.window.t_z - r.t0, 13 * 0.004, 1e-9);
+  EXPECT_NEAR(r.window.sync, 1.0, 1e-12);
+  EXPECT_NEAR(r.window.pdo, 12.0, 1e-12);
+  const double hb = 2 * 0.004 / (7 * 0.004);
+  EXPECT_NEAR(r.window.heartbeat, hb, 1e-9);
+  EXPECT_NEAR(r.window.other, 0.0, 1e-12);
+  EXPECT_NEAR(r.window.frames, 13.0 + hb, 1e-9);
+  const double us = worst_bits(0) + 12 * worst_bits(6) + hb * worst_bits(1);  // 1 bit = 1 us at 1 Mbit/s
+  EXPECT_NEAR(1e6 * r.window.busy_worst_s, us, 1e-6);
+  EXPECT_NEAR(r.window.load_worst, us * 1e-6 / 0.004, 1e-9);
+  EXPECT_NEAR(r.window.per_id.at(0x181), 1.0, 1e-12);
+
+  // no SYNC with every drive enabled: the window is a violation, not a zero
+  std::string idle;
+  for (int k = 0; k < 5; ++k) idle += cycle4(100.0 + 0.004 * k, "310200000000");
+  const Result r2 = run(idle, x);
+  EXPECT_FALSE(r2.window.found);
+  EXPECT_TRUE(has(r2, "bus-load window"));
+}
+
+// A statusword read by SDO (0x6041 upload): the drive's state when no PDO flows, and a
+// safe state after the stop event.
+TEST(Capture, StatuswordBySdoUpload) {
+  std::string log = kBoot;
+  for (int k = 0; k < 5; ++k) log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000000", kEnabled);
+  log += "(100.100000) vcan0 601#4041600000000000\n(100.100500) vcan0 581#4B41600007000000\n";  // 0x0007
+  Expect x;
+  x.sdo_state = {{1, {"quick_stop_active", "switch_on_disabled"}}};
+  x.stopped_after = parse_event("t=0.090");
+  Result r = run(log, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  EXPECT_GE(r.safe_t, 0.0);  // safe from the SDO response on
+  // the same response expected to show operation enabled
+  x.sdo_state = {{1, {"operation_enabled"}}};
+  EXPECT_TRUE(has(run(log, x), "shows quick_stop_active"));
+  // node 2 was never read
+  x.sdo_state = {{2, {"quick_stop_active"}}};
+  EXPECT_TRUE(has(run(log, x), "no SDO upload response"));
+  // an operation-enabled statusword by SDO after the event: still enabled at the end
+  std::string on = kBoot;
+  for (int k = 0; k < 5; ++k) on += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000000", kEnabled);
+  on += "(100.100000) vcan0 601#4041600000000000\n(100.100500) vcan0 581#4B41600037020000\n";  // 0x0237
+  x.sdo_state.clear();
+  EXPECT_TRUE(has(run(on, x), "still enabled"));
+}
+
+// The hold check: after the stop and its grace, CSP targets stay within the tolerance.
+TEST(Capture, HoldAfterTheStop) {
+  auto log_with = [](const std::string& target_after) {
+    std::string log = kBoot;
+    for (int k = 0; k < 5; ++k) log += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000000", kEnabled);
+    log += "(100.031000) vcan0 081#1023030000000000\n";
+    for (int k = 0; k < 3; ++k) log += cycle(100.032 + 0.004 * k, "0200E82E0300", "000000000000", "170000000000");
+    for (int k = 3; k < 8; ++k) log += cycle(100.032 + 0.004 * k, "0200" + target_after, "000000000000", "170000000000");
+    return log;
+  };
+  Expect x;
+  x.stopped_after = parse_event("emcy");
+  x.safe_within = 1;
+  x.hold_tolerance_rad = 0.001;
+  Result r = run(log_with("E82E0300"), x);  // held at 1 rad
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  EXPECT_DOUBLE_EQ(r.hold_max_rad, 0.0);
+  r = run(log_with("0E370300"), x);  // 210702 counts = 1.01 rad: moved by 0.01 rad
+  EXPECT_TRUE(has(r, "moves after the stop"));
+  EXPECT_NEAR(r.hold_max_rad, (210702.0 - 208616.0) / (10 * 131072 / (2 * 3.14159265358979323846)), 1e-9);
+  x.hold_tolerance_rad = 0.02;  // within a wider stated tolerance
+  EXPECT_TRUE(run(log_with("0E370300"), x).violations.empty());
+}

@@ -396,6 +396,12 @@ struct DriveTrack {
   std::vector<std::uint16_t> emcy_codes;
   // the stop
   bool safe = false;
+  // the statusword from SDO uploads of 0x6041
+  bool sdo_sw_known = false;
+  std::uint16_t sdo_sw = 0;
+  // the hold check: the first CSP target after the grace [rad]
+  bool hold_known = false, hold_violated = false;
+  double hold_ref = 0;
 };
 
 bool enable_op(std::uint16_t cw) { return (cw & 0x8F) == 0x0F; }
@@ -435,9 +441,13 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
 
   // Events that define the stop instant, found during the pass.
   std::vector<double> sync_times;
+  std::vector<bool> sync_all_enabled;  ///< per SYNC: every drive reported operation enabled
+  enum class Kind : std::uint8_t { Sync, Pdo, Heartbeat, Other };
   struct FrameTime {
     double t, plain_s, worst_s, worst_bits;
     bool timed;  ///< heartbeat / boot-up: produced on the clock, not per SYNC
+    Kind kind;
+    std::uint32_t key;  ///< COB-ID (29-bit ids with bit 31)
   };
   std::vector<FrameTime> frame_times;
   bool master_hb_seen = false;
@@ -532,8 +542,15 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
     const double worst_s = b.worst.nominal / L.nominal_bps + b.worst.data / dbps;
     r.busy_plain_s += plain_s;
     r.busy_worst_s += worst_s;
-    frame_times.push_back(
-        FrameTime{f.t, plain_s, worst_s, b.worst.nominal + b.worst.data, !f.ext && (f.id & 0x780U) == 0x700U});
+    {
+      const bool timed = !f.ext && (f.id & 0x780U) == 0x700U;
+      Kind k = Kind::Other;
+      if (!f.ext && f.id == 0x080U) k = Kind::Sync;
+      else if (!f.ext && (rpdo_of.count(f.id) != 0 || tpdo_of.count(f.id) != 0)) k = Kind::Pdo;
+      else if (timed) k = Kind::Heartbeat;
+      frame_times.push_back(FrameTime{f.t, plain_s, worst_s, b.worst.nominal + b.worst.data, timed, k,
+                                      f.ext ? (f.id | 0x80000000U) : f.id});
+    }
     r.busy_actual_s += b.actual.nominal / L.nominal_bps + b.actual.data / dbps;
     r.per_id[f.ext ? (f.id | 0x80000000U) : f.id]++;
     check_hb_gaps(f.t);
@@ -593,6 +610,7 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
       for (const auto& d : dr)
         if (!(d.sw_known && std::string(state_of(d.sw)) == "operation_enabled")) all_en = false;
       if (all_en) ++r.enabled_cycles;
+      sync_all_enabled.push_back(all_en);
       continue;
     }
     const std::uint32_t fn = id & 0x780U;
@@ -670,6 +688,21 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
               violation(where + ": target position " + num(q) + " rad outside [" + num(D.q_min) + ", " +
                         num(D.q_max) + "]");
             ++r.setpoints;
+            if (after_grace && X.hold_tolerance_rad >= 0 && std::isfinite(q)) {
+              if (!d.hold_known) {
+                d.hold_known = true;
+                d.hold_ref = q;
+              }
+              const double dev = std::abs(q - d.hold_ref);
+              r.hold_max_rad = std::max(r.hold_max_rad, dev);
+              if (dev > X.hold_tolerance_rad && !d.hold_violated) {
+                d.hold_violated = true;
+                ++r.unsafe_frames;
+                violation(where + ": target position " + num(q) + " rad, " + num(dev) +
+                          " rad from the held target " + num(d.hold_ref) + " (tolerance " +
+                          num(X.hold_tolerance_rad) + "): the axis moves after the stop");
+              }
+            }
             break;
           }
           case 0x60B1:
@@ -830,6 +863,21 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
         const double rated = static_cast<double>(le_u(f, 4, n));
         if (d.L->rated_mNm <= 0) d.rated = rated;
         note(drive_name(i) + ": rated torque 0x6076 = " + num(rated) + " mN m");
+      } else if (scs == 2 && index == 0x6041 && sub == 0 && (f.data[0] & 0x02) != 0) {
+        // statusword read by SDO (works in pre-operational, where no TPDO flows)
+        const auto sw = static_cast<std::uint16_t>(le_u(f, 4, 2));
+        const std::string st = state_of(sw);
+        d.sdo_sw = sw;
+        d.sdo_sw_known = true;
+        r.events["sdo_statusword"].add(f.t);
+        note(drive_name(i) + ": statusword by SDO " + hex(sw, 4) + " (" + st + ") at " + fixed(f.t - r.t0, 6) + " s");
+        d.states_seen.insert(st);
+        d.sw = sw;
+        d.sw_known = true;
+        if (event_t && f.t >= *event_t && st != "operation_enabled") {
+          d.safe = true;
+          all_safe_check(f.t);
+        }
       }
       continue;
     }
@@ -872,6 +920,42 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
     r.cycle_bits_worst = bits / cycles + bits_t * per;
     r.cycle_busy_worst_s = (worst - worst_t) / cycles + worst_t * per;
     r.frames_per_cycle = n / cycles + n_t * per;
+  }
+
+  // ---- the streaming window: the first run of SYNCs with every drive enabled
+  if (X.window_skip >= 0) {
+    std::size_t ia = 0;
+    while (ia < sync_all_enabled.size() && !sync_all_enabled[ia]) ++ia;
+    std::size_t iz = ia;
+    while (iz + 1 < sync_all_enabled.size() && sync_all_enabled[iz + 1]) ++iz;
+    ia += static_cast<std::size_t>(X.window_skip);
+    auto& w = r.window;
+    if (ia < iz && iz < sync_times.size()) {
+      w.found = true;
+      w.t_a = sync_times[ia];
+      w.t_z = sync_times[iz];
+      w.cycles = iz - ia;
+      const double cycles = static_cast<double>(w.cycles);
+      const double per = L.period_s / (w.t_z - w.t_a);  // configured periods in the window, inverse
+      for (const auto& ft : frame_times) {
+        if (ft.t < w.t_a || ft.t >= w.t_z) continue;
+        const double share = ft.timed ? per : 1.0 / cycles;
+        w.busy_worst_s += ft.worst_s * share;
+        w.bits_worst += ft.worst_bits * share;
+        w.frames += share;
+        w.per_id[ft.key] += share;
+        switch (ft.kind) {
+          case Kind::Sync: w.sync += share; break;
+          case Kind::Pdo: w.pdo += share; break;
+          case Kind::Heartbeat: w.heartbeat += share; break;
+          case Kind::Other: w.other += share; break;
+        }
+      }
+      w.load_worst = w.busy_worst_s / L.period_s;
+    } else {
+      violation("bus-load window: fewer than " + std::to_string(X.window_skip + 2) +
+                " SYNCs with every drive in operation enabled");
+    }
   }
 
   // ---- the stop
@@ -963,6 +1047,19 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
       for (const auto& [ix, sub] : dr[i].timeouts) found = found || ix == index;
     if (!found) violation("node " + std::to_string(n) + ": no unanswered SDO request on " + hex(index, 4));
   }
+  for (const auto& [n, states] : X.sdo_state)
+    for (auto i : nodes_of(n)) {
+      if (!dr[i].sdo_sw_known) {
+        violation(drive_name(i) + ": no SDO upload response of the statusword 0x6041 in the capture");
+        continue;
+      }
+      const std::string st = state_of(dr[i].sdo_sw);
+      if (std::find(states.begin(), states.end(), st) == states.end()) {
+        std::string list;
+        for (const auto& s2 : states) list += (list.empty() ? "" : " or ") + s2;
+        violation(drive_name(i) + ": statusword by SDO " + hex(dr[i].sdo_sw, 4) + " shows " + st + ", expected " + list);
+      }
+    }
   if (X.min_cycles > 0 && r.enabled_cycles < static_cast<std::uint64_t>(X.min_cycles))
     violation(std::to_string(r.enabled_cycles) + " SYNC cycles with every drive enabled, expected at least " +
               std::to_string(X.min_cycles));
@@ -1004,6 +1101,18 @@ void print_summary(std::ostream& os, const Result& r, const Layout& L) {
       os << " " << ((id & 0x80000000U) ? hex(id & 0x1FFFFFFFU, 8) : hex(id, 3)) << "(" << n << ")";
     os << "\n";
   }
+  if (r.window.found) {
+    const auto& w = r.window;
+    os << "streaming window (" << w.cycles << " SYNC cycles, " << fixed(w.t_a - r.t0, 6) << " .. "
+       << fixed(w.t_z - r.t0, 6) << " s): " << fixed(1e6 * w.busy_worst_s, 1) << " us per cycle ("
+       << fixed(100 * w.load_worst, 2) << " % of the configured period, worst-case stuffing), "
+       << fixed(w.frames, 3) << " frames per cycle: SYNC " << fixed(w.sync, 3) << ", PDO " << fixed(w.pdo, 3)
+       << ", heartbeat " << fixed(w.heartbeat, 3) << " (per configured period), other " << fixed(w.other, 3) << "\n";
+    os << "  per COB-ID:";
+    for (const auto& [id, n] : w.per_id)
+      os << " " << ((id & 0x80000000U) ? hex(id & 0x1FFFFFFFU, 8) : hex(id, 3)) << "=" << fixed(n, 4);
+    os << "\n";
+  }
   if (r.event_found)
     os << "stop event at " << fixed(r.event_t - r.t0, 6) << " s; safe state "
        << (r.safe_t >= 0 ? "at " + fixed(r.safe_t - r.t0, 6) + " s, " + std::to_string(r.safe_state_cycles) + " SYNC cycles later"
@@ -1043,6 +1152,21 @@ void print_machine(std::ostream& os, const Result& r) {
   kv("safe_state_cycles", std::to_string(r.safe_state_cycles));
   if (r.safe_t >= 0) kv("safe_state_s", fixed(r.safe_t - r.event_t, 6));
   kv("unsafe_frames", std::to_string(r.unsafe_frames));
+  kv("hold_max_rad", num(r.hold_max_rad));
+  if (r.window.found) {
+    const auto& w = r.window;
+    kv("window_cycles", std::to_string(w.cycles));
+    kv("window_start_s", fixed(w.t_a - r.t0, 6));
+    kv("window_end_s", fixed(w.t_z - r.t0, 6));
+    kv("window_cycle_busy_us", num(1e6 * w.busy_worst_s));
+    kv("window_cycle_load_pct", num(100 * w.load_worst));
+    kv("window_cycle_bits", num(w.bits_worst));
+    kv("window_frames_per_cycle", num(w.frames));
+    kv("window_sync_per_cycle", num(w.sync));
+    kv("window_pdo_per_cycle", num(w.pdo));
+    kv("window_heartbeat_per_cycle", num(w.heartbeat));
+    kv("window_other_per_cycle", num(w.other));
+  }
   kv("violations", std::to_string(r.violations.size()));
 }
 

@@ -162,6 +162,17 @@ struct Expect {
   bool no_enable = false;  ///< no controlword with enable operation at all
   int min_cycles = 0;      ///< at least this many SYNCs with every drive enabled
   bool strict = false;     ///< unknown identifiers and malformed frames are violations
+  /// node (0 all), states: the drive's last SDO upload response of its statusword 0x6041
+  /// shows one of them (e.g. read by a test after the master is gone and no PDO flows)
+  std::vector<std::pair<std::uint8_t, std::vector<std::string>>> sdo_state;
+  /// >= 0: after the stop event plus the grace of --expect-safe-within cycles, every CSP
+  /// target position stays within this many rad (joint side) of the drive's first target
+  /// after the grace: the axis is held, not moved (-1: not checked)
+  double hold_tolerance_rad = -1.0;
+  /// >= 0: the streaming window for the bus load: SYNCs while every drive reported
+  /// operation enabled, from this many SYNCs after the first such SYNC to the last SYNC of
+  /// that run (-1: no window)
+  int window_skip = -1;
 };
 
 /// First and last time of an event kind, and how often.
@@ -190,6 +201,17 @@ struct Result {
   /// Bus time of one cycle, worst-case stuffing: per-SYNC frames per SYNC interval plus
   /// heartbeats per configured period (comparable with the node's computed budget).
   double cycle_busy_worst_s = 0;
+  /// The streaming window (Expect::window_skip): SYNC cycles in it, its edges, and the
+  /// same per-cycle figures as above over it (heartbeats per configured period), plus the
+  /// frames per cycle by kind (SYNC, PDO, heartbeat / boot-up, anything else).
+  struct Window {
+    bool found = false;
+    std::uint64_t cycles = 0;
+    double t_a = 0, t_z = 0;
+    double busy_worst_s = 0, bits_worst = 0, frames = 0, load_worst = 0;
+    double sync = 0, pdo = 0, heartbeat = 0, other = 0;
+    std::map<std::uint32_t, double> per_id;  ///< frames per cycle (heartbeats: per configured period)
+  } window;
   std::uint64_t syncs = 0;
   std::uint64_t rpdos = 0, tpdos = 0, setpoints = 0;
   std::uint64_t enabled_cycles = 0;  ///< SYNCs while every drive reported operation enabled
@@ -199,6 +221,7 @@ struct Result {
   double safe_t = -1;          ///< all drives safe (not enabled, or commanded so)
   int safe_state_cycles = -1;  ///< SYNCs after the event up to the safe instant
   std::uint64_t unsafe_frames = 0;
+  double hold_max_rad = 0;     ///< largest CSP target excursion after the grace (hold check)
   std::vector<std::string> violations;  ///< one line each
   std::vector<std::string> notes;       ///< decoded events worth a line (EMCY, SDO aborts, ...)
 };

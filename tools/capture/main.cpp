@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
       "NMT start) | quick-stop (first quick-stop / disable controlword after an enable).\n"
       "NODE: a node id, or all (any)."};
   std::string log_path, config_path, stopped_after;
+  std::vector<std::string> sdo_state;
   std::vector<std::string> emcy, nmt, state, final_state, mode, fault_reset, sdo_abort, sdo_timeout, allow_emcy;
   std::vector<unsigned> hb_loss;
   capture::Expect X;
@@ -101,6 +102,18 @@ int main(int argc, char** argv) {
   app.add_flag("--expect-no-enable", X.no_enable, "no controlword with enable operation at all");
   app.add_option("--min-enabled-cycles", X.min_cycles, "N at least N SYNCs with every drive in operation enabled");
   app.add_flag("--strict", X.strict, "unknown identifiers and malformed frames on configured ones are violations");
+  app.add_option("--expect-sdo-state", sdo_state,
+                 "NODE:STATE[,STATE...] the drive's last SDO upload response of its statusword 0x6041 "
+                 "shows one of the states (e.g. read after the master is gone: quick_stop_active,switch_on_disabled)");
+  app.add_option("--hold-tolerance", X.hold_tolerance_rad,
+                 "RAD: after the --stopped-after event and its grace, every CSP target position stays within "
+                 "RAD (joint side) of the drive's first target after the grace (the axis is held)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--load-window", X.window_skip,
+                 "SKIP: the bus load over the streaming window, the first run of SYNCs with every drive in "
+                 "operation enabled, from SKIP SYNCs after its first one to its last one (CAPTURE window_* lines: "
+                 "bus time per cycle with heartbeats per configured period, frames per cycle by kind)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--bitrate", bitrate, "nominal bit rate [bit/s] (default: bus.bitrate)");
   app.add_option("--data-bitrate", data_bitrate, "CAN FD data rate [bit/s] (default: bus.data_bitrate)");
   app.add_flag("-q,--quiet", quiet, "only the CAPTURE lines and the violations");
@@ -112,6 +125,15 @@ int main(int argc, char** argv) {
       if (!X.stopped_after) throw CLI::ValidationError("--stopped-after", "unknown event '" + stopped_after + "'");
     } else if (X.safe_within >= 0) {
       throw CLI::ValidationError("--expect-safe-within", "needs --stopped-after");
+    } else if (X.hold_tolerance_rad >= 0) {
+      throw CLI::ValidationError("--hold-tolerance", "needs --stopped-after");
+    }
+    for (const auto& e : sdo_state) {
+      const auto v = split(e, ':');
+      if (v.size() != 2) throw CLI::ValidationError("--expect-sdo-state", "NODE:STATE[,STATE...]");
+      std::vector<std::string> states;
+      for (const auto& st : split(v[1], ',')) states.push_back(state_arg(st, "--expect-sdo-state"));
+      X.sdo_state.emplace_back(node_arg(v[0], "--expect-sdo-state"), states);
     }
     for (const auto& e : emcy) {
       const auto v = split(e, ':');
