@@ -76,8 +76,8 @@ HEAD
 
 The unit tests built with sanitizers (tools/sanitize.sh, -O1 -g, -fno-sanitize-recover=all,
 so the first report fails the test): AddressSanitizer + UndefinedBehaviorSanitizer +
-LeakSanitizer over the native tests in build-asan (`tools/sanitize.sh asan`: the subset
-the test command runs; `tools/sanitize.sh full`: every native test; what is left out and
+LeakSanitizer over the native tests in build-asan (`tools/sanitize.sh asan`: the subset meant for
+the test command; `tools/sanitize.sh full`: every native test; what is left out and
 why is written in tools/sanitize.sh), ThreadSanitizer over the test binaries that run
 threads in build-tsan. Time includes the build (through ccache: a cold cache is the
 cost on a fresh clone).
