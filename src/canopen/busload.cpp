@@ -10,7 +10,7 @@ namespace {
 constexpr unsigned kClassicStuffed = 34;  // SOF..CRC without data
 constexpr unsigned kClassicTail = 13;     // CRC delim, ACK, ACK delim, EOF, IFS
 constexpr unsigned kFdArbitration = 17;   // SOF..BRS
-constexpr unsigned kFdTail = 14;          // CRC delim, ACK, ACK delim, EOF, IFS
+constexpr unsigned kFdTail = 13;          // CRC delim, ACK, ACK delim, EOF, IFS
 constexpr unsigned kFdControlData = 5;    // ESI + DLC
 }  // namespace
 

@@ -23,29 +23,29 @@ TEST(BusLoad, ClassicFrameBits) {
 }
 
 TEST(BusLoad, FdFrameBits) {
-  // 8 bytes, BRS: nominal 17 + 4 stuff + 14 = 35; data 5 + 64 + (21 - 4) + 4 + 17 + 6 = 113.
+  // 8 bytes, BRS: nominal 17 + 4 stuff + 13 = 34; data 5 + 64 + (21 - 4) + 4 + 17 + 6 = 113.
   const FrameBits b8 = fd_frame_bits(8, true);
-  EXPECT_EQ(b8.nominal, 35u);
+  EXPECT_EQ(b8.nominal, 34u);
   EXPECT_EQ(b8.data, 113u);
   // 64 bytes: CRC 21 with 7 fixed stuff bits; dynamic stuff floor((22 + 512 - 1) / 4) = 133.
   const FrameBits b64 = fd_frame_bits(64, true);
-  EXPECT_EQ(b64.nominal, 35u);
+  EXPECT_EQ(b64.nominal, 34u);
   EXPECT_EQ(b64.data, 5u + 512u + (133u - 4u) + 4u + 21u + 7u);
   // Lengths are padded to the FD steps: 10 bytes -> 12.
   EXPECT_EQ(fd_frame_bits(10, true).data, fd_frame_bits(12, true).data);
   EXPECT_GT(fd_frame_bits(17, true).data, fd_frame_bits(16, true).data + 8u * 4u);  // 20 bytes, CRC 21
   // Without BRS everything is at the nominal rate.
   const FrameBits nb = fd_frame_bits(8, false);
-  EXPECT_EQ(nb.nominal, 35u + 113u);
+  EXPECT_EQ(nb.nominal, 34u + 113u);
   EXPECT_EQ(nb.data, 0u);
   const FrameBits unstuffed = fd_frame_bits(8, true, false);
-  EXPECT_EQ(unstuffed.nominal, 31u);
+  EXPECT_EQ(unstuffed.nominal, 30u);
   EXPECT_EQ(unstuffed.data, 5u + 64u + 4u + 17u + 6u);
 }
 
 TEST(BusLoad, FrameTime) {
   const BusTiming fd{1'000'000, 5'000'000};
-  EXPECT_NEAR(frame_time_s(fd_frame_bits(8, true), fd), 35e-6 + 113.0 / 5e6, 1e-15);
+  EXPECT_NEAR(frame_time_s(fd_frame_bits(8, true), fd), 34e-6 + 113.0 / 5e6, 1e-15);
   const BusTiming classic{1'000'000, 0};
   EXPECT_NEAR(frame_time_s(classic_frame_bits(8), classic), 135e-6, 1e-15);
 }

@@ -10,7 +10,7 @@
 //
 // CAN FD, 11-bit identifier (FBFF), n data bytes (n one of 0..8,12,16,20,24,32,48,64):
 //   nominal rate:  SOF 1 + ID 11 + RRS 1 + IDE 1 + FDF 1 + res 1 + BRS 1 (17, stuffed)
-//                  + CRC delimiter 1 + ACK 1 + ACK delimiter 1 + EOF 7 + IFS 3 (14)
+//                  + CRC delimiter 1 + ACK 1 + ACK delimiter 1 + EOF 7 + IFS 3 (13)
 //   data rate:     ESI 1 + DLC 4 + data 8n (stuffed) + stuff count 4 + CRC 17 (n <= 16) or
 //                  21 (n > 16) + fixed stuff bits ceil((4 + CRC) / 4) (6 or 7)
 //   worst-case dynamic stuff bits over SOF..data = floor((22 + 8n - 1) / 4), of which
