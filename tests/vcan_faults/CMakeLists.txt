@@ -15,13 +15,22 @@ endif()
 
 
 # On a kernel bus: one test per scenario of scenario.sh (what each injects and expects is
-# there), all in the one guest boot of the vcan suite. Registered: the scenarios that have
-# passed in the guest; the others (bus faults behind delta-canbridge, pose streams, reboot,
-# SDO abort, SIGKILL/SIGTERM, babbling, bus load) run by hand:
-#   ctest-free: tools/vcan/run-suite.sh with a manifest line per scenario.
+# there), all in the one guest boot of the vcan suite, together under 150 s of guest time
+# (a scenario takes 3-15 s in a TCG guest: boot of the drives, the run, the capture check).
+# Registered: a drive that faults, reboots, loses its heartbeat, refuses an SDO, never
+# enables or is missing; the node killed or stopped; a pose stream with a NaN, a repeated
+# counter or that stops; an infeasible bus load; the drives' feedback lost in bursts
+# behind the bridge (measured: 13 scenarios, 110-125 s in a TCG guest on a loaded host).
+# The other scenarios have passed in the guest too but are left out for the suite's time
+# (following_error pose_inf pose_jump pose_backwards pose_skip unreachable singular
+# babble delay duplicate reorder loss_10pct; loss_1pct takes 25-30 s: every lost frame
+# stalls the lock-step SYNC clock); run them with tools/vcan/run-suite.sh and a manifest
+# line each:
+#   vcan_test 'babble' '40' '<source>/tests/vcan_faults/scenario.sh' 'babble'
 if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
-  foreach(s drive_fault never_enabled missing_drive)
-    delta_add_vcan_test(NAME faults_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 40)
+  foreach(s drive_fault never_enabled missing_drive drive_reboot heartbeat_stop sdo_abort sigkill sigterm
+            pose_nan pose_stop pose_repeat config_busload loss_burst)
+    delta_add_vcan_test(NAME faults_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 30)
   endforeach()
 endif()

@@ -32,7 +32,9 @@ FAULT_RC=0
 PERIOD_S=0.004
 
 fail() { echo "FAIL: $*"; FAULT_RC=1; }
-say() { echo "faults: $*"; }
+FAULT_T0=$(cut -d' ' -f1 /proc/uptime)
+# say TEXT: a progress line, with the seconds since the scenario began.
+say() { echo "faults: [$(awk -v a="$FAULT_T0" -v b="$(cut -d' ' -f1 /proc/uptime)" 'BEGIN { printf "%.1f", b - a }') s] $*"; }
 
 # fault_result NAME FAULT SAFE UNSAFE OK(0|1)
 fault_result() {
@@ -99,14 +101,14 @@ fault_start_bridge() {
 # fault_start_node [ARGS...]: deltactd on $NIF with $CFG (node.log), and the lock-step
 # SYNC clock (sync.log): the next SYNC once the drives' TPDOs and the node's RPDOs of the
 # cycle (and $FAULT_SYNC_WAIT: ",ID,...") are on the bus; a cycle whose frames do not all
-# come within FAULT_STALL_MS (100) is a stall. Before the first complete cycle (boot,
-# enabling) and after a stall delta-sync runs freely, one SYNC per FAULT_FREE_US (50 ms):
+# come within FAULT_STALL_MS (200) is a stall. Before the first complete cycle (boot,
+# enabling) and after a stall delta-sync runs freely, one SYNC per FAULT_FREE_US (100 ms):
 # far slower than the 4 ms period, since a free-running 4 ms SYNC outruns the node and the
 # drives in a TCG guest (tens of ms per cycle there) and the node then, rightly, sees
 # four cycles without feedback and disables everything while enabling.
 fault_start_node() {
   NODE_T0=$(cut -d' ' -f1 /proc/uptime)
-  "$SYNCCLK" --iface "$NIF" --period-us "${FAULT_FREE_US:-50000}" --stall-ms "${FAULT_STALL_MS:-100}" \
+  "$SYNCCLK" --iface "$NIF" --period-us "${FAULT_FREE_US:-100000}" --stall-ms "${FAULT_STALL_MS:-200}" \
     --wait 0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204,0x301,0x302,0x303,0x304${FAULT_SYNC_WAIT:-} \
     >sync.log 2>&1 &
   SYNC_PID=$!
@@ -170,8 +172,9 @@ fault_capture() {
   CAP_VIOL=$(awk -F'\t' '$1 == "CAPTURE" && $2 == "violations" { print $3 }' "$_log.capture")
   CAP_UNSAFE=${CAP_UNSAFE:--1} CAP_SAFE=${CAP_SAFE:--1} CAP_VIOL=${CAP_VIOL:--1}
   if [ "$CAP_RC" -ne 0 ]; then
-    echo "--- delta-capture $_log $*"
+    echo "--- delta-capture $_log $* (exit status $CAP_RC)"
     grep -v "^CAPTURE" "$_log.capture" | tail -n 30
+    grep "^CAPTURE.*\(violations\|unsafe\|event\|safe_state\)" "$_log.capture"
   fi
 }
 

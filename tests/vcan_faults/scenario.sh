@@ -13,9 +13,9 @@ set -u
 . "$DELTA_SOURCE_DIR/tests/vcan_faults/lib.sh"
 NAME=$1
 
-# The supervisor's boot time-out counts cycles (control.boot_timeout_ms / period): 100
-# cycles here, 5 s of delta-sync's free-running 50 ms SYNCs before the bus is up.
-BOOT_CYCLES="s|^  # boot_timeout_ms: 0 |  boot_timeout_ms: 400 |"
+# The supervisor's boot time-out counts cycles (control.boot_timeout_ms / period): 50
+# cycles here, 5 s of delta-sync's free-running 100 ms SYNCs before the bus is up.
+BOOT_CYCLES="s|^  # boot_timeout_ms: 0 |  boot_timeout_ms: 200 |"
 
 # The moment a fault is injected from the script: an extended-id marker frame on the node's
 # bus (no CANopen node uses 29-bit identifiers; the node's filters drop it).
@@ -139,21 +139,23 @@ bridge_case() {
   ready
   marker 01
   kill -USR1 "$BRIDGE_PID"
-  wait_end 15 || fail "the node neither finished nor faulted"
+  wait_end "${FAULT_WAIT_S:-15}" || fail "the node neither finished nor faulted"
   fault_stop_all
   cat bridge.out | grep -v "^BRIDGE"
   EV=$(marker_t bus.log)
 }
-# result of a bus fault: tracked -> check_tracking, faulted -> check_safe from the arming.
+# bridge_result NAME FAULT BOUND [EVENT]: tracked -> check_tracking; faulted ->
+# check_safe, counted from EVENT (default quick-stop: the node's own first stop command;
+# t=$EV: the moment the bridge was armed, i.e. the fault's start).
 bridge_result() {
-  n=$1 f=$2 bound=$3
-  shift 3
+  n=$1 f=$2 bound=$3 bev=${4:-quick-stop}
+  [ $# -ge 4 ] && shift 4 || shift 3
   if tracked; then
     say "$n: the node kept tracking to the end of the trajectory"
     check_tracking "$n" "$f" "$@"
   elif faulted; then
-    say "$n: the node stopped (fault): $(grep -m1 -i "lost\|fault" node.log)"
-    check_safe "$n" "$f" "$bound" quick-stop "$@"
+    say "$n: the node stopped (fault): $(grep -m1 "\[error\]" node.log | sed "s/.*\] \[error\] //")"
+    check_safe "$n" "$f" "$bound" "$bev" "$@"
   else
     fail "neither tracked nor faulted"
     fault_result "$n" "$f" "neither" "?" 1
@@ -282,6 +284,9 @@ case "$NAME" in
     check_safe "$NAME" "drive 2 never reaches operation enabled (EMCY 0x3220)" 3 emcy:2 --expect-emcy 2:0x3220
     ;;
   loss_1pct)
+    # every lost frame stalls the lock-step clock (200 ms, then 100 ms free-running): the
+    # 200 cycles take about 15 s in the guest
+    FAULT_WAIT_S=40
     bridge_case drop=1% drop=1%
     tracked || fail "1 % loss: the node did not keep tracking"
     bridge_result "$NAME" "1 % of frames lost each way" 3
@@ -291,10 +296,13 @@ case "$NAME" in
     bridge_result "$NAME" "10 % of frames lost each way" 3
     ;;
   loss_burst)
-    # the drives' frames lost 40 in a row every 400 (about 5 cycles in 50)
-    bridge_case "" burst=40/400
+    # the drives' TPDOs (8 a cycle) lost 40 in a row every 400: 5 cycles without feedback
+    # in every 50, whatever the pacing (the heartbeats, on their own clock, pass)
+    bridge_case "" burst=40/400,ids=0x181-0x184+0x281-0x284
     faulted || fail "burst: the node did not stop on lost feedback"
-    bridge_result "$NAME" "drives' frames lost in bursts (40 of every 400)" 3
+    # from the arming (the first burst starts there): 4 cycles without feedback (the
+    # time-out is 3), the disable in the 4th; one cycle more for the arming's latency
+    bridge_result "$NAME" "drives' TPDOs lost in bursts (5 cycles in every 50)" 5 "t=$EV"
     ;;
   delay)
     bridge_case delay=1 delay=1
