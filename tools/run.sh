@@ -57,6 +57,7 @@ while read -r name mode red belief; do
   case "$name" in ''|'#'*) continue ;; esac
   d=$OUT/closedloop/inprocess
   t0=$(date +%s)
+  rm -f "$d/$name.txt" "$d/$name-telemetry.csv"
   if "$CL" sim --config config/closedloop/closedloop.yaml --name "$name" --mode "$mode" --reduction "$red" \
       --belief "$belief" --duration "$DUR" --drive-rate "$RATE" --ramp "$RAMP" --trajectory "$d/$name-trajectory.csv" \
       --telemetry "$d/$name-telemetry.csv" --result "$d/$name.txt" >/dev/null 2>"$d/$name.err"; then
@@ -81,7 +82,9 @@ if [ "$VCAN" = 1 ]; then
   if bash tools/vcan/run-suite.sh --manifest "$man" --out "$res" --build "$BUILD" --source "$ROOT"; then :; fi
   log=$res/tests/closedloop_vcan.log
   if [ -f "$log" ]; then
-    # Figures and telemetry of each run from the log (a guest's files do not come back).
+    # Figures and telemetry of each run from the log (a guest's files do not come back);
+    # nothing left from an earlier run.
+    rm -f "$OUT"/closedloop/vcan/*.txt "$OUT"/closedloop/vcan/*-telemetry.csv "$OUT"/closedloop/vcan/*.b64
     awk -v dir="$OUT/closedloop/vcan" '
       /^@@CL-RESULT / { f = dir "/" $2 ".txt"; printf "" > f; mode = "r"; next }
       /^@@CL-TELEMETRY / { f = dir "/" $2 "-telemetry.b64"; printf "" > f; mode = "t"; next }
@@ -100,7 +103,11 @@ if [ "$VCAN" = 1 ]; then
       say "table (vcan)"
       "$CL" table --out "$OUT/closedloop/vcan.md" "${res_files[@]}" || true
     fi
-    for t in "$OUT"/closedloop/vcan/*-telemetry.csv; do [ -e "$t" ] && vcan_tel+=("$(basename "$t" -telemetry.csv)=$t"); done
+    # plots of the runs that completed (a failed run leaves telemetry without a trajectory)
+    for t in "$OUT"/closedloop/vcan/*-telemetry.csv; do
+      n=$(basename "$t" -telemetry.csv)
+      [ -f "$OUT/closedloop/vcan/$n.txt" ] && vcan_tel+=("$n=$t")
+    done
   else
     say "the vcan suite did not run: see $res"
     rc=1
@@ -112,9 +119,15 @@ specs=()
 if [ ${#vcan_tel[@]} -gt 0 ]; then
   specs=("${vcan_tel[@]}")
 else
-  for t in "$OUT"/closedloop/inprocess/*-telemetry.csv; do [ -e "$t" ] && specs+=("$(basename "$t" -telemetry.csv)=$t"); done
+  for t in "$OUT"/closedloop/inprocess/*-telemetry.csv; do
+    n=$(basename "$t" -telemetry.csv)
+    [ -f "$OUT/closedloop/inprocess/$n.txt" ] && specs+=("$n=$t")
+  done
 fi
-[ ${#specs[@]} -gt 0 ] && /usr/bin/python3 tools/plots/telemetry.py --ramp "$RAMP" --out "$OUT/plots" "${specs[@]}" | sed 's/^/  /'
+if [ ${#specs[@]} -gt 0 ]; then
+  /usr/bin/python3 tools/plots/telemetry.py --ramp "$RAMP" --out "$OUT/plots" "${specs[@]}" | sed 's/^/  /' ||
+    { say "the plots failed"; rc=1; }
+fi
 if [ "$FIGS" = 1 ]; then
   say "model figures (tools/figures.sh)"
   DELTA_BUILD_DIR=$BUILD bash tools/figures.sh "$OUT/figures" | tail -n 20 || rc=1
