@@ -8,9 +8,9 @@ if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
   target_compile_definitions(closedloop_bench PRIVATE DELTA_CLOSEDLOOP="$<TARGET_FILE:delta-closedloop>"
                              DELTA_CLOSEDLOOP_YAML="${PROJECT_SOURCE_DIR}/config/closedloop/closedloop.yaml")
   add_dependencies(closedloop_bench delta-closedloop)
-  # The vcan set takes tens of minutes in a TCG guest and asserts the issue's ratio
-  # targets, one of which the current drive model does not meet (BENCHMARKS.md, "Closed
-  # loop"): tools/run.sh runs it with its own manifest; CTest only on request.
+  # The vcan set takes minutes in a TCG guest (about 7 for the eight runs on a loaded
+  # machine, BENCHMARKS.md "Closed loop"), too long for the vcan suite of tools/test.sh:
+  # tools/run.sh runs it with its own manifest; CTest only on request.
   option(DELTA_CLOSEDLOOP_VCAN_TEST "Register the closed-loop vcan runs with CTest" OFF)
   if(DELTA_CLOSEDLOOP_VCAN_TEST)
     include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
