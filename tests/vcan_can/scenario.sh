@@ -1,27 +1,42 @@
 #!/bin/sh
 # scenario.sh NAME: one CANopen scenario on a kernel bus, as separate processes:
-#   delta-simdrive --node-config   four simulated CiA 402 drives (inertia plant, q = 0 at start)
-#   deltactd                       the node: boot, enable, follow swing.csv (a 1 Hz swing
-#                                  from rest at the pose of q = 0), SYNC producer
+#   delta-simdrive --node-config --lockstep   four simulated CiA 402 drives (inertia plant,
+#                                  q = 0 at start), one cycle of motion per SYNC
+#   delta-sync                     the lock-step SYNC clock: SYNC k+1 once the cycle's TPDOs
+#                                  and RPDOs are on the bus (free-running at the period
+#                                  before the first complete cycle)
+#   deltactd --lockstep-sync-consumer
+#                                  the node: boot, enable, follow swing.csv (a 1 Hz swing
+#                                  from rest at the pose of q = 0), one cycle per SYNC
 #   candump -L                     the capture, checked by delta-capture against the
 #                                  node's configuration; plus cangen / cansend / deltactl
 #                                  as the scenario needs
+# Lock-step because a loaded emulated guest cannot hold a real-time cycle (the node's
+# cycles overrun by tens of ms, the drives miss SYNCs): every cycle then carries the same
+# frames however slow the machine is (there a locked cycle takes 30-40 ms, at times several
+# hundred). Heartbeats stay on the wall clock, and the node produces its own from its cycle:
+# their time-outs are 2 s where they are not the subject, 250 ms (the node's watch of node 3
+# in heartbeat) and 1 s (the drives' watch of the node in kill) where they are.
 # Each asserts on the processes' logs and exit codes and on the capture. Names:
-#   csp cst         boot to operation enabled in CSP / CST, stream ~1.5 s, controlled stop
-#   fault           node 2 faults with EMCY 0x2310: reported with its text, all quick-stop,
-#                   deltactl reset sends the fault reset (rising edge of controlword bit 7)
-#   heartbeat       node 3 stops its heartbeat: the node detects it (time-out 250 ms from
-#                   the capture), all drives quick-stop
-#   kill            SIGKILL the node mid-stream: the drives quick-stop by their own
-#                   heartbeat consumer (250 ms); SYNCs from cansend show their statuswords
+#   csp             boot to operation enabled in CSP (classic CAN, 250 Hz), stream 120
+#                   cycles, controlled stop; the node's bus-load figure against the
+#                   capture's over the streaming window (delta-capture --load-window)
+#   cst             the same in CST at 500 Hz
+#   csp-fd500       the same in CSP on CAN FD (1/5 Mbit/s) at 500 Hz
+#   fault           node 2 faults with EMCY 0x2310 mid-stream: reported with its text, all
+#                   quick-stop, deltactl reset sends the fault reset (rising edge of bit 7)
+#   heartbeat       node 3 stops its heartbeat: the node detects it (its time-out 250 ms,
+#                   measured from the capture), all drives quick-stop within 3 SYNC cycles
+#   kill            SIGKILL the node (and its SYNC clock) mid-stream: the drives quick-stop
+#                   by their own heartbeat consumer (1 s; EMCY 0x8130 within 250 ms of the
+#                   time-out, from the capture); pre-operational, they send no PDO, so the
+#                   test reads each statusword 0x6041 by SDO and checks the responses
 #   garbage         a foreign sender (cangen: random 29-bit frames, unknown 11-bit ids,
 #                   short frames on the RPDO / TPDO ids, remote frames) changes nothing:
-#                   no fault, the same setpoint stream as the clean run
+#                   no fault, the same setpoint stream as the clean csp run
 #   reject-mode     node 2 does not support CSP: clear error, nothing enabled
 #   sdo-abort       node 3 aborts the 0x6060 write with 0x06090030: error names both
 #   sdo-timeout     node 4 answers no SDO (only a fake heartbeat): time-out on 0x1018
-#   busload-csp250 busload-cst500 busload-fd500
-#                   the node's bus load figure against the capture's (streaming window)
 # Environment from the vcan harness (cmake/DeltaVcan.cmake). POSIX sh.
 set -u
 NAME=$1
@@ -29,6 +44,7 @@ B=${DELTA_BUILD_DIR:?} S=${DELTA_SOURCE_DIR:?}
 NODE=$B/src/app/deltactd/deltactd
 SIMD=$B/src/app/delta-simdrive/delta-simdrive
 CTL=$B/src/app/deltactl/deltactl
+SYNCCLK=$B/src/app/delta-sync/delta-sync
 CAP=$B/tools/capture/delta-capture
 BASE=$S/tests/vcan_can/can.yaml
 IF=$VCAN0
@@ -41,55 +57,63 @@ say() { echo "$NAME: $*"; }
 # (busybox awk has no sin/cos: a quintic smooth step back and forth every 0.5 s, at rest
 # at both ends: 10 mm in x, 0.2 rad in phi)
 dt=0.004
-case "$NAME" in busload-cst500 | busload-fd500) dt=0.002 ;; esac
+case "$NAME" in cst | csp-fd500) dt=0.002 ;; esac
 awk -v dt=$dt 'BEGIN { print "t,x,y,z,phi"
              for (i = 0; i * dt <= 10; i++) { t = i * dt; h = int(t / 0.5); u = t / 0.5 - h
                s = u * u * u * (10 - 15 * u + 6 * u * u); if (h % 2 == 1) s = 1 - s
                printf "%.6f,%.9f,0,-0.732733,%.9f\n", t, 0.01 * s, 0.2 * s } }' >swing.csv
 mode=csp_torque fd=false period=4000 dbr=0
 case "$NAME" in
-  cst | busload-cst500) mode=cst_pd ;;
+  cst) mode=cst_pd period=2000 ;;
+  csp-fd500) period=2000 fd=true dbr=5000000 IF=$VCAN1 ;;
 esac
-case "$NAME" in
-  busload-cst500) period=2000 ;;
-  busload-fd500) period=2000 fd=true dbr=5000000 IF=$VCAN1 ;;
-esac
+# heartbeat time-outs: 2 s both ways unless they are the scenario's subject
+hbt=2000 cons=2000
+case "$NAME" in kill) cons=1000 ;; esac
 sed -e "s|^  mode: .*|  mode: $mode           # per scenario|" \
     -e "s|^  fd: false .*|  fd: $fd|" -e "s|^  data_bitrate: .*|  data_bitrate: $dbr|" \
-    -e "s|^  period_us: .*|  period_us: $period|" -e "s|^  file: .*|  file: $PWD/swing.csv|" "$BASE" >run.yaml
+    -e "s|^  period_us: .*|  period_us: $period|" -e "s|^  file: .*|  file: $PWD/swing.csv|" \
+    -e "s|heartbeat_timeout_ms: 250|heartbeat_timeout_ms: $hbt|" -e "s|consumer_heartbeat_ms: 250|consumer_heartbeat_ms: $cons|" \
+    "$BASE" >run.yaml
+# heartbeat: the node watches node 3 with the configured 250 ms
+[ "$NAME" = heartbeat ] && sed -i -e "/node_id: 3,/s|heartbeat_timeout_ms: $hbt|heartbeat_timeout_ms: 250|" run.yaml
 [ "$NAME" = fault ] && printf 'status:\n  socket: %s/status.sock\n' "$PWD" >>run.yaml
 if [ "$NAME" = sdo-timeout ]; then
   SIMARGS="--nodes 1,2,3 --gear 10 --period-us $period"
 else
   SIMARGS="--node-config run.yaml"
 fi
+# the identifiers of one cycle for the SYNC clock: TPDO1/2, RPDO1, RPDO2 (not in CST)
+WAIT=0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204
+[ "$mode" = cst_pd ] || WAIT=$WAIT,0x301,0x302,0x303,0x304
+SYNCFD=""
+[ "$fd" = true ] && SYNCFD=--fd
 
 # ---- processes
 vcan_start_candump "$IF" bus.log || exit 1
 before=$(vcan_receivers "$IF")
 extra=""
 case "$NAME" in
-  fault) extra="--fault-at 2:2.5:0x2310" ;;
-  heartbeat) extra="--stop-heartbeat 3:3.5" ;;
+  fault) extra="--signal-fault 2:0x2310" ;;
+  heartbeat) extra="--stop-heartbeat 3:4" ;;  # s after start: well after the enable
   reject-mode) extra="--reject-mode 2:csp" ;;
   sdo-abort) extra="--sdo-abort 3:0x6060:0x06090030" ;;
 esac
 # shellcheck disable=SC2086
-"$SIMD" --iface "$IF" $SIMARGS --rate 2000 $extra 2>sim.log &
+"$SIMD" --iface "$IF" $SIMARGS --lockstep --rate 2000 $extra 2>sim.log &
 sim=$!
 vcan_wait_receivers "$IF" $((before + 1)) || fail "delta-simdrive does not listen"
 hb=""
 if [ "$NAME" = sdo-timeout ]; then  # node 4: a heartbeat, no SDO server
-  (while :; do cansend "$IF" 704#00; cansend "$IF" 704#05; sleep 0.05; done) &
+  # (one cansend costs a good part of a second of the emulated guest's CPU: few of them)
+  # (the node must see a boot-up after it started: repeated)
+  (while :; do cansend "$IF" 704#00; sleep 0.2; cansend "$IF" 704#05; sleep 0.2; done) &
   hb=$!
 fi
-dur=4
-case "$NAME" in
-  heartbeat) dur=6 ;;
-  reject-mode | sdo-abort | sdo-timeout) dur=2.5 ;;
-  kill | fault) dur=0 ;;
-esac
-"$NODE" --config run.yaml --iface "$IF" --duration "$dur" >node.log 2>&1 &
+# shellcheck disable=SC2086
+"$SYNCCLK" --iface "$IF" --period-us "$period" --stall-ms 2000 --wait "$WAIT" $SYNCFD >sync.log 2>&1 &
+syn=$!
+"$NODE" --config run.yaml --iface "$IF" --lockstep-sync-consumer >node.log 2>&1 &
 node=$!
 
 wait_log() {  # wait_log FILE PATTERN SECONDS
@@ -101,46 +125,82 @@ wait_log() {  # wait_log FILE PATTERN SECONDS
   done
   return 0
 }
+syncs() { grep -c " 080#" bus.log; }
+wait_syncs() {  # wait_syncs N SECONDS: N more SYNCs on the bus (the capture file lags a little)
+  _n=$(($(syncs) + $1)) _i=0
+  while [ "$(syncs)" -lt $_n ]; do
+    sleep 0.2
+    _i=$((_i + 1))
+    [ $_i -ge $(($2 * 5)) ] && return 1
+  done
+  return 0
+}
+ready() { wait_log node.log "all drives in operation enabled: ready" 20 || fail "the node never got ready"; }
 
 case "$NAME" in
+  csp | cst | csp-fd500)
+    ready
+    wait_syncs 120 30 || fail "fewer than 120 SYNCs in 30 s after ready"
+    ;;
   fault)
+    ready
+    wait_syncs 30 20
+    kill -USR1 $sim
     wait_log node.log "fault: drives" 15 || fail "the node never reported the fault"
-    sleep 0.2
+    wait_syncs 10 10
     "$CTL" --socket "$PWD/status.sock" reset >ctl.log 2>&1 || fail "deltactl reset failed: $(cat ctl.log)"
-    sleep 0.5
-    kill -TERM $node
+    wait_syncs 20 10
+    ;;
+  heartbeat)
+    ready
+    wait_log node.log "heartbeat lost" 15 || fail "the node did not report the heartbeat loss of node 3"
+    wait_syncs 10 10
     ;;
   kill)
-    wait_log node.log "ready" 15 || fail "never ready"
-    sleep 0.5
-    kill -KILL $node
-    say "node killed"
-    i=0
-    while [ $i -lt 10 ]; do cansend "$IF" 080#; sleep 0.05; i=$((i + 1)); done
+    ready
+    wait_syncs 30 20
+    kill -KILL $node $syn
+    say "node and its SYNC clock killed"
+    # the drives' consumer time, then each drive's statusword by SDO (expedited upload)
+    wait_log sim.log "node 4: EMCY 0x8130" 10 || fail "node 4 sent no EMCY 0x8130 after the kill"
+    for n in 1 2 3 4; do cansend "$IF" 60$n#4041600000000000; done
+    # the last answer on the bus (the capture file may lag: at most 3 s)
+    _i=0
+    while ! grep -q " 584#4B416000" bus.log && [ $_i -lt 15 ]; do sleep 0.2; _i=$((_i + 1)); done
     ;;
   garbage)
-    wait_log node.log "ready" 15 || fail "never ready"
+    ready
+    wait_syncs 20 20
     cangen "$IF" -e -g 1 -n 400 &
     g1=$!
     cangen "$IF" -I 6F0 -L r -g 3 -n 100 &
     g2=$!
     for k in 1 2 3 4; do
       cansend "$IF" 20$k#0F00; cansend "$IF" 30$k#01; cansend "$IF" 18$k#37; cansend "$IF" 20$k#R
-      sleep 0.05
     done
+    wait_syncs 100 30 || fail "fewer than 100 SYNCs in 30 s since the foreign frames began"
     wait $g1 $g2
     ;;
+  reject-mode) wait_log node.log "node 2.*mode" 20 || fail "no error naming node 2 and the mode" ;;
+  sdo-abort) wait_log node.log "node 3: SDO .*0x6060.*0x06090030" 20 || fail "no error naming 0x6060 and abort code 0x06090030" ;;
+  sdo-timeout) wait_log node.log "node 4: SDO .*0x1018" 20 || fail "no SDO time-out error naming node 4 and 0x1018" ;;
 esac
-wait $node
-nrc=$?
+nrc=0
+if [ "$NAME" != kill ]; then
+  kill -TERM $node 2>/dev/null
+  wait $node
+  nrc=$?
+  kill -TERM $syn 2>/dev/null
+  wait $syn
+fi
 [ -n "$hb" ] && kill $hb 2>/dev/null
 # three more SYNCs: the statuswords the drives were left in
-for k in 1 2 3; do cansend "$IF" 080#; sleep 0.05; done
+[ "$NAME" = kill ] || for k in 1 2 3; do cansend "$IF" 080#; sleep 0.05; done
 kill -TERM $sim 2>/dev/null
 wait $sim
 src=$?
 vcan_stop_candump
-say "deltactd exit $nrc, delta-simdrive exit $src, $(grep -c . bus.log) frames captured"
+say "deltactd exit $nrc, delta-simdrive exit $src, $(grep -c . bus.log) frames captured; SYNC clock: $(tail -n 1 sync.log)"
 
 # ---- the capture
 capture() {
@@ -150,32 +210,34 @@ capture() {
   [ $crc -eq 0 ] || fail "delta-capture: exit $crc"
 }
 value() { awk -F'\t' -v k="$1" '$1 == "CAPTURE" && $2 == k { print $3 }' "${2:-capture.txt}"; }
+# ms A B: (B - A) in ms, with three decimals
+ms() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.3f", 1000 * (b - a) }'; }
 [ "$src" -eq 0 ] || fail "delta-simdrive exited with $src"
 case "$NAME" in
-  csp | cst | garbage)
+  csp | cst | csp-fd500 | garbage)
     m=csp
     [ "$NAME" = cst ] && m=cst
     [ "$nrc" -eq 0 ] || fail "deltactd exited with $nrc"
-    grep -q "all drives in operation enabled: ready" node.log || fail "node never ready"
     grep -q "controlled stop complete" node.log || fail "no controlled stop at the end"
     grep -q "fault:\|state [0-9] -> 6" node.log && fail "the node reported a fault"
     if [ "$NAME" = garbage ]; then
-      capture --expect-mode all:$m --expect-state all:operation_enabled --min-enabled-cycles 50 \
+      capture --expect-mode all:$m --expect-state all:operation_enabled --min-enabled-cycles 100 \
         --expect-no-emcy --allow-emcy 0x8210 --allow-emcy 0x8130
       [ "$(value unknown_frames)" -ge 400 ] || fail "the foreign frames are not in the capture"
       [ "$(value malformed)" -ge 12 ] || fail "the short frames on the PDO ids are not in the capture"
       # The setpoint stream against the clean CSP run of this suite (run before this one,
       # in ../can_csp.work): the RPDO payloads of the mapped length from the first target
-      # position off zero (trajectory sample 1) on, byte for byte.
+      # position off zero (trajectory sample 1) on, byte for byte (lock-step: the same
+      # cycles whatever the load).
       stream() {
         awk -v i="$IF" '$2 == i { split($3, a, "#"); if (a[1] ~ /^[23]0[1-4]$/ && length(a[2]) == 12) print $3 }' "$1" |
-          awk 'f || (/^201#0F00/ && substr($0, 9, 8) != "00000000") { f = 1 } f' | head -n 400
+          awk 'f || (/^201#0F00/ && substr($0, 9, 8) != "00000000") { f = 1 } f' | head -n 800
       }
       if [ -f ../can_csp.work/bus.log ]; then
         stream ../can_csp.work/bus.log >clean.stream
         stream bus.log >garbage.stream
         n=$(grep -c . garbage.stream)
-        [ "$n" -ge 400 ] || fail "only $n setpoint frames to compare"
+        [ "$n" -ge 800 ] || fail "only $n setpoint frames to compare"
         cmp -s clean.stream garbage.stream || fail "the setpoint stream differs from the clean run's: $(cmp clean.stream garbage.stream)"
         say "setpoint stream: $n RPDOs identical to the clean run's"
       else
@@ -183,63 +245,66 @@ case "$NAME" in
       fi
     else
       capture --expect-mode all:$m --expect-nmt start --expect-state all:operation_enabled \
-        --min-enabled-cycles 50 --expect-no-emcy --allow-emcy 0x8130 --strict
+        --min-enabled-cycles 100 --expect-no-emcy --allow-emcy 0x8130 --strict --load-window 10
+      # the node's figure: "bus load X % of the cycle (Y us)"
+      computed=$(sed -n 's/.*bus load \([0-9.]*\) % of the cycle (\([0-9.]*\) us).*/\1 \2/p' node.log | head -n 1)
+      cap_us=$(value window_cycle_busy_us)
+      cap_pct=$(value window_cycle_load_pct)
+      fpc=$(value window_frames_per_cycle)
+      say "bus load computed by the node: ${computed% *} % (${computed#* } us per cycle); captured over $(value window_cycles) cycles: $cap_pct %, $cap_us us, $fpc frames per cycle (SYNC $(value window_sync_per_cycle), PDO $(value window_pdo_per_cycle), heartbeat $(value window_heartbeat_per_cycle), other $(value window_other_per_cycle))"
+      echo "BUSLOAD $NAME computed_pct=${computed% *} computed_us=${computed#* } captured_us=$cap_us captured_pct=$cap_pct frames_per_cycle=$fpc"
+      [ -n "$computed" ] || fail "no bus load line in the node's log"
+      [ -n "$cap_us" ] || fail "no streaming window in the capture"
+      # the same frames with the same bits: bus time per cycle within 2 % (heartbeats per
+      # configured period over the window's wall time)
+      awk -v c="${computed#* }" -v m="${cap_us:-0}" 'BEGIN { d = (m - c) / c; if (d < 0) d = -d; exit !(d <= 0.02) }' ||
+        fail "captured bus time per cycle $cap_us us vs computed ${computed#* } us"
     fi
     ;;
   fault)
     grep -q "EMCY 0x2310" node.log || fail "the node's log does not name EMCY 0x2310"
     grep -q "node 2: EMCY 0x2310 [a-z]" node.log || fail "the node's log has no text for EMCY 0x2310"
     capture --expect-emcy 2:0x2310 --expect-state 2:fault --stopped-after emcy:2 --expect-safe-within 3 \
-      --expect-fault-reset 2 --expect-no-emcy --allow-emcy 0x2310 --allow-emcy 0x8130
+      --expect-fault-reset 2 --expect-no-emcy --allow-emcy 0x2310 --allow-emcy 0x8130 --min-enabled-cycles 25
+    say "safe state $(value safe_state_cycles) SYNC cycles after the EMCY"
     ;;
   heartbeat)
     grep -q "heartbeat lost" node.log || fail "the node did not report the heartbeat loss of node 3"
-    capture --expect-hb-loss 3 --stopped-after hb-loss:3 --expect-safe-within 3
+    capture --expect-hb-loss 3 --stopped-after hb-loss:3 --expect-safe-within 3 --min-enabled-cycles 25 \
+      --expect-no-emcy --allow-emcy 0x8130
+    # detection: the node's first quick stop / disable is not before the time-out ran out
+    t_loss=$(value hb_loss_first_s) t_qs=$(value quick_stop_or_disable_first_s)
+    say "node 3's heartbeat time-out (last heartbeat + 250 ms) at $t_loss s, the node's first quick stop at $t_qs s ($(ms "$t_loss" "$t_qs") ms later, $(value safe_state_cycles) SYNC cycles to the safe state)"
+    awk -v a="$t_loss" -v b="$t_qs" 'BEGIN { exit !(a != "" && b != "" && b >= a) }' ||
+      fail "the quick stop at $t_qs s is before the time-out ran out ($t_loss s)"
     ;;
   kill)
-    # The drives go pre-operational with EMCY 0x8130 (no PDOs after it): the quick stop is
-    # in the drives' own log, the EMCYs in the capture.
+    # Pre-operational after EMCY 0x8130, the drives send no PDO: their statuswords by SDO.
     capture --expect-state all:operation_enabled --expect-emcy 1:0x8130 --expect-emcy 2:0x8130 \
-      --expect-emcy 3:0x8130 --expect-emcy 4:0x8130
+      --expect-emcy 3:0x8130 --expect-emcy 4:0x8130 --stopped-after master-loss \
+      --expect-sdo-state all:quick_stop_active,switch_on_disabled --min-enabled-cycles 25
     for n in 1 2 3 4; do
       grep -q "node $n: quick stop active" sim.log || fail "node $n did not quick-stop on its own"
     done
+    # the drives' reaction time from the capture: the first EMCY after the master's last
+    # heartbeat + 1 s; not before it, and within 250 ms more (a loaded emulated guest
+    # schedules the drives' 1 ms timer late)
+    t_ml=$(value master_loss_first_s) t_em=$(value emcy_first_s)
+    say "master's heartbeat time-out (last heartbeat + 1 s) at $t_ml s, the first EMCY 0x8130 at $t_em s ($(ms "$t_ml" "$t_em") ms later)"
+    awk -v a="$t_ml" -v b="$t_em" 'BEGIN { exit !(a != "" && b != "" && b >= a - 0.001 && b <= a + 0.25) }' ||
+      fail "the drives' EMCY at $t_em s is not within [0, 250] ms of the time-out ($t_ml s)"
     ;;
   reject-mode)
-    grep -qi "node 2.*mode" node.log || fail "no error naming node 2 and the mode"
     capture --expect-no-enable
     ;;
   sdo-abort)
-    grep -q "node 3: SDO .*0x6060.*0x06090030" node.log || fail "no error naming 0x6060 and abort code 0x06090030"
     capture --expect-sdo-abort 3:0x6060:0x06090030 --expect-no-enable
     ;;
   sdo-timeout)
-    grep -q "node 4: SDO .*0x1018" node.log || fail "no SDO time-out error naming node 4 and 0x1018"
     capture --expect-sdo-timeout 4:0x1018 --expect-no-enable
-    ;;
-  busload-*)
-    [ "$nrc" -eq 0 ] || fail "deltactd exited with $nrc"
-    # the node's figure: "bus load X % of the cycle (Y us)"
-    computed=$(sed -n 's/.*bus load \([0-9.]*\) % of the cycle (\([0-9.]*\) us).*/\1 \2/p' node.log | head -n 1)
-    # streaming window: from 0.2 s after the first enable-operation RPDO to the last one
-    t_a=$(awk '/ 20[1-4]#(#[0-9A-F])?0F00/ { sub(/^\(/, "", $1); sub(/\)$/, "", $1); printf "%.6f\n", $1 + 0.2; exit }' bus.log)
-    t_z=$(awk '/ 20[1-4]#(#[0-9A-F])?0F00/ { sub(/^\(/, "", $1); sub(/\)$/, "", $1); t = $1 } END { printf "%.6f\n", t }' bus.log)
-    awk -v a="$t_a" -v z="$t_z" '{ t = substr($1, 2, length($1) - 2) + 0 } t >= a && t <= z' bus.log >window.log
-    "$CAP" window.log --config run.yaml --quiet >capture.txt 2>&1
-    cat capture.txt
-    cap_pct=$(value cycle_load_pct)
-    cap_us=$(value cycle_busy_us)
-    fpc=$(value frames_per_cycle)
-    say "computed by the node: $computed (load %, us per cycle); captured: $cap_pct % over the window, $cap_us us per SYNC interval, $fpc frames per cycle"
-    echo "BUSLOAD $NAME computed_pct=${computed% *} computed_us=${computed#* } captured_us=$cap_us captured_pct=$cap_pct frames_per_cycle=$fpc"
-    [ -n "$computed" ] || fail "no bus load line in the node's log"
-    # the same frames with the same bits: bus time per cycle within 2 % (heartbeats counted
-    # per configured period, their phase in a short window; boot SDOs outside it)
-    awk -v c="${computed#* }" -v m="$cap_us" 'BEGIN { d = (m - c) / c; if (d < 0) d = -d; exit !(d <= 0.02) }' ||
-      fail "captured bus time per cycle $cap_us us vs computed ${computed#* } us"
     ;;
 esac
 if [ $rc -ne 0 ]; then
-  echo "--- deltactd"; tail -n 30 node.log; echo "--- delta-simdrive"; tail -n 20 sim.log
+  echo "--- deltactd"; tail -n 30 node.log; echo "--- delta-simdrive"; tail -n 20 sim.log; echo "--- delta-sync"; cat sync.log
 fi
 exit $rc

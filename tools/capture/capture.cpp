@@ -1143,7 +1143,8 @@ void print_machine(std::ostream& os, const Result& r) {
   kv("frames_per_cycle", num(r.frames_per_cycle));
   kv("cycle_busy_us", num(1e6 * r.cycle_busy_worst_s));
   kv("cycle_bits", num(r.cycle_bits_worst));
-  for (const char* k : {"emcy", "hb_loss", "master_loss", "sdo_abort", "sdo_timeout", "fault_reset", "enable"}) {
+  for (const char* k : {"emcy", "hb_loss", "master_loss", "sdo_abort", "sdo_timeout", "fault_reset", "enable",
+                        "quick_stop_or_disable", "sdo_statusword"}) {
     const auto it = r.events.find(k);
     kv((std::string(k) + "_count").c_str(), std::to_string(it == r.events.end() ? 0 : it->second.count));
     if (it != r.events.end()) kv((std::string(k) + "_first_s").c_str(), fixed(it->second.first - r.t0, 6));
