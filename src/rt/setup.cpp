@@ -46,10 +46,11 @@ std::size_t stack_room() noexcept {
   const int rc = pthread_attr_getstack(&attr, &base, &size);
   pthread_attr_destroy(&attr);
   if (rc != 0) return 0;
-  char here = 0;
+  // The frame address, not a local's: under AddressSanitizer's use-after-return
+  // detection locals live on a heap-allocated fake stack, outside [base, base + size).
   const auto lo = reinterpret_cast<std::uintptr_t>(base);
-  const auto cur = reinterpret_cast<std::uintptr_t>(&here);
-  return cur > lo ? cur - lo : 0;
+  const auto cur = reinterpret_cast<std::uintptr_t>(__builtin_frame_address(0));
+  return cur > lo && cur - lo <= size ? cur - lo : 0;
 }
 
 }  // namespace
