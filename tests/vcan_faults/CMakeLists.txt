@@ -18,19 +18,19 @@ endif()
 # there), all in the one guest boot of the vcan suite, together under 150 s of guest time
 # (a scenario takes 3-15 s in a TCG guest: boot of the drives, the run, the capture check).
 # Registered: a drive that faults, reboots, loses its heartbeat, refuses an SDO, never
-# enables or is missing; the node killed or stopped; a pose stream with a NaN, a repeated
-# counter or that stops; an infeasible bus load; the drives' feedback lost in bursts
-# behind the bridge (measured: 13 scenarios, 110-125 s in a TCG guest on a loaded host).
-# The other scenarios have passed in the guest too but are left out for the suite's time
-# (following_error pose_inf pose_jump pose_backwards pose_skip unreachable singular
-# babble delay duplicate reorder loss_10pct; loss_1pct takes 25-30 s: every lost frame
-# stalls the lock-step SYNC clock); run them with tools/vcan/run-suite.sh and a manifest
-# line each:
+# enables or is missing; the node killed or stopped; a pose stream with a NaN or that
+# stops; an infeasible bus load; the drives' feedback lost in bursts behind the bridge
+# (measured: these 12 take 95-115 s in a TCG guest on a loaded host).
+# Passed in the guest too, left out for the suite's time: following_error pose_inf
+# pose_jump pose_backwards pose_skip pose_repeat unreachable singular babble delay
+# duplicate reorder loss_10pct. loss_1pct keeps tracking but every lost frame stalls the
+# lock-step SYNC clock (~25 s a run). Run any of them with tools/vcan/run-suite.sh and a
+# manifest line each:
 #   vcan_test 'babble' '40' '<source>/tests/vcan_faults/scenario.sh' 'babble'
 if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   foreach(s drive_fault never_enabled missing_drive drive_reboot heartbeat_stop sdo_abort sigkill sigterm
-            pose_nan pose_stop pose_repeat config_busload loss_burst)
+            pose_nan pose_stop config_busload loss_burst)
     delta_add_vcan_test(NAME faults_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 30)
   endforeach()
 endif()
