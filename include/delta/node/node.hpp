@@ -134,6 +134,9 @@ class Node {
 
   /// Do not compare pose receive times with the SYNC time (tests on a simulated clock).
   void set_check_pose_delay(bool on) { check_pose_delay_ = on; }
+  /// Load time, after configure(): follow `src` instead of the configured pose input
+  /// (`src` must outlive the node; nullptr = the bus). The soak's looping source.
+  void set_pose_source(const control::PoseSource* src) { controller_->set_pose_source(src); }
 
  private:
   void drain(std::uint64_t now) noexcept;
