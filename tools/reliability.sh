@@ -110,21 +110,28 @@ TAIL
 
 ## Soak
 
-`bash tools/soak/soak.sh 30` (tools/soak/soak.cpp): the controller node replaying the
-ramped-in test trajectory (2 s, 250 Hz, CSP with torque feedforward) pass after pass in
-one process, natively, in lock-step with four simulated CiA 402 drives and the MuJoCo
-robot (0.5 kg payload) on a loopback bus. A pass is a full operator cycle: a fresh node
-and drive set on the kept bus and plant, boot, enable, follow, stop, disable; RSS and
+`bash tools/soak/soak.sh 30` (tools/soak/soak.cpp): ONE controller node running
+continuously, natively, in lock-step with ONE set of four simulated CiA 402 drives and
+ONE MuJoCo robot (0.5 kg payload) on ONE loopback bus (250 Hz, CSP with torque
+feedforward, cubic interpolation in the drives), started once (boot, SDO configuration,
+enable) and shut down once at the end. Its pose source repeats (control/loop_source.hpp):
+0.5 s dwell at rest at home, a 0.5 s quintic blend onto the report's test trajectory
+(50)-(52), the trajectory up to t = 2.6 s, a 0.3 s quintic from that state back to rest at
+home (position, velocity and acceleration continuous); 851 cycles per repetition. RSS and
 open fds sampled every 30 s. Checks: RSS growth after the warm-up (the first 10 % of the
-samples) within 1024 KiB, the same fd count, no overrun growth (SYNC overruns, frames
-not sent, telemetry dropped, drive substeps skipped), every pass's RMS and maximum path
-error, RMS crank error and cycle count identical to the first pass's, bit for bit. A
-half-minute run of the same is the CTest test `soak.short` (label native).
+samples) within 256 KiB, the same fd count, no overrun growth (SYNC overruns, frames not
+sent, telemetry dropped, drive substeps skipped), the node Running throughout with no
+warning, every desired pose the source's sample bit for bit; the last repetition's RMS
+and maximum path error, RMS path error over the trajectory stretch and RMS crank error
+identical to the first's, bit for bit, and from the second repetition on each one (its
+dwell included) identical to the one before: the robot returns to exactly the same rest
+state every time. A half-minute run of the same is the CTest test `soak.short` (label
+native). Per repetition: $DELTA_BUILD_DIR/soak/reps.tsv.
 Plot: $DELTA_BUILD_DIR/soak/soak.png.
 
 SOAK
   if [ -s "$SOAK_DIR/soak.tsv" ]; then
-    echo "| Wall time [s] | Passes | Node cycles | RSS after warm-up [KiB] | RSS max [KiB] | fds start / end | Overruns warm-up / end | RMS path error first pass [m] | last pass [m] | Passes differing | Result | Measured |"
+    echo "| Wall time [s] | Repetitions | Node cycles | RSS after warm-up [KiB] | RSS max [KiB] | fds start / end | Overruns warm-up / end | RMS path error first repetition [m] | last repetition [m] | Last vs first | Result | Measured |"
     echo "|---:|---:|---:|---:|---:|---|---|---:|---:|---:|---|---|"
     w=$(when "$SOAK_DIR/soak.tsv")
     [ -s "$SOAK_DIR/when.tsv" ] && w=$(awk -F'\t' '{print $1 " at " $2}' "$SOAK_DIR/when.tsv")

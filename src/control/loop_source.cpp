@@ -100,6 +100,7 @@ std::vector<CartesianSample> test_trajectory_cycle(double period, const LoopShap
     v.push_back(o);
   }
   for (std::size_t k = 0; k < n_dwell; ++k) v.push_back(home);
+  if (sh.dwell_first) std::rotate(v.begin(), v.end() - static_cast<std::ptrdiff_t>(n_dwell), v.end());
   for (std::size_t k = 0; k < v.size(); ++k) v[k].t = static_cast<double>(k) * period;
   return v;
 }

@@ -3,6 +3,7 @@
 // joint, and the repetition of the poses bit for bit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -117,6 +118,45 @@ TEST(TestTrajectoryCycle, ContinuousEverywhereIncludingTheWrap) {
   }
   EXPECT_EQ(bad, 0u);
   EXPECT_GT(max_a, 10.0);  // it does move
+}
+
+TEST(TestTrajectoryCycle, DefaultShapeStaysInsideTheTrajectorysBox) {
+  const auto c = test_trajectory_cycle(kT, LoopShape{});
+  ASSERT_EQ(c.size(), 651u + 75u + 125u);
+  // The box the test trajectory spans over its 10 s, and its peak acceleration.
+  model::Vec3 lo = model::Vec3::Constant(1e9), hi = model::Vec3::Constant(-1e9);
+  double a_traj = 0.0;
+  for (int k = 0; k <= 2500; ++k) {
+    const auto f = model::test_trajectory(k * kT);
+    lo = lo.cwiseMin(f.p);
+    hi = hi.cwiseMax(f.p);
+    a_traj = std::max(a_traj, f.pdd.norm());
+  }
+  double a_out = 0.0;
+  for (const auto& s : c) {
+    for (Eigen::Index i = 0; i < 3; ++i) {
+      EXPECT_GE(s.p[i], lo[i]) << s.t;
+      EXPECT_LE(s.p[i], hi[i]) << s.t;
+    }
+    if (s.t > 2.6) a_out = std::max(a_out, s.pdd.norm());
+  }
+  EXPECT_LT(a_out, a_traj);
+  EXPECT_GT(a_out, 0.0);
+}
+
+TEST(TestTrajectoryCycle, DwellFirstIsTheSameCycleRotated) {
+  LoopShape sh{0.5, 2.6, 0.3, 0.5};
+  const auto a = test_trajectory_cycle(kT, sh);
+  sh.dwell_first = true;
+  const auto b = test_trajectory_cycle(kT, sh);
+  ASSERT_EQ(a.size(), b.size());
+  const std::size_t n_dwell = 125;
+  const model::CartesianSample f0 = model::test_trajectory(0.0);
+  for (std::size_t k = 0; k <= n_dwell; ++k) expect_home_at_rest(b[k], f0);
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ASSERT_TRUE(same_bits(b[(k + n_dwell) % b.size()], a[k])) << k;
+    ASSERT_DOUBLE_EQ(b[k].t, static_cast<double>(k) * kT);
+  }
 }
 
 TEST(TestTrajectoryCycle, InvalidShapes) {

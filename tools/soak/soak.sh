@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# The soak: the controller node replaying the ramped-in test trajectory pass after pass
-# in one process for MINUTES (default 30), natively, in lock-step with four simulated
-# drives and the MuJoCo robot on a loopback bus (tools/soak/soak.cpp says what a pass is
-# and what is checked: RSS flat within a bound after the warm-up, fds constant, no overrun
-# growth, every pass's tracking figures identical to the first pass's, bit for bit).
+# The soak: ONE controller node running continuously for MINUTES (default 30), natively,
+# in lock-step with one set of four simulated drives and one MuJoCo robot on one loopback
+# bus, following a pose stream that repeats (ramp from rest at home onto the test
+# trajectory, a stretch of it, a quintic back to rest at home, a dwell; again and again).
+# tools/soak/soak.cpp says what a repetition is and what is checked: RSS flat within a
+# bound after the warm-up, fds constant, no overrun growth, the node Running throughout,
+# the first and last repetitions' tracking figures identical, bit for bit.
 #
 #   bash tools/soak/soak.sh [MINUTES] [--sample S] [--out DIR] [--exe PATH] [--no-plot 1]
 #
 # Default: builds delta-soak in $DELTA_BUILD_DIR (default build), samples every 30 s
 # (every 5 s below 5 minutes), writes DIR (default $DELTA_BUILD_DIR/soak) with
-# samples.tsv, passes.tsv, soak.tsv (RELIABILITY.md's row, tools/reliability.sh) and
+# samples.tsv, reps.tsv, soak.tsv (RELIABILITY.md's row, tools/reliability.sh) and
 # soak.png (RSS and fds over time; /usr/bin/python3 with Debian's matplotlib).
 # Exit status: delta-soak's (0 ok, 1 a check failed, 2 set-up), or 3 if the plot failed.
 set -euo pipefail
@@ -55,12 +57,12 @@ import matplotlib.pyplot as plt
 
 rows = [l.rstrip("\n").split("\t") for l in open(sys.argv[1])][1:]
 t = [float(r[0]) / 60.0 for r in rows]
-rss = [float(r[2]) / 1024.0 for r in rows]
-fds = [int(r[3]) for r in rows]
+rss = [float(r[3]) / 1024.0 for r in rows]
+fds = [int(r[4]) for r in rows]
 fig, (a, b) = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
 a.plot(t, rss, ".-")
 a.set_ylabel("RSS [MiB]")
-a.set_title("delta-soak: %d passes" % int(rows[-1][1]))
+a.set_title("delta-soak: one node, %d repetitions" % int(rows[-1][2]))
 a.grid(True)
 b.plot(t, fds, ".-", color="C1")
 b.set_ylabel("open fds")
