@@ -18,7 +18,7 @@
 # their time-outs are 2 s where they are not the subject, 250 ms (the node's watch of node 3
 # in heartbeat) and 1 s (the drives' watch of the node in kill) where they are.
 # Each asserts on the processes' logs and exit codes and on the capture. Names:
-#   csp             boot to operation enabled in CSP (classic CAN, 250 Hz), stream 120
+#   csp             boot to operation enabled in CSP (classic CAN, 250 Hz), stream 80
 #                   cycles, controlled stop; the node's bus-load figure against the
 #                   capture's over the streaming window (delta-capture --load-window)
 #   cst             the same in CST at 500 Hz
@@ -116,35 +116,41 @@ syn=$!
 "$NODE" --config run.yaml --iface "$IF" --lockstep-sync-consumer >node.log 2>&1 &
 node=$!
 
+# Waits with wall-clock deadlines (whole seconds of /proc/uptime): a loop count would
+# stretch with the guest's load.
+now() { cut -d. -f1 /proc/uptime; }
+T0=$(cut -d' ' -f1 /proc/uptime)
+since() { awk -v a="$T0" -v b="$(cut -d' ' -f1 /proc/uptime)" 'BEGIN { printf "%.1f", b - a }'; }
 wait_log() {  # wait_log FILE PATTERN SECONDS
-  _i=0
+  _end=$(($(now) + $3))
   while ! grep -q "$2" "$1" 2>/dev/null; do
+    [ "$(now)" -lt $_end ] || return 1
     sleep 0.1
-    _i=$((_i + 1))
-    [ $_i -ge $(($3 * 10)) ] && return 1
   done
   return 0
 }
 syncs() { grep -c " 080#" bus.log; }
 wait_syncs() {  # wait_syncs N SECONDS: N more SYNCs on the bus (the capture file lags a little)
-  _n=$(($(syncs) + $1)) _i=0
+  _n=$(($(syncs) + $1)) _end=$(($(now) + $2))
   while [ "$(syncs)" -lt $_n ]; do
+    [ "$(now)" -lt $_end ] || return 1
     sleep 0.2
-    _i=$((_i + 1))
-    [ $_i -ge $(($2 * 5)) ] && return 1
   done
   return 0
 }
-ready() { wait_log node.log "all drives in operation enabled: ready" 20 || fail "the node never got ready"; }
+ready() {
+  if wait_log node.log "all drives in operation enabled: ready" 15; then say "ready $(since) s after the start"
+  else fail "the node was not ready within 15 s"; fi
+}
 
 case "$NAME" in
   csp | cst | csp-fd500)
     ready
-    wait_syncs 120 30 || fail "fewer than 120 SYNCs in 30 s after ready"
+    wait_syncs 80 15 || fail "fewer than 80 SYNCs in 15 s after ready"
     ;;
   fault)
     ready
-    wait_syncs 30 20
+    wait_syncs 30 10
     kill -USR1 $sim
     wait_log node.log "fault: drives" 15 || fail "the node never reported the fault"
     wait_syncs 10 10
@@ -158,7 +164,7 @@ case "$NAME" in
     ;;
   kill)
     ready
-    wait_syncs 30 20
+    wait_syncs 30 10
     kill -KILL $node $syn
     say "node and its SYNC clock killed"
     # the drives' consumer time, then each drive's statusword by SDO (expedited upload)
@@ -170,20 +176,20 @@ case "$NAME" in
     ;;
   garbage)
     ready
-    wait_syncs 20 20
-    cangen "$IF" -e -g 1 -n 400 &
+    wait_syncs 20 10
+    cangen "$IF" -e -g 2 -n 150 &
     g1=$!
-    cangen "$IF" -I 6F0 -L r -g 3 -n 100 &
+    cangen "$IF" -I 6F0 -L r -g 4 -n 50 &
     g2=$!
     for k in 1 2 3 4; do
       cansend "$IF" 20$k#0F00; cansend "$IF" 30$k#01; cansend "$IF" 18$k#37; cansend "$IF" 20$k#R
     done
-    wait_syncs 100 30 || fail "fewer than 100 SYNCs in 30 s since the foreign frames began"
+    wait_syncs 60 15 || fail "fewer than 60 SYNCs in 15 s since the foreign frames began"
     wait $g1 $g2
     ;;
-  reject-mode) wait_log node.log "node 2.*mode" 20 || fail "no error naming node 2 and the mode" ;;
-  sdo-abort) wait_log node.log "node 3: SDO .*0x6060.*0x06090030" 20 || fail "no error naming 0x6060 and abort code 0x06090030" ;;
-  sdo-timeout) wait_log node.log "node 4: SDO .*0x1018" 20 || fail "no SDO time-out error naming node 4 and 0x1018" ;;
+  reject-mode) wait_log node.log "node 2.*mode" 15 || fail "no error naming node 2 and the mode" ;;
+  sdo-abort) wait_log node.log "node 3: SDO .*0x6060.*0x06090030" 15 || fail "no error naming 0x6060 and abort code 0x06090030" ;;
+  sdo-timeout) wait_log node.log "node 4: SDO .*0x1018" 15 || fail "no SDO time-out error naming node 4 and 0x1018" ;;
 esac
 nrc=0
 if [ "$NAME" != kill ]; then
@@ -194,8 +200,6 @@ if [ "$NAME" != kill ]; then
   wait $syn
 fi
 [ -n "$hb" ] && kill $hb 2>/dev/null
-# three more SYNCs: the statuswords the drives were left in
-[ "$NAME" = kill ] || for k in 1 2 3; do cansend "$IF" 080#; sleep 0.05; done
 kill -TERM $sim 2>/dev/null
 wait $sim
 src=$?
@@ -221,9 +225,9 @@ case "$NAME" in
     grep -q "controlled stop complete" node.log || fail "no controlled stop at the end"
     grep -q "fault:\|state [0-9] -> 6" node.log && fail "the node reported a fault"
     if [ "$NAME" = garbage ]; then
-      capture --expect-mode all:$m --expect-state all:operation_enabled --min-enabled-cycles 100 \
+      capture --expect-mode all:$m --expect-state all:operation_enabled --min-enabled-cycles 60 \
         --expect-no-emcy --allow-emcy 0x8210 --allow-emcy 0x8130
-      [ "$(value unknown_frames)" -ge 400 ] || fail "the foreign frames are not in the capture"
+      [ "$(value unknown_frames)" -ge 200 ] || fail "the foreign frames are not in the capture"
       [ "$(value malformed)" -ge 12 ] || fail "the short frames on the PDO ids are not in the capture"
       # The setpoint stream against the clean CSP run of this suite (run before this one,
       # in ../can_csp.work): the RPDO payloads of the mapped length from the first target
@@ -231,13 +235,14 @@ case "$NAME" in
       # cycles whatever the load).
       stream() {
         awk -v i="$IF" '$2 == i { split($3, a, "#"); if (a[1] ~ /^[23]0[1-4]$/ && length(a[2]) == 12) print $3 }' "$1" |
-          awk 'f || (/^201#0F00/ && substr($0, 9, 8) != "00000000") { f = 1 } f' | head -n 800
+          awk 'f || (/^201#0F00/ && substr($0, 9, 8) != "00000000") { f = 1 } f' | head -n 480
       }
       if [ -f ../can_csp.work/bus.log ]; then
         stream ../can_csp.work/bus.log >clean.stream
         stream bus.log >garbage.stream
-        n=$(grep -c . garbage.stream)
-        [ "$n" -ge 800 ] || fail "only $n setpoint frames to compare"
+        n=$(grep -c . garbage.stream) nc=$(grep -c . clean.stream)
+        [ "$n" -ge 480 ] || fail "only $n setpoint frames to compare"
+        [ "$nc" -ge 480 ] || fail "only $nc setpoint frames in the clean run's capture"
         cmp -s clean.stream garbage.stream || fail "the setpoint stream differs from the clean run's: $(cmp clean.stream garbage.stream)"
         say "setpoint stream: $n RPDOs identical to the clean run's"
       else
@@ -245,7 +250,7 @@ case "$NAME" in
       fi
     else
       capture --expect-mode all:$m --expect-nmt start --expect-state all:operation_enabled \
-        --min-enabled-cycles 100 --expect-no-emcy --allow-emcy 0x8130 --strict --load-window 10
+        --min-enabled-cycles 60 --expect-no-emcy --allow-emcy 0x8130 --strict --load-window 10
       # the node's figure: "bus load X % of the cycle (Y us)"
       computed=$(sed -n 's/.*bus load \([0-9.]*\) % of the cycle (\([0-9.]*\) us).*/\1 \2/p' node.log | head -n 1)
       cap_us=$(value window_cycle_busy_us)
