@@ -14,7 +14,8 @@
 // source (control/loop_source.hpp), one repetition = from rest at home a quintic ramp
 // onto the report's test trajectory (--ramp), the trajectory up to --t-end, a quintic
 // from that state back to rest at home (--ramp-out), a dwell at home (--dwell); again
-// and again. When the wall time is up the node is shut down (controlled stop, disable).
+// and again. When the wall time is up it runs on to the end of the next dwell, then the
+// node is shut down (controlled stop, disable).
 //
 // Per repetition (reps.tsv): the RMS and maximum path error |p_d(n) - FK(q(n + 2))|
 // over the whole repetition (the desired pose of cycle n is the target of the next
@@ -33,7 +34,8 @@
 //   - fds: the same count in every sample after the warm-up;
 //   - overruns: zero growth after the warm-up (lock-step: there are none at all);
 //   - the node: Running the whole time (states idle > booting > enabling > running, and
-//     at the end > stopping > stopped > idle), every desired pose the source's sample;
+//     at the end, shut down at rest after a dwell, > [stopping >] stopped > idle), every
+//     desired pose the source's sample;
 //   - tracking: the last complete repetition's figures of the motion (RMS and maximum
 //     path error, RMS over the stretch, RMS crank error, residual motion at its start)
 //     against the first's, bit for bit (--rel-bound R > 0 would allow a relative
@@ -372,6 +374,8 @@ class Soak {
   }
   [[nodiscard]] bool plant_ok() const { return robot_->status() == sim::mujoco::PlantStatus::Ok; }
   [[nodiscard]] std::uint64_t cycles() const { return cycles_; }
+  /// The next desired pose is the first of a ramp onto the trajectory (a dwell just ended).
+  [[nodiscard]] bool at_end_of_dwell() const { return rows_ > 0 && rows_ % n_ == ramp_start_; }
   [[nodiscard]] std::uint64_t warnings() const { return warnings_; }
   [[nodiscard]] std::uint64_t pose_mismatches() const { return pose_mismatch_; }
   [[nodiscard]] std::uint64_t cycle_length() const { return n_; }
@@ -553,6 +557,13 @@ int run(const Options& o) {
       if (e >= o.seconds) break;
     }
   }
+  // The end at a fixed point of a repetition, the same every run: run on to the end of
+  // the next dwell (the robot at rest at home; the repetition before it complete).
+  while (running && !soak.at_end_of_dwell())
+    if (!soak.cycle()) {
+      failed.push_back("the node faulted (states " + soak.states() + ")\n" + soak.status_text());
+      running = false;
+    }
   take();
   const std::string states_running = soak.states();
   if (running && !soak.shutdown()) failed.push_back("shutdown did not end in Idle (states " + soak.states() + ")");
@@ -584,8 +595,9 @@ int run(const Options& o) {
   }
   const std::string want = "idle>booting>enabling>running";
   if (states_running != want) failed.push_back("states while soaking " + states_running + " (expected " + want + ")");
-  if (soak.states() != want + ">stopping>stopped>idle")
-    failed.push_back("states " + soak.states() + " (expected " + want + ">stopping>stopped>idle)");
+  // The shutdown from rest: a stop with nothing to decelerate may be done in the cycle it starts.
+  if (soak.states() != want + ">stopping>stopped>idle" && soak.states() != want + ">stopped>idle")
+    failed.push_back("states " + soak.states() + " (expected " + want + "[>stopping]>stopped>idle)");
   if (soak.warnings() != 0) failed.push_back(std::to_string(soak.warnings()) + " warnings or errors of the node");
   if (soak.pose_mismatches() != 0)
     failed.push_back(std::to_string(soak.pose_mismatches()) + " desired poses differ from the source's samples");
