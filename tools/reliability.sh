@@ -12,7 +12,8 @@
 #
 #   bash tools/reliability.sh [--tables|--all]
 # Environment: DELTA_BUILD_DIR (default build: the test command's tree) and the
-# scripts' own (DELTA_FUZZ_SECONDS, DELTA_JOBS, DELTA_CXX, DELTA_SOAK_MINUTES, default 30).
+# scripts' own (DELTA_FUZZ_SECONDS, DELTA_JOBS, DELTA_CXX, DELTA_SOAK_MINUTES, default 30);
+# DELTA_SOAK_DIR: the soak's results (default $DELTA_BUILD_DIR/soak).
 # Exit status 1 if any run found something (the tables say which).
 set -uo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -21,7 +22,7 @@ case $BUILD in /*) ;; *) BUILD=$ROOT/$BUILD ;; esac
 FUZZ_TSV=$ROOT/build-fuzz/fuzz/results.tsv
 TIDY_TSV=$ROOT/build-fuzz/tidy/tidy.tsv
 SAN_TSVS=("$ROOT/build-asan/sanitize.tsv" "$ROOT/build-tsan/sanitize.tsv")
-SOAK_DIR=$BUILD/soak
+SOAK_DIR=${DELTA_SOAK_DIR:-$BUILD/soak}
 VCAN_LOGS=$BUILD/vcan-results
 MODE=${1:-}
 rc=0
