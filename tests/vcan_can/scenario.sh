@@ -25,7 +25,8 @@
 #   csp-fd500       the same in CSP on CAN FD (1/5 Mbit/s) at 500 Hz
 #   fault           node 2 faults with EMCY 0x2310 mid-stream: reported with its text, all
 #                   quick-stop, deltactl reset sends the fault reset (rising edge of bit 7)
-#   heartbeat       node 3 stops its heartbeat: the node detects it (its time-out 250 ms,
+#   heartbeat       node 3 stops its heartbeat mid-stream (the test writes 0 to its producer
+#                   heartbeat time 0x1017 by SDO): the node detects it (its time-out 250 ms,
 #                   measured from the capture), all drives quick-stop within 3 SYNC cycles
 #   kill            SIGKILL the node (and its SYNC clock) mid-stream: the drives quick-stop
 #                   by their own heartbeat consumer (1 s; EMCY 0x8130 within 250 ms of the
@@ -95,7 +96,6 @@ before=$(vcan_receivers "$IF")
 extra=""
 case "$NAME" in
   fault) extra="--signal-fault 2:0x2310" ;;
-  heartbeat) extra="--stop-heartbeat 3:4" ;;  # s after start: well after the enable
   reject-mode) extra="--reject-mode 2:csp" ;;
   sdo-abort) extra="--sdo-abort 3:0x6060:0x06090030" ;;
 esac
@@ -159,6 +159,8 @@ case "$NAME" in
     ;;
   heartbeat)
     ready
+    wait_syncs 30 10
+    cansend "$IF" 603#2B17100000000000  # node 3: producer heartbeat time 0x1017 = 0 ms (off)
     wait_log node.log "heartbeat lost" 15 || fail "the node did not report the heartbeat loss of node 3"
     wait_syncs 10 10
     ;;
