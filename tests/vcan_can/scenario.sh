@@ -179,9 +179,9 @@ case "$NAME" in
   garbage)
     ready
     wait_syncs 20 10
-    cangen "$IF" -e -g 2 -n 150 &
+    cangen "$IF" -e -g 1 -n 150 &
     g1=$!
-    cangen "$IF" -I 6F0 -L r -g 4 -n 50 &
+    cangen "$IF" -I 6F0 -L r -g 1 -n 50 &
     g2=$!
     for k in 1 2 3 4; do
       cansend "$IF" 20$k#0F00; cansend "$IF" 30$k#01; cansend "$IF" 18$k#37; cansend "$IF" 20$k#R
