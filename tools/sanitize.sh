@@ -30,9 +30,15 @@ WHAT=${1:-all}
 # build MuJoCo's plant and run seconds of RK4 simulation per test (minutes under ASan),
 # and the two tests of programs (test_model_estimator, test_delta_model_cli) that build
 # the delta-model tool; their code is outside the node's control path.
+# Not under any sanitizer: the binaries linked with delta_rt_alloc_hooks (rt_guard_test,
+# node_cycle_guard, test_canopen_noalloc, test_mujoco_alloc, test_delta_plant). The hooks
+# replace malloc by glibc's __libc_malloc, so blocks bypass the sanitizer's allocator (its
+# free() then aborts on them: "munmap_chunk(): invalid pointer"), and their seccomp filter
+# traps the sanitizer runtime's own system calls (the tests hang). They prove the cycle's
+# allocation and system-call freedom in the normal build, where they run in every test pass.
 ASAN_TARGETS=${DELTA_ASAN_TARGETS:-"tests/model/all test_config_yaml test_config_robot test_config_trajectory_csv \
-test_canopen test_canopen_noalloc test_canopen_simdrive io_tests rt_unit_test rt_guard_test tests/control/all \
-node_config node_status node_cycle_guard node_closed_loop test_sim_drives test_replay_stream"}
+test_canopen test_canopen_simdrive io_tests rt_unit_test tests/control/all \
+node_config node_status node_closed_loop test_sim_drives test_replay_stream"}
 
 # The binaries that start threads (tests/rt, tests/io, tests/sim).
 TSAN_TESTS=${DELTA_TSAN_TESTS:-"rt_unit_test io_tests test_sim_drives"}
@@ -43,6 +49,9 @@ TSAN_TESTS=${DELTA_TSAN_TESTS:-"rt_unit_test io_tests test_sim_drives"}
 # real-time setup cannot hold there. They run in the normal build.
 SAN_EXCLUDE=${DELTA_SAN_EXCLUDE:-"RtSetup.StackPrefaultRemovesLaterPageFaults:RtSetup.ProcessSetupLocksMemoryAndPrefaultsHeap"}
 CTEST_EXCLUDE=$(sed 's/\./\\./g; s/:/|/g' <<<"$SAN_EXCLUDE")
+# The test suites of the binaries linked with delta_rt_alloc_hooks (see above): excluded by
+# name too, so a stale binary from an earlier full build is never run either.
+HOOKED_SUITES="AllocGuard|AllocGuardDeathTest|CycleProof|SyscallGuard|NodeCycleGuard|MasterNoAlloc|MujocoInverseAlloc|DeltaPlant|DeltaPlantDrives"
 
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
@@ -87,7 +96,7 @@ run_asan() {  # run_asan asan|full
     grep -E '^FAILED: ' "$B/build.log" | sed 's/^/  /' >&2
     status="FAILED(build)"
   fi
-  ctest --test-dir "$B" -L native -E "^($CTEST_EXCLUDE)\$|_NOT_BUILT" -j "$JOBS" --output-on-failure \
+  ctest --test-dir "$B" -L native -E "^($CTEST_EXCLUDE)\$|^($HOOKED_SUITES)\.|_NOT_BUILT" -j "$JOBS" --output-on-failure \
     --timeout 600 >"$out" 2>&1 || status=FAILED
   t1=$(date +%s)
   local summary passed total
