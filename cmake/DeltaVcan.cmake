@@ -78,7 +78,10 @@ function(_delta_vcan_finalize)
   add_test(NAME vcan.suite
            COMMAND bash ${DELTA_VCAN_TOOLS_DIR}/run-suite.sh --manifest ${manifest} --out ${out}
                    --build ${CMAKE_BINARY_DIR} --source ${CMAKE_SOURCE_DIR})
-  set_tests_properties(vcan.suite PROPERTIES FIXTURES_SETUP delta_vcan LABELS vcan TIMEOUT ${suite_timeout})
+  # RUN_SERIAL: the guest is an emulated machine; sharing the cores with other tests only
+  # slows it down and stretches the scenarios' timing.
+  set_tests_properties(vcan.suite PROPERTIES FIXTURES_SETUP delta_vcan LABELS vcan TIMEOUT ${suite_timeout}
+                       RUN_SERIAL ON)
   foreach(n IN LISTS names)
     add_test(NAME vcan.${n} COMMAND sh ${DELTA_VCAN_TOOLS_DIR}/report.sh ${out} ${n})
     set_tests_properties(vcan.${n} PROPERTIES FIXTURES_REQUIRED delta_vcan LABELS vcan TIMEOUT 30)
