@@ -76,6 +76,9 @@ sed -e "s|^  mode: .*|  mode: $mode           # per scenario|" \
     -e "s|^  period_us: .*|  period_us: $period|" -e "s|^  file: .*|  file: $PWD/swing.csv|" \
     -e "s|heartbeat_timeout_ms: 250|heartbeat_timeout_ms: $hbt|" -e "s|consumer_heartbeat_ms: 250|consumer_heartbeat_ms: $cons|" \
     "$BASE" >run.yaml
+# the SDO time-out: 1 s (a loaded guest stalls the drives' answers during the boot for a
+# few hundred ms), the configured 200 ms where it is the subject
+[ "$NAME" = sdo-timeout ] || sed -i -e "s|^  sdo_timeout_ms: 200|  sdo_timeout_ms: 1000|" run.yaml
 # heartbeat: the node watches node 3 with the configured 250 ms
 [ "$NAME" = heartbeat ] && sed -i -e "/node_id: 3,/s|heartbeat_timeout_ms: $hbt|heartbeat_timeout_ms: 250|" run.yaml
 [ "$NAME" = fault ] && printf 'status:\n  socket: %s/status.sock\n' "$PWD" >>run.yaml
@@ -87,6 +90,10 @@ fi
 # the identifiers of one cycle for the SYNC clock: TPDO1/2, RPDO1, RPDO2 (not in CST)
 WAIT=0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204
 [ "$mode" = cst_pd ] || WAIT=$WAIT,0x301,0x302,0x303,0x304
+# garbage: the clock counts identifiers, not lengths, so a foreign short frame on an id it
+# waits for would end a cycle early; the foreign frames go to RPDO1 and TPDO2 ids, and the
+# clock waits for the TPDO1s and the node's last frames, the RPDO2s
+[ "$NAME" = garbage ] && WAIT=0x181,0x182,0x183,0x184,0x301,0x302,0x303,0x304
 SYNCFD=""
 [ "$fd" = true ] && SYNCFD=--fd
 
@@ -184,7 +191,7 @@ case "$NAME" in
     cangen "$IF" -I 6F0 -L r -g 1 -n 50 &
     g2=$!
     for k in 1 2 3 4; do
-      cansend "$IF" 20$k#0F00; cansend "$IF" 30$k#01; cansend "$IF" 18$k#37; cansend "$IF" 20$k#R
+      cansend "$IF" 20$k#0F00; cansend "$IF" 28$k#01; cansend "$IF" 28$k#37; cansend "$IF" 20$k#R
     done
     wait_syncs 60 15 || fail "fewer than 60 SYNCs in 15 s since the foreign frames began"
     wait $g1 $g2
