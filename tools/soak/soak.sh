@@ -43,11 +43,12 @@ fi
 mkdir -p "$OUT"
 SECONDS_=$(awk -v m="$MIN" 'BEGIN { printf "%.0f", 60 * m }')
 echo "soak: $MIN min, sample every $SAMPLE s, results in $OUT"
+# Date and commit of the run, beside the figures (tools/reliability.sh reports them):
+# taken at the start (others may commit while it runs).
+WHEN=$(printf '%s\t%s' "$(date -u +%Y-%m-%d)" "$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)")
 rc=0
 "$EXE" --seconds "$SECONDS_" --sample "$SAMPLE" --out "$OUT" | tee "$OUT/soak.log" || rc=${PIPESTATUS[0]}
-# Date and commit of the run, beside the figures (tools/reliability.sh reports them).
-printf '%s\t%s\n' "$(date -u +%Y-%m-%d)" "$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)" \
-  >"$OUT/when.tsv"
+printf '%s\n' "$WHEN" >"$OUT/when.tsv"
 if [ "$PLOT" = 1 ] && [ -s "$OUT/samples.tsv" ]; then
   /usr/bin/python3 - "$OUT/samples.tsv" "$OUT/soak.png" <<'PY' || { echo "soak: plot failed" >&2; [ "$rc" -ne 0 ] || rc=3; }
 import sys
