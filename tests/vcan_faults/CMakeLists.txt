@@ -29,8 +29,10 @@ endif()
 #   vcan_test 'babble' '40' '<source>/tests/vcan_faults/scenario.sh' 'babble'
 if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  # TIMEOUT is the guard that kills a hung scenario, not a bound of what it measures: a
+  # scenario takes 5-25 s in the emulated guest on a loaded machine.
   foreach(s drive_fault never_enabled missing_drive drive_reboot heartbeat_stop sdo_abort sigkill sigterm
-            pose_nan pose_stop config_busload loss_burst)
-    delta_add_vcan_test(NAME faults_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 30)
+            pose_nan pose_stop pose_jump unreachable singular config_busload loss_burst)
+    delta_add_vcan_test(NAME faults_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 60)
   endforeach()
 endif()

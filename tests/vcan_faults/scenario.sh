@@ -492,7 +492,7 @@ case "$NAME" in
     grep -q -i "unreachable\|singular" node.log || fail "no unreachable / singular target reported"
     fault_capture bus.log
     ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
-    fault_result "$NAME" "trajectory to an $NAME pose" "$(tracked && echo "controlled stop, holding" || echo "fault")" "$CAP_UNSAFE" "$ok"
+    fault_result "$NAME" "trajectory to $([ "$NAME" = singular ] && echo "a singular" || echo "an unreachable") pose" "$(tracked && echo "controlled stop, holding" || echo "fault")" "$CAP_UNSAFE" "$ok"
     ;;
   *)
     echo "scenario.sh: unknown scenario $NAME"
