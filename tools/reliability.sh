@@ -137,6 +137,14 @@ SOAK
     w=$(when "$SOAK_DIR/soak.tsv")
     [ -s "$SOAK_DIR/when.tsv" ] && w=$(awk -F'\t' '{print $1 " at " $2}' "$SOAK_DIR/when.tsv")
     awk -F'\t' -v w="$w" '{printf "| %s | %s | %s | %s | %s | %s / %s | %s / %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, w}' "$SOAK_DIR/soak.tsv"
+    # RSS at the first and the last sample, and the run's own summary line.
+    if [ -s "$SOAK_DIR/samples.tsv" ]; then
+      awk -F'\t' 'NR == 2 { a = $4 } NR > 1 { z = $4 } END { if (NR > 1) printf "\nRSS at the first sample / at the end: %s / %s KiB.\n", a, z }' "$SOAK_DIR/samples.tsv"
+    fi
+    if [ -s "$SOAK_DIR/soak.log" ]; then
+      echo
+      grep -E '^soak: [0-9]' "$SOAK_DIR/soak.log" | tail -1 | sed 's/^/Summary of that run: /'
+    fi
   else
     echo "(no soak results in $SOAK_DIR: run bash tools/soak/soak.sh 30)"
   fi
