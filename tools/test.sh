@@ -11,7 +11,12 @@ bash tools/setup.sh
 BUILD=${DELTA_BUILD_DIR:-build}
 JOBS=${DELTA_JOBS:-$(nproc)}
 echo "== test.sh: build in $BUILD"
-cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+# ccache when it is there (a developer's machine); a fresh machine builds without it.
+LAUNCHER=()
+if command -v ccache >/dev/null; then
+  LAUNCHER=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
+cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${LAUNCHER[@]}" >/dev/null
 cmake --build "$BUILD" -j "$JOBS"
 echo "== test.sh: ctest"
 ctest --test-dir "$BUILD" --output-on-failure -j "$JOBS" "$@"
