@@ -54,7 +54,9 @@ std::uint64_t le_u(const Frame& f, unsigned off, unsigned bytes) {
   return v;
 }
 std::int64_t le_s(const Frame& f, unsigned off, unsigned bytes) {
+  if (bytes == 0) return 0;
   const std::uint64_t u = le_u(f, off, bytes);
+  if (bytes >= 8) return static_cast<std::int64_t>(u);
   const unsigned shift = 64 - 8 * bytes;
   return static_cast<std::int64_t>(u << shift) >> shift;
 }
@@ -218,7 +220,8 @@ FrameBits frame_bits(const Frame& f) {
     // then CRC delimiter 1, ACK 1, ACK delimiter 1, EOF 7, intermission 3 (13).
     const unsigned stuffed = (f.ext ? 54U : 34U) + 8U * n;
     b.plain.nominal = stuffed + 13U;
-    b.worst.nominal = b.plain.nominal + (stuffed - 1U) / 4U;
+    // one stuff bit per 4 bits after the first (integer: whole bits)
+    b.worst.nominal = b.plain.nominal + static_cast<double>((stuffed - 1U) / 4U);
     b.actual.nominal = b.plain.nominal + classic_stuff_bits(f);
     return b;
   }
@@ -419,7 +422,9 @@ const char* nmt_name(Nmt n) {
 
 }  // namespace
 
-Result analyze(std::istream& in, const Layout& L, const Expect& X) {
+Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
+  const Layout& L = layout;
+  const Expect& X = expect;
   Result r;
   std::vector<DriveTrack> dr(L.drives.size());
   std::map<std::uint32_t, std::pair<std::size_t, const Pdo*>> rpdo_of, tpdo_of;
@@ -1020,7 +1025,14 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
   for (const auto& [n, st] : X.final_state)
     for (auto i : nodes_of(n)) {
       const std::string last = dr[i].sw_known ? state_of(dr[i].sw) : "no statusword";
-      if (last != st) violation(drive_name(i) + ": last state " + last + ", expected " + st);
+      if (last != st) {
+        std::string msg = drive_name(i);
+        msg += ": last state ";
+        msg += last;
+        msg += ", expected ";
+        msg += st;
+        violation(msg);
+      }
     }
   for (const auto& [n, m] : X.mode)
     for (auto i : nodes_of(n))
@@ -1056,8 +1068,18 @@ Result analyze(std::istream& in, const Layout& L, const Expect& X) {
       const std::string st = state_of(dr[i].sdo_sw);
       if (std::find(states.begin(), states.end(), st) == states.end()) {
         std::string list;
-        for (const auto& s2 : states) list += (list.empty() ? "" : " or ") + s2;
-        violation(drive_name(i) + ": statusword by SDO " + hex(dr[i].sdo_sw, 4) + " shows " + st + ", expected " + list);
+        for (const auto& s2 : states) {
+          if (!list.empty()) list += " or ";
+          list += s2;
+        }
+        std::string msg = drive_name(i);
+        msg += ": statusword by SDO ";
+        msg += hex(dr[i].sdo_sw, 4);
+        msg += " shows ";
+        msg += st;
+        msg += ", expected ";
+        msg += list;
+        violation(msg);
       }
     }
   if (X.min_cycles > 0 && r.enabled_cycles < static_cast<std::uint64_t>(X.min_cycles))

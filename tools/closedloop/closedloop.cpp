@@ -372,7 +372,12 @@ CaptureCheck check_capture(const std::string& candump_log, const CaptureLimits& 
 
 std::string format_result(const Result& r) {
   std::string s;
-  for (const auto& [k, v] : r) s += k + "=" + v + "\n";
+  for (const auto& [k, v] : r) {
+    s += k;
+    s += '=';
+    s += v;
+    s += '\n';
+  }
   return s;
 }
 

@@ -67,7 +67,9 @@ std::string substitute(const std::string& text, const std::string& prefix, const
   bool done = false;
   while (std::getline(in, line)) {
     if (!done && line.rfind(prefix, 0) == 0) {
-      line = prefix + " " + value;
+      line = prefix;
+      line += ' ';
+      line += value;
       done = true;
     }
     out += line + "\n";
@@ -350,6 +352,7 @@ int cmd_analyze(const RunSpec& s, const std::string& capture, const std::string&
 
 int cmd_table(const std::vector<std::string>& files, const std::string& out) {
   std::vector<cl::Result> runs;
+  runs.reserve(files.size());
   for (const auto& f : files) runs.push_back(cl::parse_result(read_text(f)));
   const cl::Table t = cl::make_table(runs);
   std::fputs(t.text.c_str(), stdout);

@@ -474,7 +474,7 @@ class Soak {
     last_ = f;
     ++complete_;
     std::fprintf(reps_file_, "%llu\t%llu\t%.17g\t%.17g\t%.17g\t%.17g\t%.17g\t%.17g\t%.17g\t%.17g\t%d\t%.17g\n",
-                 static_cast<unsigned long long>(f.index + 1), static_cast<unsigned long long>(f.samples), f.rms_m(),
+                 static_cast<unsigned long long>(f.index) + 1ULL, static_cast<unsigned long long>(f.samples), f.rms_m(),
                  f.max_m, f.rms_stretch_m(), f.rms_q(), f.rms_dwell_m(), f.max_dwell_m, f.start_dist_m,
                  f.start_speed, same_prev ? 1 : 0, rel);
     std::fflush(reps_file_);
@@ -666,7 +666,7 @@ int run(const Options& o) {
               rss_warm, warm, rss_max, rss_min, o.rss_bound_kib, samples.back().fds,
               static_cast<unsigned long long>(samples.back().overruns), identical ? "identical" : "different",
               rel_last, soak.max_rel_first(), static_cast<unsigned long long>(soak.reps_differing_from_first()),
-              static_cast<unsigned long long>(soak.settled_from() + 1));
+              static_cast<unsigned long long>(soak.settled_from()) + 1ULL);
   for (const auto& s : failed) std::fprintf(stderr, "soak: FAILED: %s\n", s.c_str());
   std::printf("soak: %s\n", ok ? "ok" : "FAILED");
   return ok ? 0 : 1;

@@ -70,7 +70,7 @@ TimeWarp time_warp(double tau, double t0, double length, double ramp) {
   return w;
 }
 
-PoseStream::PoseStream(TrajectorySource src, StreamOptions opt) : opt_(std::move(opt)) {
+PoseStream::PoseStream(const TrajectorySource& src, StreamOptions opt) : opt_(std::move(opt)) {
   if (!(opt_.rate_hz > 0.0) || !std::isfinite(opt_.rate_hz))
     throw std::invalid_argument("rate must be > 0 Hz");
   if (!(opt_.ramp_in >= 0.0) || !(opt_.hold >= 0.0) || !std::isfinite(opt_.ramp_in + opt_.hold))

@@ -86,7 +86,7 @@ class PoseStream {
   /// Samples the whole stream up front. Throws std::invalid_argument with a reason for
   /// bad options (rate, ramp longer than the trajectory, derivatives requested from a CSV
   /// without them) or a pose outside the frame's range.
-  PoseStream(TrajectorySource src, StreamOptions opt);
+  PoseStream(const TrajectorySource& src, StreamOptions opt);
 
   /// Output length (trajectory + ramp + hold) [s].
   [[nodiscard]] double duration() const { return duration_; }

@@ -259,7 +259,9 @@ int main(int argc, char** argv) {
   }
   running = false;
   rt_thread.join();
-  if (!stop_requested.load()) pthread_kill(sig_thread.native_handle(), SIGTERM);
+  // Wakes the signal thread's sigwait (SIGTERM is blocked everywhere else): a hand-off to a
+  // thread that waits for exactly this signal, not a way to end a thread.
+  if (!stop_requested.load()) pthread_kill(sig_thread.native_handle(), SIGTERM);  // NOLINT(bugprone-bad-signal-to-kill-thread)
   sig_thread.join();
   if (status) status->stop();
   if (writer) writer->stop();
