@@ -5,7 +5,7 @@
 #   reused if there  ASan+UBSan (build-asan/sanitize.tsv), TSan (build-tsan/sanitize.tsv),
 #                    clang-tidy (build-fuzz/tidy/tidy.tsv), the 30-minute soak
 #                    ($DELTA_BUILD_DIR/soak/soak.tsv), the fault-injection lines of the vcan
-#                    suite's logs ($DELTA_BUILD_DIR/vcan-results/*.log, from
+#                    suite's logs ($DELTA_BUILD_DIR/vcan-results/tests/*.log, from
 #                    `ctest --test-dir $DELTA_BUILD_DIR -L vcan`)
 #   --all            also runs the sanitizers, clang-tidy and the soak again (about 1.5 h)
 #   --tables         runs nothing, only rewrites RELIABILITY.md
@@ -23,7 +23,7 @@ FUZZ_TSV=$ROOT/build-fuzz/fuzz/results.tsv
 TIDY_TSV=$ROOT/build-fuzz/tidy/tidy.tsv
 SAN_TSVS=("$ROOT/build-asan/sanitize.tsv" "$ROOT/build-tsan/sanitize.tsv")
 SOAK_DIR=${DELTA_SOAK_DIR:-$BUILD/soak}
-VCAN_LOGS=$BUILD/vcan-results
+VCAN_LOGS=$BUILD/vcan-results/tests  # one <name>.log per vcan test (tools/vcan/run-suite.sh)
 MODE=${1:-}
 rc=0
 if [ "$MODE" != "--tables" ]; then
@@ -154,7 +154,7 @@ SOAK
 
 The scenarios of tests/vcan_faults (their lib.sh says how each runs and what the capture
 check proves), each printing one `RELIABILITY-FAULT` line into its test log; collected
-from the vcan suite's logs ($DELTA_BUILD_DIR/vcan-results/*.log, written by
+from the vcan suite's logs ($DELTA_BUILD_DIR/vcan-results/tests/*.log, written by
 `ctest -L vcan` or the test command).
 
 FAULTS

@@ -220,8 +220,9 @@ FrameBits frame_bits(const Frame& f) {
     // then CRC delimiter 1, ACK 1, ACK delimiter 1, EOF 7, intermission 3 (13).
     const unsigned stuffed = (f.ext ? 54U : 34U) + 8U * n;
     b.plain.nominal = stuffed + 13U;
-    // one stuff bit per 4 bits after the first (integer: whole bits)
-    b.worst.nominal = b.plain.nominal + static_cast<double>((stuffed - 1U) / 4U);
+    // at most one stuff bit per 4 bits after the first (whole bits)
+    const unsigned stuff_max = (stuffed - 1U) / 4U;
+    b.worst.nominal = b.plain.nominal + stuff_max;
     b.actual.nominal = b.plain.nominal + classic_stuff_bits(f);
     return b;
   }
