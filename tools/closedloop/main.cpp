@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "closedloop.hpp"
+#include "rig.hpp"
 #include "delta/canopen/cia301.hpp"
 #include "delta/config/trajectory_csv.hpp"
 #include "delta/io/loopback.hpp"
@@ -49,6 +50,9 @@ namespace {
 
 using namespace delta;
 namespace cl = delta::closedloop;
+using cl::bench_drives;
+using cl::BrakedPlant;
+using cl::drives_powered;
 using control::SupervisorState;
 
 std::string read_text(const std::string& path) {
@@ -108,62 +112,6 @@ node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory
   text = substitute(text, "  file:", "\"" + trajectory_path + "\"");
   if (!s.csp_interpolation.empty()) text = substitute(text, "  csp_interpolation:", s.csp_interpolation);
   return node::read_node_config(config::parse_string(text, s.config));
-}
-
-/// The drives of the bench, as delta-simdrive --plant delta --node-config sets them up
-/// (the same gains in every run): units and rated torque from the node's configuration,
-/// the velocity loop gain scaled to each axis' inertia at the start pose (bandwidth
-/// 1000 rad/s at the joint: kv = 1000 J / G^2, motor side; J from the model's mass
-/// matrix with the true payload, J_phi for the fourth axis), the rest the defaults.
-std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz, double payload,
-                                                    const model::Vec3& p0, double J_phi, double bandwidth = 1000.0) {
-  const model::Params& P = cfg.robot.params;
-  model::KinData kd;
-  model::Mat3 M;
-  model::Vec3 h;
-  const bool ok = model::inverse_kinematics(P, p0, kd).ok() &&
-                  model::differential_kinematics(P, model::Vec3::Zero(), model::Vec3::Zero(), kd).ok() &&
-                  model::joint_space_model(P, model::mass_model(P, model::Reduction::Full, payload, p0), kd, M, h).ok();
-  if (!ok) throw std::runtime_error("start pose: no joint-space model");
-  std::array<sim::drives::DriveParams, 4> p{};
-  for (std::size_t i = 0; i < 4; ++i) {
-    const auto& sc = cfg.master.drives[i].scaling;
-    p[i].node_id = cfg.master.drives[i].node_id;
-    p[i].cycle_period_s = 1e-9 * static_cast<double>(cfg.master.cycle_period_ns);
-    p[i].gear_ratio = sc.gear_ratio;
-    p[i].counts_per_rev = sc.counts_per_rev;
-    p[i].direction = sc.direction;
-    if (sc.rated_torque_mNm > 0) p[i].rated_torque_mNm = static_cast<std::uint32_t>(std::lround(sc.rated_torque_mNm));
-    p[i].internal_rate_hz = rate_hz;
-    const double J = i < 3 ? M(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)) : J_phi;
-    p[i].kv_velocity = bandwidth * J / (sc.gear_ratio * sc.gear_ratio);
-  }
-  return p;
-}
-
-/// The plant behind a holding brake: it does not move while any drive is neither in
-/// operation enabled nor quick-stopping (as a robot with motor brakes).
-class BrakedPlant final : public sim::drives::Plant {
- public:
-  explicit BrakedPlant(sim::drives::Plant& p) : p_(p) {}
-  [[nodiscard]] std::size_t axes() const noexcept override { return p_.axes(); }
-  void step(double dt, const double* tau) noexcept override {
-    if (!brake_) p_.step(dt, tau);
-  }
-  [[nodiscard]] sim::drives::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
-  void set_brake(bool on) noexcept { brake_ = on; }
-
- private:
-  sim::drives::Plant& p_;
-  bool brake_ = true;
-};
-
-bool drives_powered(sim::drives::DriveSet& set) {
-  for (std::size_t i = 0; i < set.size(); ++i) {
-    const auto s = set.drive(i).state();
-    if (s != canopen::cia402::State::OperationEnabled && s != canopen::cia402::State::QuickStopActive) return false;
-  }
-  return true;
 }
 
 std::string states_text(const std::vector<SupervisorState>& v) {

@@ -4,7 +4,7 @@
 if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
   find_package(CLI11 REQUIRED)
   add_executable(delta-soak soak.cpp)
-  target_link_libraries(delta-soak PRIVATE delta_node delta_sim_drives delta_sim_mujoco
+  target_link_libraries(delta-soak PRIVATE delta_closedloop_rig delta_node delta_sim_drives delta_sim_mujoco
                         CLI11::CLI11 delta_warnings)
   target_compile_definitions(delta-soak PRIVATE DELTA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(DELTA_BUILD_TESTS AND NOT DELTA_SANITIZE)

@@ -70,6 +70,7 @@
 #include <string>
 #include <vector>
 
+#include "rig.hpp"
 #include "delta/config/yaml.hpp"
 #include "delta/control/loop_source.hpp"
 #include "delta/io/loopback.hpp"
@@ -150,59 +151,6 @@ long fd_count() {
     if (e->d_name[0] != '.') ++n;
   ::closedir(d);
   return n - 1;
-}
-
-/// The drives as the bench sets them up (delta-closedloop bench_drives): units and rated
-/// torque from the node's configuration, velocity loop gain kv = 1000 J / G^2 (motor
-/// side) with J the diagonal of the mass matrix at the start pose, J_phi for the fourth axis.
-std::array<sim::drives::DriveParams, 4> drive_params(const node::NodeConfig& cfg, double rate_hz, double payload,
-                                                     const model::Vec3& p0, double J_phi) {
-  const model::Params& P = cfg.robot.params;
-  model::KinData kd;
-  model::Mat3 M;
-  model::Vec3 h;
-  const bool ok = model::inverse_kinematics(P, p0, kd).ok() &&
-                  model::differential_kinematics(P, model::Vec3::Zero(), model::Vec3::Zero(), kd).ok() &&
-                  model::joint_space_model(P, model::mass_model(P, model::Reduction::Full, payload, p0), kd, M, h).ok();
-  if (!ok) throw std::runtime_error("start pose: no joint-space model");
-  std::array<sim::drives::DriveParams, 4> p{};
-  for (std::size_t i = 0; i < 4; ++i) {
-    const auto& sc = cfg.master.drives[i].scaling;
-    p[i].node_id = cfg.master.drives[i].node_id;
-    p[i].cycle_period_s = 1e-9 * static_cast<double>(cfg.master.cycle_period_ns);
-    p[i].gear_ratio = sc.gear_ratio;
-    p[i].counts_per_rev = sc.counts_per_rev;
-    p[i].direction = sc.direction;
-    if (sc.rated_torque_mNm > 0) p[i].rated_torque_mNm = static_cast<std::uint32_t>(std::lround(sc.rated_torque_mNm));
-    p[i].internal_rate_hz = rate_hz;
-    const double J = i < 3 ? M(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)) : J_phi;
-    p[i].kv_velocity = 1000.0 * J / (sc.gear_ratio * sc.gear_ratio);
-  }
-  return p;
-}
-
-/// The plant behind holding brakes: it moves only while every drive is enabled or quick-stopping.
-class BrakedPlant final : public sim::drives::Plant {
- public:
-  explicit BrakedPlant(sim::drives::Plant& p) : p_(p) {}
-  [[nodiscard]] std::size_t axes() const noexcept override { return p_.axes(); }
-  void step(double dt, const double* tau) noexcept override {
-    if (!brake_) p_.step(dt, tau);
-  }
-  [[nodiscard]] sim::drives::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
-  void set_brake(bool on) noexcept { brake_ = on; }
-
- private:
-  sim::drives::Plant& p_;
-  bool brake_ = true;
-};
-
-bool drives_powered(sim::drives::DriveSet& set) {
-  for (std::size_t i = 0; i < set.size(); ++i) {
-    const auto s = set.drive(i).state();
-    if (s != canopen::cia402::State::OperationEnabled && s != canopen::cia402::State::QuickStopActive) return false;
-  }
-  return true;
 }
 
 std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
@@ -287,10 +235,10 @@ class Soak {
     po.initial_phi = home_.phi;
     robot_ = sim::mujoco::DeltaPlant::create(cfg_.robot.params, po, err);
     if (!robot_) throw std::runtime_error("plant: " + err);
-    params_ = drive_params(cfg_, o.drive_rate, o.payload, home_.p, robot_->phi_inertia());
+    params_ = closedloop::bench_drives(cfg_, o.drive_rate, o.payload, home_.p, robot_->phi_inertia());
     bus_ = std::make_unique<io::LoopbackBus>(2, 1024);
     ring_ = std::make_unique<node::TelemetryRing>(64);
-    plant_ = std::make_unique<BrakedPlant>(*robot_);
+    plant_ = std::make_unique<closedloop::BrakedPlant>(*robot_);
     log_ = std::make_unique<rt::LogQueue>();
     node_ = std::make_unique<node::Node>(cfg_, bus_->port(0), log_.get(), ring_.get());
     if (!node_->configure(err)) throw std::runtime_error("node: " + err);
@@ -315,7 +263,7 @@ class Soak {
   /// One control cycle of node, drives and plant; the telemetry consumed. False once
   /// the node faulted.
   bool cycle() {
-    plant_->set_brake(!drives_powered(*set_));
+    plant_->set_brake(!closedloop::drives_powered(*set_));
     const node::CycleReport r = node_->cycle(t_);
     set_->poll(static_cast<std::int64_t>(t_));
     node::TelemetryRecord x;
@@ -500,7 +448,7 @@ class Soak {
   std::unique_ptr<node::TelemetryRing> ring_;
   std::unique_ptr<rt::LogQueue> log_;
   std::uint64_t warnings_ = 0;
-  std::unique_ptr<BrakedPlant> plant_;
+  std::unique_ptr<closedloop::BrakedPlant> plant_;
   std::unique_ptr<node::Node> node_;
   std::unique_ptr<sim::drives::DriveSet> set_;
   std::vector<SupervisorState> states_;

@@ -1,0 +1,44 @@
+#pragma once
+// The closed-loop bench's rig, shared by delta-closedloop and delta-soak: the simulated
+// drives set up as the bench sets them, and the robot behind holding brakes.
+#include <array>
+#include <cstddef>
+
+#include "delta/model/kinematics.hpp"
+#include "delta/node/config.hpp"
+#include "delta/sim/drives/drive_params.hpp"
+#include "delta/sim/drives/drive_set.hpp"
+#include "delta/sim/drives/plant.hpp"
+
+namespace delta::closedloop {
+
+/// The four drives as the bench sets them up (the same gains in every run; delta-simdrive
+/// --plant delta --node-config sets them up the same way): units and rated torque from the node's
+/// configuration, internal loop rate `rate_hz`, the velocity loop gain scaled to each
+/// axis' inertia at the start pose (kv = bandwidth J / G^2, motor side; J the diagonal of
+/// the model's mass matrix with `payload` for the cranks, J_phi for the fourth axis),
+/// the rest the defaults. Throws std::runtime_error when p0 has no joint-space model.
+std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz, double payload,
+                                                    const model::Vec3& p0, double J_phi, double bandwidth = 1000.0);
+
+/// The plant behind a holding brake: it does not move while the brake is set (as a robot
+/// with motor brakes; set it while any drive is neither enabled nor quick-stopping).
+class BrakedPlant final : public sim::drives::Plant {
+ public:
+  explicit BrakedPlant(sim::drives::Plant& p) : p_(p) {}
+  [[nodiscard]] std::size_t axes() const noexcept override { return p_.axes(); }
+  void step(double dt, const double* tau) noexcept override {
+    if (!brake_) p_.step(dt, tau);
+  }
+  [[nodiscard]] sim::drives::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
+  void set_brake(bool on) noexcept { brake_ = on; }
+
+ private:
+  sim::drives::Plant& p_;
+  bool brake_ = true;
+};
+
+/// Every drive of the set in operation enabled or quick stop active (torque on).
+bool drives_powered(sim::drives::DriveSet& set);
+
+}  // namespace delta::closedloop
