@@ -11,7 +11,7 @@
 //       the figures of a run from the node's telemetry (and the check of its candump log)
 //   delta-closedloop table RESULT...
 //       the table over the runs and the ratios (exit 1 if a target is missed)
-//   delta-closedloop rt --rate HZ --seconds S [--plant inertia|mujoco] [--cyclictest]
+//   delta-closedloop rt --rate HZ --seconds S [--plant inertia|mujoco] [--cyclictest [--slices N]]
 //       the same node loop without a bus, in real time: SCHED_FIFO, absolute-time sleeps,
 //       wake-up latency and compute time of Node::cycle, allocations counted
 //
@@ -19,6 +19,9 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -321,6 +324,7 @@ struct RtSpec {
   int priority = 80;
   int cpu = -1;
   bool cyclictest = false;
+  int slices = 1;
   std::string cyclictest_exe = "cyclictest";
 };
 
@@ -330,16 +334,43 @@ std::string summary_us(const rt::Summary& s) {
                      1e-3 * static_cast<double>(s.max));
 }
 
-/// cyclictest (rt-tests) with the same priority, CPU and interval; percentiles from its
-/// 1 us histogram.
-bool run_cyclictest(const RtSpec& s, rt::Summary& out, std::string& cmd) {
+/// cyclictest's 1 us histogram, merged over the slices it ran in.
+struct CyclictestHist {
+  std::vector<std::uint64_t> counts;  ///< counts[us]
+  std::uint64_t count = 0;            ///< samples in the histogram plus its overflows
+  std::int64_t max_ns = -1;
+  std::vector<std::int64_t> slice_max_ns;
+
+  rt::Summary summary() const {
+    rt::Summary out;
+    auto q = [&](double p) {
+      const auto rank = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(count)));
+      std::uint64_t seen = 0;
+      for (std::size_t i = 0; i < counts.size(); ++i) {
+        seen += counts[i];
+        if (seen >= rank) return static_cast<std::int64_t>(i) * 1000;
+      }
+      return max_ns;  // in the overflow: the maximum does not understate it
+    };
+    out.count = count;
+    out.p50 = q(0.5);
+    out.p90 = q(0.9);
+    out.p99 = q(0.99);
+    out.p999 = q(0.999);
+    out.max = max_ns;
+    return out;
+  }
+};
+
+/// cyclictest (rt-tests) with the same priority, CPU and interval for `loops` cycles; its
+/// histogram is added to `h`.
+bool run_cyclictest(const RtSpec& s, std::uint64_t loops, CyclictestHist& h, std::string& cmd) {
   const auto interval_us = static_cast<long>(std::llround(1e6 / s.rate));
-  cmd = fmt::format("{} -q -m -t1 --policy=fifo -p {} -i {} -D {} -h 5000", s.cyclictest_exe, s.priority, interval_us,
-                    static_cast<long>(std::llround(s.seconds)));
+  cmd = fmt::format("{} -q -m -t1 --policy=fifo -p {} -i {} -l {} -h 5000", s.cyclictest_exe, s.priority, interval_us,
+                    static_cast<unsigned long long>(loops));
   if (s.cpu >= 0) cmd += fmt::format(" -a {}", s.cpu);
   std::FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
   if (f == nullptr) return false;
-  std::vector<std::uint64_t> hist;
   std::uint64_t count = 0;
   long max_us = -1;
   char line[512];
@@ -347,30 +378,56 @@ bool run_cyclictest(const RtSpec& s, rt::Summary& out, std::string& cmd) {
     long us = 0;
     unsigned long long n = 0;
     if (line[0] != '#' && std::sscanf(line, "%ld %llu", &us, &n) == 2 && us >= 0 && us < 100000) {
-      if (hist.size() <= static_cast<std::size_t>(us)) hist.resize(static_cast<std::size_t>(us) + 1, 0);
-      hist[static_cast<std::size_t>(us)] += n;
+      if (h.counts.size() <= static_cast<std::size_t>(us)) h.counts.resize(static_cast<std::size_t>(us) + 1, 0);
+      h.counts[static_cast<std::size_t>(us)] += n;
+      count += n;
+    } else if (std::sscanf(line, "# Histogram Overflows: %llu", &n) == 1) {
       count += n;
     } else if (std::sscanf(line, "# Max Latencies: %ld", &us) == 1) {
       max_us = us;
     }
   }
-  if (::pclose(f) != 0 || count == 0) return false;
-  auto q = [&](double p) {
-    const auto rank = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(count)));
-    std::uint64_t seen = 0;
-    for (std::size_t i = 0; i < hist.size(); ++i) {
-      seen += hist[i];
-      if (seen >= rank) return static_cast<std::int64_t>(i) * 1000;
-    }
-    return static_cast<std::int64_t>(max_us) * 1000;
-  };
-  out.count = count;
-  out.p50 = q(0.5);
-  out.p90 = q(0.9);
-  out.p99 = q(0.99);
-  out.p999 = q(0.999);
-  out.max = static_cast<std::int64_t>(max_us) * 1000;
+  if (::pclose(f) != 0 || count == 0 || max_us < 0) return false;
+  h.count += count;
+  h.max_ns = std::max(h.max_ns, static_cast<std::int64_t>(max_us) * 1000);
+  h.slice_max_ns.push_back(static_cast<std::int64_t>(max_us) * 1000);
   return true;
+}
+
+/// Time the hypervisor ran something else while this (virtual) CPU wanted to run: the
+/// "steal" column of /proc/stat for `cpu` (all CPUs when cpu < 0), in nanoseconds.
+std::int64_t steal_ns(int cpu) {
+  std::FILE* f = std::fopen("/proc/stat", "r");
+  if (f == nullptr) return 0;
+  const std::string want = cpu < 0 ? "cpu" : fmt::format("cpu{}", cpu);
+  char line[512];
+  std::int64_t out = 0;
+  while (std::fgets(line, sizeof line, f) != nullptr) {
+    char name[32];
+    unsigned long long v[8] = {};
+    if (std::sscanf(line, "%31s %llu %llu %llu %llu %llu %llu %llu %llu", name, &v[0], &v[1], &v[2], &v[3], &v[4],
+                    &v[5], &v[6], &v[7]) == 9 &&
+        want == name) {
+      out = static_cast<std::int64_t>(v[7]) * (1'000'000'000 / ::sysconf(_SC_CLK_TCK));
+      break;
+    }
+  }
+  std::fclose(f);
+  return out;
+}
+
+double median_ms(std::vector<std::int64_t> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  const double m = n % 2 == 1 ? static_cast<double>(v[n / 2]) : 0.5 * static_cast<double>(v[n / 2 - 1] + v[n / 2]);
+  return 1e-6 * m;
+}
+
+std::string list_us(const std::vector<std::int64_t>& v) {
+  std::string out;
+  for (auto x : v) out += fmt::format("{}{:.0f}", out.empty() ? "" : " ", 1e-3 * static_cast<double>(x));
+  return out;
 }
 
 int cmd_rt(const RtSpec& s) {
@@ -432,32 +489,66 @@ int cmd_rt(const RtSpec& s) {
   auto node_compute = std::make_unique<rt::Histogram>();
   std::uint64_t allocations = 0, running_cycles = 0, faults = 0;
   std::vector<SupervisorState> states;
-  std::thread th([&] {
-    rt::apply_thread_setup(rc, rep);
-    rt::PeriodicClock clock(period_ns);
-    std::atomic<bool> on{true};
-    rt::LoopOptions opt;
-    opt.max_cycles = cycles;
-    set.start(rt::now_ns());
-    nd->request(node::kRequestStart);
-    states.reserve(64);
-    states.push_back(nd->state());
-    {
-      rt::NoAllocScope guard;
-      rt::run_periodic(clock, *stats, on, opt, [&](const rt::CycleTiming& ct) {
-        const std::int64_t a = rt::now_ns();
-        const node::CycleReport r = nd->cycle(static_cast<std::uint64_t>(ct.planned_ns), ct.latency_ns);
-        node_compute->record(rt::now_ns() - a);
-        plant.set_brake(!drives_powered(set));
-        set.poll(ct.planned_ns);
-        if (r.state == SupervisorState::Running) ++running_cycles;
-        if (r.state == SupervisorState::Fault) ++faults;
-        if (r.state != states.back() && states.size() < states.capacity()) states.push_back(r.state);
-      });
-      allocations = guard.allocations() + guard.frees();
+  states.reserve(64);
+  // --slices N: the node and cyclictest take turns, N slices each of seconds/N, so both meet
+  // the same stretches of the machine's load (one after the other they meet different ones).
+  // The node and the drives see a continuous time (the real time less the pauses), so the
+  // pauses look to them like nothing happened; the latency is always against the real deadline.
+  const int slices = s.cyclictest ? std::max(1, s.slices) : 1;
+  const std::uint64_t per_slice = cycles / static_cast<std::uint64_t>(slices);
+  std::int64_t virt_next = 0;  // the node's time of its next cycle
+  std::vector<std::int64_t> node_slice_max, node_slice_steal, ct_slice_steal;
+  std::int64_t node_steal = 0, ct_steal = 0;
+  CyclictestHist ctl;
+  std::string ct_cmd;
+  bool ct_ok = true;
+  for (int slice = 0; slice < slices; ++slice) {
+    const std::uint64_t n = slice + 1 < slices ? per_slice : cycles - per_slice * static_cast<std::uint64_t>(slices - 1);
+    std::int64_t slice_max = 0;
+    const std::int64_t steal0 = steal_ns(s.cpu);
+    std::thread th([&] {
+      rt::apply_thread_setup(rc, rep);
+      rt::PeriodicClock clock(period_ns);
+      std::atomic<bool> on{true};
+      rt::LoopOptions opt;
+      opt.max_cycles = n;
+      if (slice == 0) {
+        const std::int64_t t0 = rt::now_ns();
+        set.start(t0);
+        virt_next = t0 + period_ns;
+        nd->request(node::kRequestStart);
+        states.push_back(nd->state());
+      }
+      {
+        rt::NoAllocScope guard;
+        rt::run_periodic(clock, *stats, on, opt, [&](const rt::CycleTiming& ct) {
+          const std::int64_t v = virt_next;
+          virt_next += period_ns;
+          slice_max = std::max(slice_max, ct.latency_ns);
+          const std::int64_t a = rt::now_ns();
+          const node::CycleReport r = nd->cycle(static_cast<std::uint64_t>(v), ct.latency_ns);
+          node_compute->record(rt::now_ns() - a);
+          plant.set_brake(!drives_powered(set));
+          set.poll(v);
+          if (r.state == SupervisorState::Running) ++running_cycles;
+          if (r.state == SupervisorState::Fault) ++faults;
+          if (r.state != states.back() && states.size() < states.capacity()) states.push_back(r.state);
+        });
+        allocations += guard.allocations() + guard.frees();
+      }
+    });
+    th.join();
+    node_slice_steal.push_back(steal_ns(s.cpu) - steal0);
+    node_steal += node_slice_steal.back();
+    node_slice_max.push_back(slice_max);
+    if (s.cyclictest && ct_ok) {
+      const std::int64_t c0 = steal_ns(s.cpu);
+      ct_ok = run_cyclictest(s, n, ctl, ct_cmd);
+      ct_slice_steal.push_back(steal_ns(s.cpu) - c0);
+      ct_steal += ct_slice_steal.back();
     }
-  });
-  th.join();
+    if (slices > 1) std::fprintf(stderr, "slice %d/%d done\n", slice + 1, slices);
+  }
   rt::StatsSnapshot snap;
   stats->snapshot(snap);
   const rt::Summary lat = snap.latency.summary();
@@ -476,15 +567,35 @@ int cmd_rt(const RtSpec& s) {
               static_cast<unsigned long long>(allocations));
   int rcode = 0;
   if (s.cyclictest) {
-    rt::Summary ctl;
-    std::string cmd;
-    if (run_cyclictest(s, ctl, cmd)) {
-      std::printf("cyclictest latency:          %s\n  (%s)\n", summary_us(ctl).c_str(), cmd.c_str());
+    if (ct_ok) {
+      const rt::Summary cs = ctl.summary();
+      std::printf("cyclictest latency:          %s\n  (%s%s)\n", summary_us(cs).c_str(), ct_cmd.c_str(),
+                  slices > 1 ? fmt::format(", {} times, taking turns with the node", slices).c_str() : "");
       std::printf("ratio node/cyclictest: p99 %.2f, max %.2f\n",
-                  ctl.p99 > 0 ? static_cast<double>(lat.p99) / static_cast<double>(ctl.p99) : 0.0,
-                  ctl.max > 0 ? static_cast<double>(lat.max) / static_cast<double>(ctl.max) : 0.0);
+                  cs.p99 > 0 ? static_cast<double>(lat.p99) / static_cast<double>(cs.p99) : 0.0,
+                  cs.max > 0 ? static_cast<double>(lat.max) / static_cast<double>(cs.max) : 0.0);
+      std::printf("steal time on the CPU (hypervisor): node %.1f ms, cyclictest %.1f ms\n", 1e-6 * static_cast<double>(node_steal),
+                  1e-6 * static_cast<double>(ct_steal));
+      if (slices > 1) {
+        std::printf("maximum per slice [us]: node %s\n", list_us(node_slice_max).c_str());
+        std::printf("                  cyclictest %s\n", list_us(ctl.slice_max_ns).c_str());
+        const double mn = median_ms(node_slice_max), mc = median_ms(ctl.slice_max_ns);
+        std::printf("median of the slice maxima: node %.1f us, cyclictest %.1f us, ratio %.2f\n", 1e3 * mn, 1e3 * mc,
+                    mc > 0 ? mn / mc : 0.0);
+        // The kernel reports steal in 10 ms ticks: a slice with none recorded had less than
+        // that stolen, a slice with some lost its CPU to the host for at least that long.
+        std::int64_t node_clean = 0, ct_clean = 0;
+        int node_n = 0, ct_n = 0;
+        for (std::size_t i = 0; i < node_slice_max.size(); ++i)
+          if (node_slice_steal[i] == 0) node_clean = std::max(node_clean, node_slice_max[i]), ++node_n;
+        for (std::size_t i = 0; i < ctl.slice_max_ns.size() && i < ct_slice_steal.size(); ++i)
+          if (ct_slice_steal[i] == 0) ct_clean = std::max(ct_clean, ctl.slice_max_ns[i]), ++ct_n;
+        std::printf("maximum over the slices without steal: node %.1f us (%d slices), cyclictest %.1f us (%d), ratio %.2f\n",
+                    1e-3 * static_cast<double>(node_clean), node_n, 1e-3 * static_cast<double>(ct_clean), ct_n,
+                    ct_clean > 0 ? static_cast<double>(node_clean) / static_cast<double>(ct_clean) : 0.0);
+      }
     } else {
-      std::printf("cyclictest failed: %s\n", cmd.c_str());
+      std::printf("cyclictest failed: %s\n", ct_cmd.c_str());
       rcode = 1;
     }
   }
@@ -554,6 +665,10 @@ int main(int argc, char** argv) {
   rtc->add_option("--priority", rs.priority, "SCHED_FIFO priority (0: none)")->capture_default_str();
   rtc->add_option("--cpu", rs.cpu, "CPU of the loop and of cyclictest (-1: any)")->capture_default_str();
   rtc->add_flag("--cyclictest", rs.cyclictest, "run cyclictest with the same settings right after");
+  rtc->add_option("--slices", rs.slices,
+                  "with --cyclictest: take turns with cyclictest in this many slices of seconds/N each")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   CLI11_PARSE(app, argc, argv);
   try {
     if (traj->parsed()) return cmd_trajectory(out, period, ramp, duration, liss);
