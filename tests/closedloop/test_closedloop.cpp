@@ -4,12 +4,14 @@
 // pieces: the ramped trajectory, the evaluation's alignment, the capture check.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "closedloop.hpp"
 
@@ -161,4 +163,54 @@ TEST(ClosedLoopBench, SyncConsumerBehindALockStepClockGivesTheProducersRun) {
     EXPECT_EQ(p.at("peak_tau"), c.at("peak_tau")) << mode;
     EXPECT_EQ(c.at("states"), "idle>booting>enabling>running>stopping>stopped>idle") << mode;
   }
+}
+
+namespace {
+
+/// The numbers after `key` on the first line that contains it.
+std::vector<double> numbers_after(const std::string& text, const std::string& key) {
+  std::vector<double> out;
+  const auto at = text.find(key);
+  if (at == std::string::npos) return out;
+  std::istringstream line(text.substr(at + key.size(), text.find('\n', at) - at - key.size()));
+  double x = 0.0;
+  while (line >> x) out.push_back(x);
+  return out;
+}
+
+double field(const std::string& text, const std::string& line_key, const std::string& word) {
+  const auto at = text.find(line_key);
+  if (at == std::string::npos) return NAN;
+  const std::string line = text.substr(at, text.find('\n', at) - at);
+  const auto w = line.find(word + " ");
+  return w == std::string::npos ? NAN : std::strtod(line.c_str() + w + word.size() + 1, nullptr);
+}
+
+}  // namespace
+
+// delta-closedloop rt --slices: the node and cyclictest take turns; each tool's maximum is
+// the largest of its slice maxima, the node runs every cycle asked for, without allocating.
+TEST(ClosedLoopRt, TakesTurnsWithCyclictestAndMergesTheSlices) {
+  if (std::system("cyclictest -q -m -t1 --policy=fifo -p 80 -i 1000 -l 5 >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "cyclictest with SCHED_FIFO 80 cannot run here (not installed, or no CAP_SYS_NICE)";
+  const std::string dir = ::testing::TempDir();
+  const std::string out = dir + "cl-rt.txt";
+  const std::string cmd = "cd " + dir + " && " + std::string(DELTA_CLOSEDLOOP) + " rt --config " + DELTA_CLOSEDLOOP_YAML +
+                          " --rate 1000 --seconds 2 --plant inertia --priority 80 --cyclictest --slices 4 >" + out +
+                          " 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const std::string text = slurp(out);
+  EXPECT_NE(text.find("cycles 2000 "), std::string::npos) << text;
+  EXPECT_NE(text.find("allocations in the loop 0"), std::string::npos) << text;
+  EXPECT_NE(text.find("-l 500 "), std::string::npos) << text;  // 4 cyclictest runs of 500 loops
+  EXPECT_NE(text.find("4 times, taking turns"), std::string::npos) << text;
+  EXPECT_NE(text.find("states: idle>booting>enabling>running"), std::string::npos) << text;
+  const auto node_max = numbers_after(text, "maximum per slice [us]: node");
+  const auto ct_max = numbers_after(text, "                  cyclictest");
+  ASSERT_EQ(node_max.size(), 4u) << text;
+  ASSERT_EQ(ct_max.size(), 4u) << text;
+  // The whole run's maximum is the largest slice maximum (printed to 0.1 us, the slices to 1 us).
+  EXPECT_NEAR(field(text, "node wake-up latency:", "max"), *std::max_element(node_max.begin(), node_max.end()), 0.51);
+  EXPECT_NEAR(field(text, "cyclictest latency:", "max"), *std::max_element(ct_max.begin(), ct_max.end()), 0.51);
+  EXPECT_LE(field(text, "cyclictest latency:", "p99"), field(text, "cyclictest latency:", "max"));
 }
