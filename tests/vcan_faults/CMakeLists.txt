@@ -4,6 +4,9 @@
 delta_add_test(test_fault_line SOURCES test_fault_line.cpp ${PROJECT_SOURCE_DIR}/tools/faults/fault_line.cpp
                LIBS delta_canopen)
 target_include_directories(test_fault_line PRIVATE ${PROJECT_SOURCE_DIR}/tools/faults)
+if(TARGET delta_sync_gate)
+  delta_add_test(test_sync_gate SOURCES test_sync_gate.cpp LIBS delta_sync_gate)
+endif()
 if(TARGET delta_replay_stream)
   delta_add_test(test_hostile_stream SOURCES test_hostile_stream.cpp LIBS delta_replay_stream)
 endif()

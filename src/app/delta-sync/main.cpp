@@ -1,23 +1,31 @@
 // delta-sync: a lock-step SYNC clock for closed-loop runs on a (virtual) CAN bus, so that
 // the cycle does not depend on how fast the machine is.
 //
-//   delta-sync --iface vcan0 --wait 0x181,0x182,0x183,0x184,0x201,0x202,0x203,0x204
-//              [--period-us 4000] [--stall-ms 3000] [--fd]
+//   delta-sync --iface vcan0 --wait 0x181:6,0x182:6,...,0x201:6,0x202:6,...
+//              [--period-us 4000] [--stall-ms 3000] [--lost-min-ms 0] [--lost-factor 4]
+//              [--stall-cycles 1] [--fd] [--quiet]
 //
-// It sends SYNC k+1 only once every identifier of --wait has been seen on the bus after
-// SYNC k: e.g. the four drives' TPDOs of cycle k, the interpolator's pose set and the
-// node's RPDOs. Drives in lock-step (delta-simdrive --lockstep) advance exactly one period
-// per SYNC, so each cycle sees the same frames in the same order however slow the machine
-// is (a TCG guest is 10-50x slower than real time).
+// It sends SYNC k+1 once every identifier of --wait has been seen on the bus after SYNC k:
+// e.g. the four drives' TPDOs of cycle k, the interpolator's pose set and the node's RPDOs.
+// ID:LEN counts a frame on ID only with LEN data bytes (a short foreign frame on a PDO's
+// identifier does not end the cycle early); a bare ID counts any length. Drives in
+// lock-step (delta-simdrive --lockstep) advance exactly one period per SYNC, so each cycle
+// sees the same frames in the same order however slow the machine is (a TCG guest is
+// 10-50x slower than real time).
 //
 // Before the first complete cycle (drives booting, PDOs not yet flowing) it sends SYNC
-// freely, one per --period-us of wall-clock time, and so again after a stall: once locked,
-// a cycle whose frames do not all arrive within --stall-ms is a stall (reported; it
-// returns to free-running). SIGTERM or SIGINT ends it; on exit it prints its counts.
+// freely, one per --period-us of wall-clock time, and so again after a stall. Once locked,
+// a cycle whose frames do not all arrive within its bound is closed as lost (a frame lost
+// on the line must not stop the clock): the next SYNC goes out at once and the clock stays
+// locked; --stall-cycles lost cycles in a row are a stall (reported; free-running again).
+// The bound is --stall-ms, or with --lost-min-ms > 0: --lost-factor times the longest of
+// the last 64 complete cycles, at least --lost-min-ms, at most --stall-ms (cycle_gate.hpp).
+// The defaults keep the first rule: the first incomplete cycle after 3 s is a stall.
+// SIGTERM or SIGINT ends it; on exit it prints its counts, and lines
+// "SYNC<TAB>key<TAB>value" (syncs, complete, lost, stalls, wrong_length, missed_0xID).
 // Exit status 0, or 1 if it could not open the bus, 2 on bad arguments.
 #include <CLI/CLI.hpp>
 
-#include <algorithm>
 #include <array>
 #include <atomic>
 #include <csignal>
@@ -26,27 +34,50 @@
 #include <string>
 #include <vector>
 
+#include "cycle_gate.hpp"
 #include "delta/canopen/cia301.hpp"
 #include "delta/io/socketcan.hpp"
 #include "delta/rt/time.hpp"
 
 namespace {
 
+namespace ls = delta::lockstep;
+
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-std::vector<std::uint32_t> parse_ids(const std::string& s) {
-  std::vector<std::uint32_t> out;
+unsigned long number(const std::string& s, const std::string& what) {
+  std::size_t used = 0;
+  unsigned long v = 0;
+  try {
+    v = std::stoul(s, &used, 0);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (s.empty() || used != s.size()) throw std::invalid_argument(what + ": '" + s + "' is not a number");
+  return v;
+}
+
+/// "ID[:LEN],..." with 11-bit ids and lengths 0..64.
+std::vector<ls::WaitId> parse_ids(const std::string& s) {
+  std::vector<ls::WaitId> out;
   std::stringstream ss(s);
   std::string item;
   while (std::getline(ss, item, ',')) {
     if (item.empty()) continue;
-    std::size_t used = 0;
-    const unsigned long v = std::stoul(item, &used, 0);
-    if (used != item.size() || v > 0x7FF) throw CLI::ValidationError("--wait", "11-bit identifiers: '" + item + "'");
-    out.push_back(static_cast<std::uint32_t>(v));
+    const auto colon = item.find(':');
+    ls::WaitId w;
+    const unsigned long id = number(item.substr(0, colon), "identifier");
+    if (id > 0x7FF) throw std::invalid_argument("'" + item + "': an 11-bit identifier expected");
+    w.id = static_cast<std::uint32_t>(id);
+    if (colon != std::string::npos) {
+      const unsigned long len = number(item.substr(colon + 1), "length");
+      if (len > 64) throw std::invalid_argument("'" + item + "': a length of 0..64 bytes expected");
+      w.len = static_cast<int>(len);
+    }
+    out.push_back(w);
   }
-  if (out.empty() || out.size() > 64) throw CLI::ValidationError("--wait", "1..64 identifiers");
+  if (out.empty() || out.size() > ls::CycleGate::kMaxIds) throw std::invalid_argument("1..64 identifiers expected");
   return out;
 }
 
@@ -56,19 +87,30 @@ int main(int argc, char** argv) {
   CLI::App app{"delta-sync: lock-step SYNC clock (next SYNC once the cycle's frames are all on the bus)"};
   std::string iface, wait_s;
   long period_us = 4000, stall_ms = 3000;
+  double lost_min_ms = 0.0, lost_factor = 4.0;
+  unsigned stall_cycles = 1;
   bool fd = false, quiet = false;
   app.add_option("--iface", iface, "CAN interface")->required();
-  app.add_option("--wait", wait_s, "identifiers that must be seen after each SYNC (comma separated)")->required();
-  app.add_option("--period-us", period_us, "free-running SYNC period before locking [us]")
+  app.add_option("--wait", wait_s, "ID[:LEN] that must be seen after each SYNC (comma separated)")->required();
+  app.add_option("--period-us", period_us, "free-running SYNC period before locking and after a stall [us]")
       ->capture_default_str()
       ->check(CLI::Range(100L, 1000000L));
-  app.add_option("--stall-ms", stall_ms, "a locked cycle incomplete after this long is a stall [ms]")
+  app.add_option("--stall-ms", stall_ms, "the longest a locked cycle waits for its frames [ms]")
       ->capture_default_str()
       ->check(CLI::Range(1L, 600000L));
+  app.add_option("--lost-min-ms", lost_min_ms, "shortest bound of a locked cycle [ms]; 0: always --stall-ms")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 600000.0));
+  app.add_option("--lost-factor", lost_factor, "bound = this x the longest of the last 64 complete cycles")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 1000.0));
+  app.add_option("--stall-cycles", stall_cycles, "lost cycles in a row that make a stall (free-running again)")
+      ->capture_default_str()
+      ->check(CLI::Range(1U, 1000000U));
   app.add_flag("--fd", fd, "CAN FD interface (accept FD frames)");
   app.add_flag("--quiet", quiet, "no message on lock and stall");
   CLI11_PARSE(app, argc, argv);
-  std::vector<std::uint32_t> ids;
+  std::vector<ls::WaitId> ids;
   try {
     ids = parse_ids(wait_s);
   } catch (const std::exception& e) {
@@ -88,69 +130,57 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, on_signal);
   std::signal(SIGINT, on_signal);
 
-  const std::int64_t period = period_us * 1000;
-  const std::int64_t stall = stall_ms * 1'000'000;
+  ls::GateOptions go;
+  go.free_period_ns = period_us * 1000;
+  go.stall_ns = stall_ms * 1'000'000;
+  go.lost_min_ns = static_cast<std::int64_t>(lost_min_ms * 1e6);
+  go.lost_factor = lost_factor;
+  go.stall_cycles = stall_cycles;
+  ls::CycleGate gate(ids, go);
   const delta::canopen::CanFrame sync = delta::canopen::make_sync();
-  std::vector<bool> seen(ids.size(), false);
-  std::size_t missing = ids.size();
-  bool locked = false;
-  std::uint64_t syncs = 0, locked_cycles = 0, stalls = 0, send_fail = 0, locks = 0;
-  std::int64_t sent_at = 0, longest = 0;
+  std::uint64_t send_fail = 0;
   std::array<delta::canopen::CanFrame, 64> rx{};
 
   auto send_sync = [&] {
     if (bus->send(sync) != delta::io::SendResult::Ok) ++send_fail;
-    ++syncs;
-    sent_at = delta::rt::now_ns();
-    seen.assign(ids.size(), false);
-    missing = ids.size();
+    gate.start(delta::rt::now_ns());
   };
   send_sync();
   while (!g_stop.load()) {
     const std::int64_t now = delta::rt::now_ns();
-    const std::int64_t due = sent_at + (locked ? stall : period);
-    if (now >= due) {
-      if (locked) {
-        ++stalls;
-        locked = false;
-        if (!quiet)
-          std::fprintf(stderr, "delta-sync: stall after SYNC %llu (%zu of %zu frames missing): free-running\n",
-                       static_cast<unsigned long long>(syncs), missing, ids.size());
+    const ls::Verdict v = gate.poll(now);
+    if (v == ls::Verdict::Wait) {
+      bus->wait_readable(gate.deadline() - now);
+      for (;;) {
+        const std::size_t n = bus->receive(rx.data(), rx.size());
+        for (std::size_t k = 0; k < n; ++k) gate.on_frame(rx[k]);
+        if (n < rx.size()) break;
       }
-      send_sync();
       continue;
     }
-    bus->wait_readable(due - now);
-    for (;;) {
-      const std::size_t n = bus->receive(rx.data(), rx.size());
-      for (std::size_t k = 0; k < n; ++k) {
-        const auto& f = rx[k];
-        if ((f.flags & (delta::canopen::CanFrame::kErr | delta::canopen::CanFrame::kExt)) != 0) continue;
-        for (std::size_t i = 0; i < ids.size(); ++i)
-          if (!seen[i] && ids[i] == f.id) {
-            seen[i] = true;
-            --missing;
-          }
-      }
-      if (n < rx.size()) break;
-    }
-    if (missing == 0) {
-      if (!locked) {
-        locked = true;
-        ++locks;
-        if (!quiet)
-          std::fprintf(stderr, "delta-sync: locked at SYNC %llu\n", static_cast<unsigned long long>(syncs));
-      } else {
-        ++locked_cycles;
-      }
-      longest = std::max(longest, delta::rt::now_ns() - sent_at);
-      send_sync();
-    }
+    if (!quiet && v == ls::Verdict::Locked)
+      std::fprintf(stderr, "delta-sync: locked at SYNC %llu\n", static_cast<unsigned long long>(gate.counts().cycles));
+    if (!quiet && v == ls::Verdict::Stall)
+      std::fprintf(stderr, "delta-sync: stall after SYNC %llu (%zu of %zu frames missing): free-running\n",
+                   static_cast<unsigned long long>(gate.counts().cycles), gate.missing(), gate.size());
+    send_sync();
   }
-  std::printf("delta-sync: %llu SYNC sent, %llu lock-step cycles, %llu locks, %llu stalls, %llu send failures, "
-              "longest locked cycle %.3f ms\n",
-              static_cast<unsigned long long>(syncs), static_cast<unsigned long long>(locked_cycles),
-              static_cast<unsigned long long>(locks), static_cast<unsigned long long>(stalls),
-              static_cast<unsigned long long>(send_fail), 1e-6 * static_cast<double>(longest));
+  const ls::GateCounts& c = gate.counts();
+  std::printf("delta-sync: %llu SYNC sent, %llu lock-step cycles, %llu lost cycles, %llu locks, %llu stalls, "
+              "%llu frames of another length, %llu send failures, longest locked cycle %.3f ms, bound %.3f ms\n",
+              static_cast<unsigned long long>(c.cycles), static_cast<unsigned long long>(c.complete),
+              static_cast<unsigned long long>(c.lost), static_cast<unsigned long long>(c.locks),
+              static_cast<unsigned long long>(c.stalls), static_cast<unsigned long long>(c.wrong_length),
+              static_cast<unsigned long long>(send_fail), 1e-6 * static_cast<double>(c.longest_ns),
+              1e-6 * static_cast<double>(gate.bound_ns()));
+  const std::pair<const char*, std::uint64_t> kv[] = {{"syncs", c.cycles},   {"complete", c.complete},
+                                                      {"lost", c.lost},       {"locks", c.locks},
+                                                      {"stalls", c.stalls},   {"wrong_length", c.wrong_length},
+                                                      {"send_failures", send_fail}};
+  for (const auto& [k, val] : kv) std::printf("SYNC\t%s\t%llu\n", k, static_cast<unsigned long long>(val));
+  for (std::size_t i = 0; i < gate.size(); ++i)
+    if (gate.missed(i) != 0)
+      std::printf("SYNC\tmissed_0x%03X\t%llu\n", static_cast<unsigned>(gate.id(i).id),
+                  static_cast<unsigned long long>(gate.missed(i)));
   return 0;
 }
