@@ -3,26 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "delta/control/ramp_in.hpp"
+
 namespace delta::control {
 
 namespace {
 
 using model::CartesianSample;
-using model::Vec3;
-
-/// The ramp-in blend w(u), u = t / ramp, and its time derivatives.
-struct Blend {
-  double w = 1.0, wd = 0.0, wdd = 0.0;
-};
-Blend blend(double t, double ramp) noexcept {
-  if (ramp <= 0.0 || t >= ramp) return {};
-  const double u = t / ramp;
-  Blend b;
-  b.w = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
-  b.wd = 30.0 * u * u * (1.0 - u) * (1.0 - u) / ramp;
-  b.wdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (ramp * ramp);
-  return b;
-}
 
 CartesianSample home_at_rest(const CartesianSample& f0) {
   CartesianSample h;
@@ -60,21 +47,10 @@ std::vector<CartesianSample> test_trajectory_cycle(double period, const LoopShap
   std::vector<CartesianSample> v;
   v.reserve(n_traj + n_out + n_dwell);
 
-  // Ramp-in and stretch: p0 + w (f(t) - p0), derivatives by the product rule.
+  // Ramp-in and stretch: p0 + w (f(t) - p0), derivatives by the product rule (ramp_in.hpp).
   for (std::size_t k = 0; k < n_traj; ++k) {
     const double t = static_cast<double>(k) * period;
-    const CartesianSample f = model::test_trajectory(t);
-    const Blend b = blend(t, sh.ramp_in);
-    CartesianSample o;
-    const Vec3 d = f.p - f0.p;
-    o.p = f0.p + b.w * d;
-    o.pd = b.wd * d + b.w * f.pd;
-    o.pdd = b.wdd * d + 2.0 * b.wd * f.pd + b.w * f.pdd;
-    const double dphi = f.phi - f0.phi;
-    o.phi = f0.phi + b.w * dphi;
-    o.phid = b.wd * dphi + b.w * f.phid;
-    o.phidd = b.wdd * dphi + 2.0 * b.wd * f.phid + b.w * f.phidd;
-    v.push_back(k == 0 ? home : o);
+    v.push_back(k == 0 ? home : ramp_in(model::test_trajectory(t), f0, t, sh.ramp_in));
   }
 
   // Ramp-out from the last stretch sample (its time is (n_traj - 1) period) to home at rest.

@@ -9,25 +9,11 @@
 #include <vector>
 
 #include "capture.hpp"
+#include "delta/config/trajectory_csv.hpp"
 
 using namespace delta;
 
 namespace {
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
 
 unsigned long number(const std::string& s, const std::string& opt) {
   try {
@@ -129,20 +115,20 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("--hold-tolerance", "needs --stopped-after");
     }
     for (const auto& e : sdo_state) {
-      const auto v = split(e, ':');
+      const auto v = config::split_fields(e, ':');
       if (v.size() != 2) throw CLI::ValidationError("--expect-sdo-state", "NODE:STATE[,STATE...]");
       std::vector<std::string> states;
-      for (const auto& st : split(v[1], ',')) states.push_back(state_arg(st, "--expect-sdo-state"));
+      for (const auto& st : config::split_fields(v[1], ',')) states.push_back(state_arg(st, "--expect-sdo-state"));
       X.sdo_state.emplace_back(node_arg(v[0], "--expect-sdo-state"), states);
     }
     for (const auto& e : emcy) {
-      const auto v = split(e, ':');
+      const auto v = config::split_fields(e, ':');
       if (v.size() != 2) throw CLI::ValidationError("--expect-emcy", "NODE:CODE");
       X.emcy.emplace_back(node_arg(v[0], "--expect-emcy"), static_cast<std::uint16_t>(number(v[1], "--expect-emcy")));
     }
     for (const auto& e : allow_emcy) X.allowed_emcy.push_back(static_cast<std::uint16_t>(number(e, "--allow-emcy")));
     for (const auto& e : nmt) {
-      const auto v = split(e, ':');
+      const auto v = config::split_fields(e, ':');
       if (v.empty() || v.size() > 2) throw CLI::ValidationError("--expect-nmt", "CMD[:NODE]");
       const std::uint8_t n = v.size() == 2 ? node_arg(v[1], "--expect-nmt") : 0xFF;
       std::vector<capture::Nmt> cmds;
@@ -159,7 +145,7 @@ int main(int argc, char** argv) {
     auto node_state = [&](const std::vector<std::string>& in, const char* opt,
                           std::vector<std::pair<std::uint8_t, std::string>>& out) {
       for (const auto& e : in) {
-        const auto v = split(e, ':');
+        const auto v = config::split_fields(e, ':');
         if (v.size() != 2) throw CLI::ValidationError(opt, "NODE:STATE");
         out.emplace_back(node_arg(v[0], opt), state_arg(v[1], opt));
       }
@@ -167,7 +153,7 @@ int main(int argc, char** argv) {
     node_state(state, "--expect-state", X.state);
     node_state(final_state, "--expect-final-state", X.final_state);
     for (const auto& e : mode) {
-      const auto v = split(e, ':');
+      const auto v = config::split_fields(e, ':');
       if (v.size() != 2) throw CLI::ValidationError("--expect-mode", "NODE:csp|cst|csv");
       std::int8_t m = 0;
       if (v[1] == "csp") m = 8;
@@ -182,14 +168,14 @@ int main(int argc, char** argv) {
       X.hb_loss.push_back(static_cast<std::uint8_t>(n));
     }
     for (const auto& e : sdo_abort) {
-      const auto v = split(e, ':');
+      const auto v = config::split_fields(e, ':');
       if (v.size() != 3) throw CLI::ValidationError("--expect-sdo-abort", "NODE:INDEX:CODE");
       X.sdo_abort.emplace_back(node_arg(v[0], "--expect-sdo-abort"),
                                static_cast<std::uint16_t>(number(v[1], "--expect-sdo-abort")),
                                static_cast<std::uint32_t>(number(v[2], "--expect-sdo-abort")));
     }
     for (const auto& e : sdo_timeout) {
-      const auto v = split(e, ':');
+      const auto v = config::split_fields(e, ':');
       if (v.size() != 2) throw CLI::ValidationError("--expect-sdo-timeout", "NODE:INDEX");
       X.sdo_timeout.emplace_back(node_arg(v[0], "--expect-sdo-timeout"),
                                  static_cast<std::uint16_t>(number(v[1], "--expect-sdo-timeout")));

@@ -5,7 +5,7 @@ if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
   find_package(CLI11 REQUIRED)
   add_library(delta_closedloop STATIC closedloop.cpp)
   target_include_directories(delta_closedloop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(delta_closedloop PUBLIC delta_model PRIVATE delta_warnings)
+  target_link_libraries(delta_closedloop PUBLIC delta_model PRIVATE delta_control delta_config delta_warnings)
   # The rig (bench drives, braked plant), shared with delta-soak.
   add_library(delta_closedloop_rig STATIC rig.cpp)
   target_include_directories(delta_closedloop_rig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

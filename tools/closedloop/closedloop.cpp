@@ -9,41 +9,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "delta/config/trajectory_csv.hpp"
+#include "delta/control/ramp_in.hpp"
+
 namespace delta::closedloop {
 namespace {
 
 using model::CartesianSample;
 using model::Vec3;
-
-/// Blend weight w(s) = 10 s^3 - 15 s^4 + 6 s^5 of t / ramp with its time derivatives.
-struct Blend {
-  double w = 1.0, wd = 0.0, wdd = 0.0;
-};
-Blend blend(double t, double ramp) {
-  if (ramp <= 0.0 || t >= ramp) return {};
-  const double u = t / ramp;
-  Blend b;
-  b.w = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
-  b.wd = 30.0 * u * u * (1.0 - u) * (1.0 - u) / ramp;
-  b.wdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (ramp * ramp);
-  return b;
-}
-
-/// p0 + w (f(t) - p0) with the product rule for the derivatives.
-CartesianSample blended(const CartesianSample& f, const CartesianSample& f0, double t, double ramp) {
-  const Blend b = blend(t, ramp);
-  CartesianSample o;
-  o.t = t;
-  const Vec3 d = f.p - f0.p;
-  o.p = f0.p + b.w * d;
-  o.pd = b.wd * d + b.w * f.pd;
-  o.pdd = b.wdd * d + 2.0 * b.wd * f.pd + b.w * f.pdd;
-  const double dphi = f.phi - f0.phi;
-  o.phi = f0.phi + b.w * dphi;
-  o.phid = b.wd * dphi + b.w * f.phid;
-  o.phidd = b.wdd * dphi + 2.0 * b.wd * f.phid + b.w * f.phidd;
-  return o;
-}
 
 template <typename F>
 std::vector<CartesianSample> sampled(double period, double ramp, double duration, F f) {
@@ -55,7 +28,7 @@ std::vector<CartesianSample> sampled(double period, double ramp, double duration
   const CartesianSample f0 = f(0.0);
   for (std::size_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * period;
-    v.push_back(blended(f(t), f0, t, ramp));
+    v.push_back(control::ramp_in(f(t), f0, t, ramp));
   }
   return v;
 }
@@ -70,21 +43,6 @@ CartesianSample lissajous(double t) {
   s.pdd = Vec3(-0.25 * w1 * w1 * std::sin(w1 * t), -0.25 * w2 * w2 * std::sin(w2 * t),
                -0.1 * w3 * w3 * std::sin(w3 * t + std::numbers::pi / 2));
   return s;
-}
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
 }
 
 double to_double(const std::string& s, const std::string& where) {
@@ -112,7 +70,8 @@ std::vector<Row> read_telemetry(const std::string& path) {
   if (!f) throw std::runtime_error(path + ": cannot open");
   std::string line;
   if (!std::getline(f, line)) throw std::runtime_error(path + ": empty");
-  const std::vector<std::string> head = split(line, ',');
+  std::erase(line, '\r');  // '\r\n' line ends (a '\r' is never part of a field)
+  const std::vector<std::string> head = config::split_fields(line, ',');
   auto col = [&](const std::string& name) -> std::size_t {
     const auto it = std::find(head.begin(), head.end(), name);
     if (it == head.end()) throw std::runtime_error(path + ": no column '" + name + "'");
@@ -135,7 +94,8 @@ std::vector<Row> read_telemetry(const std::string& path) {
   while (std::getline(f, line)) {
     ++ln;
     if (line.empty()) continue;
-    const std::vector<std::string> v = split(line, ',');
+    std::erase(line, '\r');
+    const std::vector<std::string> v = config::split_fields(line, ',');
     if (v.size() != head.size()) throw std::runtime_error(path + ":" + std::to_string(ln) + ": wrong number of fields");
     const std::string where = path + ":" + std::to_string(ln);
     Row r;

@@ -22,7 +22,8 @@ namespace delta::closedloop {
 /// and w = 10 s^3 - 15 s^4 + 6 s^5 (w, w', w'' continuous, zero at 0),
 ///   p(t) = p0 + w(t) (p_test(t) - p0),  p0 = p_test(0)   (phi likewise)
 /// with exact first and second derivatives, so the motion starts at rest at p0 and is
-/// exactly the report's trajectory from t = ramp on. Samples t = k period, 0 <= t <= duration.
+/// exactly the report's trajectory from t = ramp on (control/ramp_in.hpp, the blend the
+/// soak's looping source uses too). Samples t = k period, 0 <= t <= duration.
 std::vector<model::CartesianSample> ramped_test_trajectory(double period, double ramp, double duration);
 
 /// A Lissajous path for long real-time runs (the test trajectory is a 10 s chirp):

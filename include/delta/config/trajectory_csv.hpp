@@ -15,6 +15,7 @@
 //
 // Load time only (allocates, throws).
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "delta/config/yaml.hpp"
@@ -38,5 +39,19 @@ TrajectoryFile parse_trajectory_csv(const std::string& text, const std::string& 
 /// eight derivative columns. Returns false on an I/O error (errno set).
 bool write_trajectory_csv(const std::string& path, const std::vector<model::CartesianSample>& s,
                           bool with_derivatives);
+
+/// The fields of one line of delimited text between the separators `sep`, as they stand
+/// (no trimming, nothing dropped): n separators give n + 1 fields, an empty line one
+/// empty field. For option values and CSV lines read by the tools.
+inline std::vector<std::string> split_fields(std::string_view line, char sep) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (std::size_t c = line.find(sep); c != std::string_view::npos; c = line.find(sep, start)) {
+    out.emplace_back(line.substr(start, c - start));
+    start = c + 1;
+  }
+  out.emplace_back(line.substr(start));
+  return out;
+}
 
 }  // namespace delta::config
