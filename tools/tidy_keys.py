@@ -2,7 +2,7 @@
 """Input keys for clang-tidy results (used by tools/tidy.sh, not run by hand).
 
 clang-tidy's verdict on a source file depends on: the clang-tidy version, the .clang-tidy
-configuration, the file's compile command (flags, defines, include paths), the file's
+configuration (its comment lines aside), the file's compile command (flags, defines, include paths), the file's
 contents and the contents of every project header it reaches. The key of a file is a
 SHA-256 over exactly those. tools/tidy-baseline holds, per file, the key and the list of
 project headers of the last check that found the file clean; a file whose key computed
@@ -44,6 +44,16 @@ def file_sha(path: str) -> str:
         return "missing"
 
 
+def config_sha() -> str:
+    """.clang-tidy without its comment lines (a reason reworded is not a new configuration)."""
+    try:
+        with open(".clang-tidy", encoding="utf-8") as f:
+            lines = [ln.rstrip() for ln in f if ln.strip() and not ln.lstrip().startswith("#")]
+    except OSError:
+        return "missing"
+    return sha("\n".join(lines).encode())
+
+
 def tidy_version() -> str:
     out = subprocess.run(["clang-tidy", "--version"], capture_output=True, text=True,
                          check=True).stdout
@@ -70,7 +80,7 @@ def normalized(args: list) -> str:
 
 
 def globals_key() -> str:
-    return "tidy " + tidy_version() + "\nconfig " + file_sha(".clang-tidy") + "\n"
+    return "tidy " + tidy_version() + "\nconfig " + config_sha() + "\n"
 
 
 def key(glob: str, cmd, path: str, headers: list) -> str:
@@ -152,7 +162,7 @@ def main() -> int:
     if mode == "stale":
         base = read_baseline(sys.argv[3])
         recorded = read_globals(sys.argv[3])
-        now = {"tidy": tidy_version(), "config": file_sha(".clang-tidy")}
+        now = {"tidy": tidy_version(), "config": config_sha()}
         if base and recorded != now:
             for p in sys.argv[4:]:
                 print(f"{p}\tclang-tidy's version or .clang-tidy differs from the baseline's")
@@ -178,7 +188,7 @@ def main() -> int:
                         old[line.split("\t")[2]] = line.rstrip("\n")
         with open(clean_file, encoding="utf-8") as f:
             clean = {ln.strip() for ln in f if ln.strip()}
-        if read_globals(baseline) != {"tidy": tidy_version(), "config": file_sha(".clang-tidy")}:
+        if read_globals(baseline) != {"tidy": tidy_version(), "config": config_sha()}:
             old = {}  # entries of another clang-tidy or configuration say nothing now
         with open(keys_file, encoding="utf-8") as f:
             for line in f:
@@ -196,7 +206,7 @@ def main() -> int:
             for h in header:
                 f.write(h + "\n")
             f.write(f"tidy\t{tidy_version()}\n")
-            f.write(f"config\t{file_sha('.clang-tidy')}\n")
+            f.write(f"config\t{config_sha()}\n")
             for p in sorted(old):
                 f.write(old[p] + "\n")
         os.replace(baseline + ".tmp", baseline)
