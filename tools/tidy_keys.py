@@ -2,8 +2,8 @@
 """Input keys for clang-tidy results (used by tools/tidy.sh, not run by hand).
 
 clang-tidy's verdict on a source file depends on: the clang-tidy version, the .clang-tidy
-configuration (its comment lines aside), the file's compile command (flags, defines, include paths), the file's
-contents and the contents of every project header it reaches. The key of a file is a
+configuration (its comment lines aside), the file's compile command (flags, defines,
+include paths), the file's contents and the contents of every project header it reaches. The key of a file is a
 SHA-256 over exactly those. tools/tidy-baseline holds, per file, the key and the list of
 project headers of the last check that found the file clean; a file whose key computed
 now (from the recorded header list and today's contents) differs from it is checked
