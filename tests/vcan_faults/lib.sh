@@ -100,16 +100,20 @@ fault_start_bridge() {
 
 # fault_start_node [ARGS...]: deltactd on $NIF with $CFG (node.log), and the lock-step
 # SYNC clock (sync.log): the next SYNC once the drives' TPDOs and the node's RPDOs of the
-# cycle (and $FAULT_SYNC_WAIT: ",ID,...") are on the bus; a cycle whose frames do not all
-# come within FAULT_STALL_MS (200) is a stall. Before the first complete cycle (boot,
-# enabling) and after a stall delta-sync runs freely, one SYNC per FAULT_FREE_US (100 ms):
-# far slower than the 4 ms period, since a free-running 4 ms SYNC outruns the node and the
+# cycle (and $FAULT_SYNC_WAIT: ",ID:LEN,...") are on the bus, each with its length (6 bytes:
+# the CSP mappings of faults.yaml). A locked cycle with a frame missing (lost on the line,
+# or its sender gone) is closed at a bound: 4 x the longest of the last 64 complete
+# cycles, at least FAULT_LOST_MIN_MS (20), at most FAULT_STALL_MS (200); FAULT_STALL_CYCLES
+# (5) such cycles in a row are a stall. Before the first complete cycle (boot, enabling)
+# and after a stall delta-sync runs freely, one SYNC per FAULT_FREE_US (100 ms): far
+# slower than the 4 ms period, since a free-running 4 ms SYNC outruns the node and the
 # drives in a TCG guest (tens of ms per cycle there) and the node then, rightly, sees
 # four cycles without feedback and disables everything while enabling.
 fault_start_node() {
   NODE_T0=$(cut -d' ' -f1 /proc/uptime)
   "$SYNCCLK" --iface "$NIF" --period-us "${FAULT_FREE_US:-100000}" --stall-ms "${FAULT_STALL_MS:-200}" \
-    --wait 0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204,0x301,0x302,0x303,0x304${FAULT_SYNC_WAIT:-} \
+    --lost-min-ms "${FAULT_LOST_MIN_MS:-20}" --lost-factor 4 --stall-cycles "${FAULT_STALL_CYCLES:-5}" \
+    --wait 0x181:6,0x182:6,0x183:6,0x184:6,0x281:6,0x282:6,0x283:6,0x284:6,0x201:6,0x202:6,0x203:6,0x204:6,0x301:6,0x302:6,0x303:6,0x304:6${FAULT_SYNC_WAIT:-} \
     >sync.log 2>&1 &
   SYNC_PID=$!
   "$NODE" --config "$CFG" --iface "$NIF" --lockstep-sync-consumer "$@" >node.log 2>&1 &
@@ -183,6 +187,7 @@ fault_show() {
   echo "--- node.log"; tail -n 30 node.log
   echo "--- simdrive.log"; tail -n 20 simdrive.log
   [ -f bridge.out ] && { echo "--- bridge"; cat bridge.err bridge.out; }
+  [ -f sync.log ] && { echo "--- delta-sync"; cat sync.log; }
 }
 
 # fault_node_state_seq: the node's state sequence from its log, e.g. idle>booting>...

@@ -93,8 +93,33 @@ check_tracking() {
   ok=0
   [ "$CAP_RC" -eq 0 ] || ok=1
   [ "$FAULT_RC" -eq 0 ] || ok=1
-  fault_result "$n" "$f" "n/a: keeps tracking" "$CAP_UNSAFE" "$ok"
+  fault_result "$n" "$f" "n/a: keeps tracking${TRACK_NOTE:-}" "$CAP_UNSAFE" "$ok"
 }
+
+# feedback_gaps LOG: per drive, the SYNC cycles after the marker whose TPDO1 (0x181..0x184)
+# is missing in the node's capture, up to the last cycle that has all four (the node's
+# shutdown ends the TPDOs): sets GAPS (cycles with some drive's feedback missing), GAP_RUN
+# (the longest run of one drive's missing feedback, in cycles) and GAP_CYCLES (cycles
+# looked at). The node holds a drive's last feedback for up to
+# control.feedback_timeout_cycles (3) cycles and disables everything in the 4th.
+feedback_gaps() {
+  r=$(awk '$3 ~ /^1FFFFFF0#/ { m = 1; next } !m { next }
+       $3 ~ /^080#/ { c++; next }
+       c > 0 && $3 ~ /^18[1-4]#/ { seen[c, substr($3, 3, 1)] = 1 }
+       END { last = 0
+             for (k = 1; k <= c; k++) if (((k, 1) in seen) && ((k, 2) in seen) && ((k, 3) in seen) && ((k, 4) in seen)) last = k
+             gaps = 0; worst = 0
+             for (k = 1; k <= last; k++) {
+               any = 0
+               for (d = 1; d <= 4; d++) {
+                 if ((k, d) in seen) run[d] = 0; else { run[d]++; any = 1; if (run[d] > worst) worst = run[d] } }
+               gaps += any }
+             printf "%d %d %d", gaps, worst, last }' "$1")
+  GAPS=${r%% *} r=${r#* }
+  GAP_RUN=${r%% *} GAP_CYCLES=${r#* }
+}
+# sync_count KEY: a count of delta-sync's exit lines (SYNC<TAB>KEY<TAB>N), 0 if none.
+sync_count() { awk -F'\t' -v k="$1" '$1 == "SYNC" && $2 == k { n = $3 } END { print n + 0 }' sync.log; }
 
 # sync_t LOG K: seconds from the first frame to the K-th SYNC after the first pose frame
 # (counting the SYNC that the first pose set answers as 0): when set K of delta-replay's
@@ -151,6 +176,7 @@ bridge_case() {
   wait_end "${FAULT_WAIT_S:-15}" || fail "the node neither finished nor faulted"
   fault_stop_all
   cat bridge.out | grep -v "^BRIDGE"
+  grep "^delta-sync: [0-9]" sync.log
   EV=$(marker_t bus.log)
 }
 # bridge_result NAME FAULT BOUND [EVENT]: tracked -> check_tracking; faulted ->
@@ -176,7 +202,7 @@ bridge_result() {
 
 # Pose stream faults: the node reads poses from the bus (delta-replay answers its SYNCs).
 pose_case() {
-  FAULT_SYNC_WAIT=,0x1F0,0x1F1,0x1F2,0x1F3  # the pose set answering each SYNC, too
+  FAULT_SYNC_WAIT=,0x1F0:8,0x1F1:8,0x1F2:8,0x1F3:8  # the pose set answering each SYNC, too
   FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv  # 0.8 s, 200 sets
   fault_setup "$NAME" -e "s|^  source: file|  source: bus|"
   fault_start_drives
@@ -293,11 +319,20 @@ case "$NAME" in
     check_safe "$NAME" "drive 2 never reaches operation enabled (EMCY 0x3220)" 3 emcy:2 --expect-emcy 2:0x3220
     ;;
   loss_1pct)
-    # every lost frame stalls the lock-step clock (200 ms, then 100 ms free-running): the
-    # 200 cycles take about 15 s in the guest
-    FAULT_WAIT_S=40
+    # 1 % of all frames lost each way at random (seeded): SYNCs, RPDOs, TPDOs, heartbeats.
+    # delta-sync closes a cycle with a lost frame at its bound and stays locked. The node's
+    # rule (control.feedback_timeout_cycles: 3): a drive's lost feedback is bridged with its
+    # last value for up to 3 cycles, the 4th without disables all; a lost heartbeat matters
+    # only after 1 s. At 1 % neither comes: the node must keep tracking to the end, with no
+    # unsafe frame, and the capture must show feedback actually lost on the way.
     bridge_case drop=1% drop=1%
     tracked || fail "1 % loss: the node did not keep tracking"
+    feedback_gaps bus.log
+    lost=$(sync_count lost)
+    say "$NAME: $GAPS of $GAP_CYCLES cycles with a drive's feedback lost (longest run $GAP_RUN cycles), $lost cycles closed by delta-sync at its bound, $(sync_count stalls) stalls"
+    [ "$GAPS" -gt 0 ] || fail "no feedback lost in the capture: the loss did not reach the node"
+    [ "$GAP_CYCLES" -ge 100 ] || fail "only $GAP_CYCLES cycles with the drives' feedback after the loss began"
+    TRACK_NOTE=" ($GAPS of $GAP_CYCLES cycles with a drive's feedback lost, longest run $GAP_RUN; the node disables after 3)"
     bridge_result "$NAME" "1 % of frames lost each way" 3
     ;;
   loss_10pct)
