@@ -1,6 +1,7 @@
 #pragma once
 // Test rig for the controller: default robot, a drive model that is perfect (the
-// measured state is what the cycle commanded), helpers to bring the node up.
+// measured state is what the cycle commanded), helpers to bring the node up, to read the
+// written setpoints and to check the cycle's output.
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -11,6 +12,9 @@
 namespace delta::control::test {
 
 using canopen::cia402::State;
+using model::CartesianSample;
+using model::KinData;
+using model::Reduction;
 
 inline Vec4 joints_at(const model::Params& P, const model::CartesianSample& s) {
   model::KinData kd;
@@ -83,6 +87,18 @@ struct Rig {
     ASSERT_EQ(out.state, SupervisorState::Running);
   }
 
+  /// bring_up() with the robot at the first pose of `src`.
+  void bring_up_at_start(const PoseSource& src) {
+    PoseMessage m0;
+    ASSERT_TRUE(src.sample(0, m0));
+    bring_up(joints_at(P, m0.sample));
+  }
+
+  /// How often event `e` was raised since make().
+  [[nodiscard]] std::uint64_t event_count(EventCode e) const {
+    return c->stats().event_counts[static_cast<std::size_t>(e)];
+  }
+
   /// Puts sample j of `src` on the bus input with counter j mod 256.
   void send_pose(const PoseSource& src, std::uint64_t j) {
     PoseMessage m;
@@ -101,6 +117,26 @@ inline bool has_event(const CycleOutput& o, EventCode c, int index = -2) {
 
 inline void expect_all_commands(const CycleOutput& o, DriveCommand c) {
   for (std::size_t j = 0; j < kDrives; ++j) EXPECT_EQ(o.drives[j].command, c) << "drive " << j;
+}
+
+/// The cycle went to Fault with event `e` (of drive `index`; -2: any) and commands `c` to
+/// every drive.
+inline ::testing::AssertionResult faulted(const CycleOutput& o, EventCode e, DriveCommand c, int index = -2) {
+  if (o.state != SupervisorState::Fault) return ::testing::AssertionFailure() << "state " << state_name(o.state);
+  if (!has_event(o, e, index))
+    return ::testing::AssertionFailure() << "no event " << event_name(e) << " (index " << index << ")";
+  for (std::size_t j = 0; j < kDrives; ++j)
+    if (o.drives[j].command != c)
+      return ::testing::AssertionFailure() << "drive " << j << " commanded " << command_name(o.drives[j].command)
+                                           << ", not " << command_name(c);
+  return ::testing::AssertionSuccess();
+}
+
+/// One field of the four drives' setpoints of a cycle (e.g. &DriveSetpoint::position).
+inline Vec4 drive_values(const CycleOutput& o, double DriveSetpoint::*field) {
+  Vec4 v;
+  for (std::size_t j = 0; j < kDrives; ++j) v[static_cast<Eigen::Index>(j)] = o.drives[j].*field;
+  return v;
 }
 
 }  // namespace delta::control::test

@@ -28,9 +28,6 @@
 
 using namespace delta::control;
 using namespace delta::control::test;
-using delta::model::CartesianSample;
-using delta::model::KinData;
-using delta::model::Reduction;
 
 namespace {
 
@@ -130,15 +127,9 @@ StreamRun run_stream(const Setting& st) {
       out.running = false;
       return out;
     }
-    Written w;
-    for (std::size_t i = 0; i < kDrives; ++i) {
-      const auto ii = static_cast<Eigen::Index>(i);
-      w.target[ii] = r.out.drives[i].position;
-      w.vel_offset[ii] = r.out.drives[i].velocity_offset;
-      w.tau_offset[ii] = r.out.drives[i].torque_offset;
-      w.torque[ii] = r.out.drives[i].torque;
-    }
-    out.w.push_back(w);
+    out.w.push_back({drive_values(r.out, &DriveSetpoint::position),
+                     drive_values(r.out, &DriveSetpoint::velocity_offset),
+                     drive_values(r.out, &DriveSetpoint::torque_offset), drive_values(r.out, &DriveSetpoint::torque)});
   }
   return out;
 }

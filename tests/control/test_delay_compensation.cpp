@@ -14,12 +14,10 @@
 #include <vector>
 
 #include "control_rig.hpp"
+#include "delta/control/ramp_in.hpp"
 
 using namespace delta::control;
 using namespace delta::control::test;
-using delta::model::CartesianSample;
-using delta::model::KinData;
-using delta::model::Reduction;
 
 namespace {
 
@@ -76,26 +74,14 @@ struct ModelPlant {
   }
 };
 
-/// The report's test trajectory blended in from rest over `ramp` [s]:
-/// p = p0 + w(t) (p_test(t) - p0), w = 10 s^3 - 15 s^4 + 6 s^5, s = t / ramp, exact
-/// derivatives; sampled at `period` over [0, duration].
+/// The report's test trajectory entered from rest over `ramp` [s] (ramp_in.hpp), sampled
+/// at `period` over [0, duration].
 std::vector<CartesianSample> gentle_trajectory(double period, double duration, double ramp = 1.0) {
   std::vector<CartesianSample> v;
   const CartesianSample s0 = delta::model::test_trajectory(0.0);
   for (int k = 0; k * period <= duration + 1e-12; ++k) {
     const double t = k * period;
-    const CartesianSample q = delta::model::test_trajectory(t);
-    const double u = std::min(t / ramp, 1.0);
-    const double w = u * u * u * (10 - 15 * u + 6 * u * u);
-    const double wd = t < ramp ? 30 * u * u * (1 - u) * (1 - u) / ramp : 0.0;
-    const double wdd = t < ramp ? 60 * u * (1 - u) * (1 - 2 * u) / (ramp * ramp) : 0.0;
-    const Vec3 d = q.p - s0.p;
-    CartesianSample o;
-    o.t = t;
-    o.p = s0.p + w * d;
-    o.pd = wd * d + w * q.pd;
-    o.pdd = wdd * d + 2 * wd * q.pd + w * q.pdd;
-    v.push_back(o);
+    v.push_back(ramp_in(delta::model::test_trajectory(t), s0, t, ramp));
   }
   return v;
 }
@@ -132,16 +118,14 @@ LoopRun run_loop(const LoopCase& c) {
   r.bring_up(q0);
   ModelPlant plant(r.P, kPayload, q0);
   JointState fb = plant.x;  // the state at t(k-1), read in cycle k
-  Vec4 held = Vec4::Zero();  // the torque of cycle k-1, held over [t(k), t(k+1)]
-  for (std::size_t j = 0; j < kDrives; ++j) held[static_cast<Eigen::Index>(j)] = r.out.drives[j].torque;
+  Vec4 held = drive_values(r.out, &DriveSetpoint::torque);  // the torque of cycle k-1, held over [t(k), t(k+1)]
   LoopRun out;
   double s2 = 0.0;
   for (std::uint64_t k = 0; k < src.size(); ++k) {
     r.set_actual(fb.q, fb.qd);
     r.step();
     if (r.out.state != SupervisorState::Running) return out;
-    Vec4 tau;
-    for (std::size_t j = 0; j < kDrives; ++j) tau[static_cast<Eigen::Index>(j)] = r.out.drives[j].torque;
+    const Vec4 tau = drive_values(r.out, &DriveSetpoint::torque);
     out.peak_tau = std::max(out.peak_tau, tau.head<3>().cwiseAbs().maxCoeff());
     fb = plant.x;  // t(k)
     plant.advance(held, c.period);
@@ -273,9 +257,8 @@ TEST(DelayCompensation, CspOffsetsAtTheMiddleOfTheHold) {
   const double T = r.cfg.period;
   const TestTrajectorySource src(T, 1.0, 1.0);
   r.c->set_pose_source(&src);
+  r.bring_up_at_start(src);
   PoseMessage m;
-  src.sample(0, m);
-  r.bring_up(joints_at(r.P, m.sample));
   KinData kd;
   for (std::uint64_t j = 0; j < 20; ++j) {
     src.sample(j, m);

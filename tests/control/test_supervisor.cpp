@@ -12,7 +12,6 @@
 
 using namespace delta::control;
 using namespace delta::control::test;
-using delta::model::CartesianSample;
 
 namespace {
 
@@ -20,9 +19,7 @@ constexpr double kDt = 2e-3;
 
 /// Running on the bus-fed test trajectory for n cycles with a perfect plant.
 void run_stream(Rig& r, const PoseSource& src, std::uint64_t n) {
-  PoseMessage m0;
-  src.sample(0, m0);
-  r.bring_up(joints_at(r.P, m0.sample));
+  r.bring_up_at_start(src);
   for (std::uint64_t j = 0; j < n; ++j) {
     r.send_pose(src, j);
     r.step();
@@ -30,6 +27,17 @@ void run_stream(Rig& r, const PoseSource& src, std::uint64_t n) {
     r.plant_follows();
   }
 }
+
+/// The default rig streaming the 2 s test trajectory at kDt.
+struct StreamRig : Rig {
+  const TestTrajectorySource src{kDt, 0.0, 2.0};
+
+  /// make(), then n cycles of run_stream().
+  void run(std::uint64_t n) {
+    make();
+    run_stream(*this, src, n);
+  }
+};
 
 }  // namespace
 
@@ -92,10 +100,8 @@ TEST(Guard, RandomValuesComeOutFiniteAndWithinLimits) {
 }
 
 TEST(Supervisor, StreamStopsControlledStopAlongThePath) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 400);
+  StreamRig r;
+  r.run(400);
   const CartesianSample last = r.out.diag.desired;
   const double v0 = last.pd.norm();
   ASSERT_GT(v0, 1.0);
@@ -107,7 +113,7 @@ TEST(Supervisor, StreamStopsControlledStopAlongThePath) {
   }
   EXPECT_EQ(k, static_cast<int>(r.cfg.stop.stale_cycles));
   EXPECT_EQ(r.out.state, SupervisorState::Stopping);
-  EXPECT_EQ(r.c->stats().event_counts[static_cast<std::size_t>(EventCode::PoseStale)], 1u);
+  EXPECT_EQ(r.event_count(EventCode::PoseStale), 1u);
   const CartesianSample first = r.out.diag.desired;
   const Vec3 u = first.pd.normalized();
   double prev_speed = first.pd.norm();
@@ -126,8 +132,7 @@ TEST(Supervisor, StreamStopsControlledStopAlongThePath) {
   EXPECT_TRUE(has_event(r.out, EventCode::StopComplete));
   // v0 / decel seconds, to a cycle.
   EXPECT_NEAR(cycles * kDt, first.pd.norm() / r.cfg.stop.decel, 2 * kDt);
-  const Vec4 held(r.out.drives[0].position, r.out.drives[1].position, r.out.drives[2].position,
-                  r.out.drives[3].position);
+  const Vec4 held = drive_values(r.out, &DriveSetpoint::position);
   for (int n = 0; n < 20; ++n) {
     r.step();
     for (std::size_t j = 0; j < kDrives; ++j)
@@ -136,11 +141,9 @@ TEST(Supervisor, StreamStopsControlledStopAlongThePath) {
 }
 
 TEST(Supervisor, PoseJumpStopsImmediately) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 100);
-  r.send_pose(src, 100);
+  StreamRig r;
+  r.run(100);
+  r.send_pose(r.src, 100);
   r.in.pose.sample.p.y() += 0.02;
   r.step();
   EXPECT_TRUE(has_event(r.out, EventCode::PoseJump));
@@ -148,13 +151,11 @@ TEST(Supervisor, PoseJumpStopsImmediately) {
 }
 
 TEST(Supervisor, NaNInAPoseFrameStops) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 100);
+  StreamRig r;
+  r.run(100);
   // Through the real frame path: NaN -> "not available" on the wire -> NaN decoded.
   PoseMessage m;
-  src.sample(100, m);
+  r.src.sample(100, m);
   m.counter = 100;
   m.sample.p.z() = std::nan("");
   const PoseFrameLayout L{};
@@ -197,9 +198,7 @@ TEST(Supervisor, UnreachableTargetStops) {
   }
   EXPECT_TRUE(unreachable);
   // The stop path continues downwards, so it cannot be followed either: quick stop.
-  EXPECT_EQ(r.out.state, SupervisorState::Fault);
-  EXPECT_TRUE(has_event(r.out, EventCode::StopFallback));
-  expect_all_commands(r.out, DriveCommand::QuickStop);
+  EXPECT_TRUE(faulted(r.out, EventCode::StopFallback, DriveCommand::QuickStop));
   for (const auto& d : r.out.drives) EXPECT_TRUE(std::isfinite(d.position));
 }
 
@@ -220,22 +219,18 @@ TEST(Supervisor, TargetOutsideJointLimitsStopsBeforeTheLimit) {
     r.step();
     r.plant_follows();
   }
-  EXPECT_EQ(r.c->stats().event_counts[static_cast<std::size_t>(EventCode::JointLimit)], 1u);
+  EXPECT_EQ(r.event_count(EventCode::JointLimit), 1u);
   EXPECT_NE(r.out.state, SupervisorState::Running);
   for (const auto& d : r.out.drives) EXPECT_LE(d.position, 0.3);
 }
 
 TEST(Supervisor, DriveFaultMidTrajectoryQuickStopsAll) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 200);
-  r.send_pose(src, 200);
+  StreamRig r;
+  r.run(200);
+  r.send_pose(r.src, 200);
   r.in.drives[2].state = State::Fault;
   r.step();
-  EXPECT_EQ(r.out.state, SupervisorState::Fault);
-  EXPECT_TRUE(has_event(r.out, EventCode::DriveFault, 2));
-  expect_all_commands(r.out, DriveCommand::QuickStop);
+  EXPECT_TRUE(faulted(r.out, EventCode::DriveFault, DriveCommand::QuickStop, 2));
   EXPECT_FALSE(r.out.setpoints_active);
   // Stays in Fault until reset; the reset is sent once, then Idle disables.
   for (int k = 0; k < 5; ++k) {
@@ -252,46 +247,34 @@ TEST(Supervisor, DriveFaultMidTrajectoryQuickStopsAll) {
 }
 
 TEST(Supervisor, DriveDroppingOutOfOperationEnabledQuickStops) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 50);
-  r.send_pose(src, 50);
+  StreamRig r;
+  r.run(50);
+  r.send_pose(r.src, 50);
   r.in.drives[1].state = State::SwitchOnDisabled;
   r.step();
-  EXPECT_EQ(r.out.state, SupervisorState::Fault);
-  EXPECT_TRUE(has_event(r.out, EventCode::DriveFault, 1));
-  expect_all_commands(r.out, DriveCommand::QuickStop);
+  EXPECT_TRUE(faulted(r.out, EventCode::DriveFault, DriveCommand::QuickStop, 1));
 }
 
 TEST(Supervisor, LostHeartbeatQuickStopsAll) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 50);
-  r.send_pose(src, 50);
+  StreamRig r;
+  r.run(50);
+  r.send_pose(r.src, 50);
   r.in.drives[3].heartbeat_ok = false;
   r.step();
-  EXPECT_EQ(r.out.state, SupervisorState::Fault);
-  EXPECT_TRUE(has_event(r.out, EventCode::HeartbeatLost, 3));
-  expect_all_commands(r.out, DriveCommand::QuickStop);
+  EXPECT_TRUE(faulted(r.out, EventCode::HeartbeatLost, DriveCommand::QuickStop, 3));
 }
 
 TEST(Supervisor, LostFeedbackDisables) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 50);
+  StreamRig r;
+  r.run(50);
   for (std::uint32_t k = 0; k <= r.cfg.feedback_timeout_cycles; ++k) {
     ASSERT_EQ(r.out.state, SupervisorState::Running) << k;
-    r.send_pose(src, 50 + k);
+    r.send_pose(r.src, 50 + k);
     r.in.drives[0].fresh = false;
     r.step();
     r.plant_follows();
   }
-  EXPECT_EQ(r.out.state, SupervisorState::Fault);
-  EXPECT_TRUE(has_event(r.out, EventCode::FeedbackLost, 0));
-  expect_all_commands(r.out, DriveCommand::Disable);
+  EXPECT_TRUE(faulted(r.out, EventCode::FeedbackLost, DriveCommand::Disable, 0));
 }
 
 // A drive that sends no TPDO while the bus boots (pre-operational) and its first one a
@@ -327,7 +310,7 @@ TEST(Supervisor, FeedbackBeforeEnablingIsNotCountedAsLost) {
       EXPECT_EQ(r.out.state, SupervisorState::Running);
     } else {
       EXPECT_EQ(r.out.state, SupervisorState::Fault);
-      EXPECT_EQ(r.c->stats().event_counts[static_cast<std::size_t>(EventCode::FeedbackLost)], 1u);
+      EXPECT_EQ(r.event_count(EventCode::FeedbackLost), 1u);
     }
   }
 }
@@ -351,9 +334,7 @@ TEST(Supervisor, DriveThatNeverEnablesTimesOut) {
     ++k;
   }
   EXPECT_EQ(k, 100);
-  EXPECT_EQ(r.out.state, SupervisorState::Fault);
-  EXPECT_TRUE(has_event(r.out, EventCode::EnableTimeout, 1));
-  expect_all_commands(r.out, DriveCommand::Disable);
+  EXPECT_TRUE(faulted(r.out, EventCode::EnableTimeout, DriveCommand::Disable, 1));
 }
 
 TEST(Supervisor, BusThatNeverBecomesReadyTimesOut) {
@@ -364,29 +345,27 @@ TEST(Supervisor, BusThatNeverBecomesReadyTimesOut) {
   r.in.cmd.start = true;
   for (int k = 0; k < 20; ++k) r.step();
   EXPECT_EQ(r.out.state, SupervisorState::Fault);
-  EXPECT_EQ(r.c->stats().event_counts[static_cast<std::size_t>(EventCode::BootTimeout)], 1u);
+  EXPECT_EQ(r.event_count(EventCode::BootTimeout), 1u);
 }
 
 TEST(Supervisor, StopCommandThenShutdown) {
-  Rig r;
-  r.make();
-  const TestTrajectorySource src(kDt, 0.0, 2.0);
-  run_stream(r, src, 100);
+  StreamRig r;
+  r.run(100);
   r.in.cmd.shutdown = true;  // as on SIGTERM: controlled stop first, then disable
   std::uint64_t j = 100;
-  r.send_pose(src, j++);
+  r.send_pose(r.src, j++);
   r.step();
   EXPECT_EQ(r.out.state, SupervisorState::Stopping);
   int k = 0;
   while (r.out.state != SupervisorState::Idle && k < 2000) {
-    r.send_pose(src, j++);  // poses keep coming; they are ignored while stopping
+    r.send_pose(r.src, j++);  // poses keep coming; they are ignored while stopping
     r.step();
     r.plant_follows();
     ++k;
   }
   EXPECT_EQ(r.out.state, SupervisorState::Idle);
   expect_all_commands(r.out, DriveCommand::Disable);
-  EXPECT_EQ(r.c->stats().event_counts[static_cast<std::size_t>(EventCode::StopComplete)], 1u);
+  EXPECT_EQ(r.event_count(EventCode::StopComplete), 1u);
 }
 
 TEST(Supervisor, TorqueLimitSaturateOrStop) {
@@ -397,9 +376,7 @@ TEST(Supervisor, TorqueLimitSaturateOrStop) {
     r.cfg.limits.joint.torque_action = act;
     r.make();
     const TestTrajectorySource src(kDt, 0.0, 3.0);
-    PoseMessage m0;
-    src.sample(0, m0);
-    r.bring_up(joints_at(r.P, m0.sample));
+    r.bring_up_at_start(src);
     bool hit = false;
     std::uint64_t j = 0;
     for (; j < src.size() && r.out.state == SupervisorState::Running; ++j) {
@@ -425,9 +402,7 @@ TEST(Supervisor, VelocityLimitSaturates) {
   r.cfg.limits.joint.qd_max = Vec4(15.0, 15.0, 15.0, 60.0);
   r.make();
   const TestTrajectorySource src(kDt, 0.0, 2.0);
-  PoseMessage m0;
-  src.sample(0, m0);
-  r.bring_up(joints_at(r.P, m0.sample));
+  r.bring_up_at_start(src);
   bool hit = false;
   for (std::uint64_t j = 0; j < src.size(); ++j) {
     r.send_pose(src, j);
