@@ -5,36 +5,24 @@
 //                         from precomputed kinematics
 //   BM_ModelCycle         the whole cycle: IK, qd, qdd, mass model, tau for four axes, level 0
 //   BM_ModelJointSpace    M and h of tau = M qdd + h (computed-torque law), level 0
-// Poses cycle through 1000 samples of the 10 s trajectory so that branch predictors and
-// caches see a realistic mix; results are passed through DoNotOptimize.
+// Poses cycle through the 1000 samples of bench_poses.hpp; results are passed through
+// DoNotOptimize.
 #include <benchmark/benchmark.h>
 
-#include <vector>
-
+#include "bench_poses.hpp"
 #include "delta/model/dynamics.hpp"
-#include "delta/model/trajectory.hpp"
 
 namespace dm = delta::model;
+using delta::bench::cycle_kinematics;
+using delta::bench::params;
+using delta::bench::pose_kinematics;
+using delta::bench::poses;
 
 namespace {
 
-const std::vector<dm::CartesianSample>& samples() {
-  static const std::vector<dm::CartesianSample> s = [] {
-    std::vector<dm::CartesianSample> v;
-    for (int k = 0; k < 1000; ++k) v.push_back(dm::test_trajectory(0.01 * k + 0.001));
-    return v;
-  }();
-  return s;
-}
-
-const dm::Params& params() {
-  static const dm::Params P = dm::default_params();
-  return P;
-}
-
 void BM_ModelIK(benchmark::State& state) {
   const auto& P = params();
-  const auto& s = samples();
+  const auto& s = poses();
   dm::KinData kd;
   std::size_t k = 0;
   for (auto _ : state) {
@@ -48,12 +36,11 @@ BENCHMARK(BM_ModelIK);
 
 void BM_ModelIKRates(benchmark::State& state) {
   const auto& P = params();
-  const auto& s = samples();
+  const auto& s = poses();
   dm::KinData kd;
   std::size_t k = 0;
   for (auto _ : state) {
-    dm::Status st = dm::inverse_kinematics(P, s[k].p, kd);
-    if (st.ok()) st = dm::differential_kinematics(P, s[k].pd, s[k].pdd, kd);
+    dm::Status st = cycle_kinematics(P, s[k], kd);
     benchmark::DoNotOptimize(st);
     benchmark::DoNotOptimize(kd);
     k = (k + 1) % s.size();
@@ -63,13 +50,9 @@ BENCHMARK(BM_ModelIKRates);
 
 void BM_ModelDynamics(benchmark::State& state) {
   const auto& P = params();
-  const auto& s = samples();
+  const auto& s = poses();
   const auto red = static_cast<dm::Reduction>(state.range(0));
-  std::vector<dm::KinData> kds(s.size());
-  for (std::size_t k = 0; k < s.size(); ++k) {
-    dm::inverse_kinematics(P, s[k].p, kds[k]);
-    dm::differential_kinematics(P, s[k].pd, s[k].pdd, kds[k]);
-  }
+  const auto& kds = pose_kinematics();
   dm::Vec4 tau;
   std::size_t k = 0;
   for (auto _ : state) {
@@ -84,13 +67,12 @@ BENCHMARK(BM_ModelDynamics)->DenseRange(0, 3)->ArgName("level");
 
 void BM_ModelCycle(benchmark::State& state) {
   const auto& P = params();
-  const auto& s = samples();
+  const auto& s = poses();
   dm::KinData kd;
   dm::Vec4 tau;
   std::size_t k = 0;
   for (auto _ : state) {
-    dm::Status st = dm::inverse_kinematics(P, s[k].p, kd);
-    if (st.ok()) st = dm::differential_kinematics(P, s[k].pd, s[k].pdd, kd);
+    dm::Status st = cycle_kinematics(P, s[k], kd);
     if (st.ok()) {
       const dm::MassModel m = dm::mass_model(P, dm::Reduction::Full, 0.0, s[k].p);
       st = dm::inverse_dynamics(P, m, kd, s[k].phidd, tau);
@@ -104,12 +86,8 @@ BENCHMARK(BM_ModelCycle);
 
 void BM_ModelJointSpace(benchmark::State& state) {
   const auto& P = params();
-  const auto& s = samples();
-  std::vector<dm::KinData> kds(s.size());
-  for (std::size_t k = 0; k < s.size(); ++k) {
-    dm::inverse_kinematics(P, s[k].p, kds[k]);
-    dm::differential_kinematics(P, s[k].pd, s[k].pdd, kds[k]);
-  }
+  const auto& s = poses();
+  const auto& kds = pose_kinematics();
   dm::Mat3 M;
   dm::Vec3 h;
   std::size_t k = 0;

@@ -12,23 +12,13 @@
 #include <string>
 #include <vector>
 
-#include "delta/model/params.hpp"
-#include "delta/model/trajectory.hpp"
+#include "bench_poses.hpp"
 #include "delta/sim/mujoco/inverse.hpp"
 
 namespace dm = delta::model;
 namespace mj = delta::sim::mujoco;
 
 namespace {
-
-const std::vector<dm::CartesianSample>& mujoco_samples() {
-  static const std::vector<dm::CartesianSample> s = [] {
-    std::vector<dm::CartesianSample> v;
-    for (int k = 0; k < 1000; ++k) v.push_back(dm::test_trajectory(0.01 * k + 0.001));
-    return v;
-  }();
-  return s;
-}
 
 std::unique_ptr<mj::ConstrainedInverse> make_solver(mj::BodyModel kind, benchmark::State& state) {
   mj::ModelSpec spec;
@@ -42,7 +32,7 @@ std::unique_ptr<mj::ConstrainedInverse> make_solver(mj::BodyModel kind, benchmar
 void run_inverse(benchmark::State& state, mj::BodyModel kind) {
   auto ci = make_solver(kind, state);
   if (!ci) return;
-  const auto& s = mujoco_samples();
+  const auto& s = delta::bench::poses();
   std::size_t k = 0;
   dm::Vec3 tau;
   for (auto _ : state) {
@@ -59,7 +49,7 @@ void BM_MujocoInverseRigid(benchmark::State& state) { run_inverse(state, mj::Bod
 void BM_MujocoInverseFwdOnly(benchmark::State& state) {
   auto ci = make_solver(mj::BodyModel::PointMass, state);
   if (!ci) return;
-  const auto& s = mujoco_samples();
+  const auto& s = delta::bench::poses();
   std::size_t k = 0;
   for (auto _ : state) {
     const mj::SolveStatus st = ci->set_state(s[k]);
