@@ -49,12 +49,15 @@ class DeltaModelCli : public ::testing::Test {
     const int st = std::system(cmd.c_str());
     RunResult r;
     r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    std::ifstream in(errf);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    r.err = ss.str();
+    r.err = read_text(errf);
     fs::remove(errf);
     return r;
+  }
+  static std::string read_text(const std::string& file) {
+    std::ifstream in(file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
   }
   // Expects a failure with exit status `code` and one line containing every part;
   // afterwards the directory holds nothing named out.csv*.
@@ -77,10 +80,7 @@ class DeltaModelCli : public ::testing::Test {
                            "0.004,0.004,0,-0.7556,0\n0.005,0.005,0,-0.7556,0\n");
   }
   std::string config_with(const std::string& from, const std::string& to) const {
-    std::ifstream in(kConfig);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    std::string s = ss.str();
+    std::string s = read_text(kConfig);
     const auto pos = s.find(from);
     EXPECT_NE(pos, std::string::npos) << from;
     if (pos != std::string::npos) s.replace(pos, from.size(), to);
@@ -92,6 +92,20 @@ class DeltaModelCli : public ::testing::Test {
     for (int n = 1; std::getline(in, l); ++n)
       if (l.find(needle) != std::string::npos) return n;
     return 0;
+  }
+  // The configuration edited by config_with(from, to) is refused (exit status 1) with
+  // "CFG:LINE: message", LINE the first line of the edited file containing `at`; with an
+  // empty `at` the message names the file and `message`, at any line.
+  void expect_config_error(const std::string& from, const std::string& to, const std::string& at,
+                           const std::string& message) const {
+    const auto cfg = config_with(from, to);
+    if (at.empty()) {
+      expect_failure(model_args(cfg, good_traj()), 1, {cfg + ":", message});
+      return;
+    }
+    const int line = line_of(cfg, at);
+    ASSERT_GT(line, 0) << at;
+    expect_failure(model_args(cfg, good_traj()), 1, {cfg + ":" + std::to_string(line) + ": " + message});
   }
 
   fs::path dir_;
@@ -195,29 +209,19 @@ TEST_F(DeltaModelCli, MalformedYaml) {
 }
 
 TEST_F(DeltaModelCli, UnknownKey) {
-  const auto cfg = config_with("    l_TO: 0.0", "    l_TO: 0.0\n    l_TX: 1.0");
-  const int line = line_of(cfg, "l_TX");
-  expect_failure(model_args(cfg, good_traj()), 1,
-                 {cfg + ":" + std::to_string(line) + ": robot.geometry.l_TX: unknown key"});
+  expect_config_error("    l_TO: 0.0", "    l_TO: 0.0\n    l_TX: 1.0", "l_TX", "robot.geometry.l_TX: unknown key");
 }
 
 TEST_F(DeltaModelCli, MissingKey) {
-  const auto cfg = config_with("    m_AB: 0.9109892", "");
-  expect_failure(model_args(cfg, good_traj()), 1, {cfg + ":", "robot.inertia.m_AB: missing key"});
+  expect_config_error("    m_AB: 0.9109892", "", "", "robot.inertia.m_AB: missing key");
 }
 
 TEST_F(DeltaModelCli, WrongType) {
-  const auto cfg = config_with("l_b: 0.8899", "l_b: [0.8899]");
-  const int line = line_of(cfg, "l_b:");
-  expect_failure(model_args(cfg, good_traj()), 1,
-                 {cfg + ":" + std::to_string(line) + ": robot.geometry.l_b: got a sequence (expected a number)"});
+  expect_config_error("l_b: 0.8899", "l_b: [0.8899]", "l_b:", "robot.geometry.l_b: got a sequence (expected a number)");
 }
 
 TEST_F(DeltaModelCli, InvalidParameterAtItsLine) {
-  const auto cfg = config_with("Theta_BC: 0.0065928", "Theta_BC: 0.5");
-  const int line = line_of(cfg, "Theta_BC:");
-  expect_failure(model_args(cfg, good_traj()), 1,
-                 {cfg + ":" + std::to_string(line) + ": robot.inertia.Theta_BC: inconsistent"});
+  expect_config_error("Theta_BC: 0.0065928", "Theta_BC: 0.5", "Theta_BC:", "robot.inertia.Theta_BC: inconsistent");
 }
 
 TEST_F(DeltaModelCli, MissingTrajectory) {
