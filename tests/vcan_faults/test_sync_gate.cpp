@@ -83,6 +83,8 @@ TEST(SyncGate, ALostFrameClosesTheCycleAtTheBoundAndTheClockStaysLocked) {
   EXPECT_EQ(g.missed(0), 0u);
   EXPECT_EQ(g.missed(1), 1u);
   EXPECT_EQ(g.missed(2), 0u);
+  EXPECT_EQ(g.counts().lost_ns, 20 * kMs);
+  EXPECT_EQ(g.counts().complete_ns, 5 * kMs);  // the locking cycle is not counted
   // the next cycle is whole again: still locked, no stall
   t += 20 * kMs;
   EXPECT_EQ(full_cycle(g, t, 5 * kMs), Verdict::Complete);

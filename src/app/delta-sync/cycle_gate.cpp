@@ -61,12 +61,14 @@ Verdict CycleGate::poll(std::int64_t now) noexcept {
       return Verdict::Locked;
     }
     ++c_.complete;
+    c_.complete_ns += d;
     c_.longest_ns = std::max(c_.longest_ns, d);
     return Verdict::Complete;
   }
   if (now < deadline()) return Verdict::Wait;
   if (!locked_) return Verdict::FreeRun;
   ++c_.lost;
+  c_.lost_ns += now - started_;
   for (std::size_t i = 0; i < n_; ++i)
     if (!seen_[i]) ++missed_[i];
   if (++lost_in_row_ >= o_.stall_cycles) {

@@ -57,6 +57,8 @@ struct GateCounts {
   std::uint64_t stalls = 0;
   std::uint64_t wrong_length = 0;     ///< frames on an awaited identifier with another length
   std::int64_t longest_ns = 0;        ///< longest complete locked cycle
+  std::int64_t complete_ns = 0;       ///< time in complete locked cycles
+  std::int64_t lost_ns = 0;           ///< time in locked cycles closed at the bound
 };
 
 class CycleGate {

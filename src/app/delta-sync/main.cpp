@@ -22,7 +22,8 @@
 // the last 64 complete cycles, at least --lost-min-ms, at most --stall-ms (cycle_gate.hpp).
 // The defaults keep the first rule: the first incomplete cycle after 3 s is a stall.
 // SIGTERM or SIGINT ends it; on exit it prints its counts, and lines
-// "SYNC<TAB>key<TAB>value" (syncs, complete, lost, stalls, wrong_length, missed_0xID).
+// "SYNC<TAB>key<TAB>value" (syncs, complete, lost, stalls, wrong_length, complete_ms, lost_ms,
+// missed_0xID).
 // Exit status 0, or 1 if it could not open the bus, 2 on bad arguments.
 #include <CLI/CLI.hpp>
 
@@ -167,17 +168,21 @@ int main(int argc, char** argv) {
   }
   const ls::GateCounts& c = gate.counts();
   std::printf("delta-sync: %llu SYNC sent, %llu lock-step cycles, %llu lost cycles, %llu locks, %llu stalls, "
-              "%llu frames of another length, %llu send failures, longest locked cycle %.3f ms, bound %.3f ms\n",
+              "%llu frames of another length, %llu send failures, longest locked cycle %.3f ms, bound %.3f ms; "
+              "%.3f s in complete and %.3f s in lost locked cycles\n",
               static_cast<unsigned long long>(c.cycles), static_cast<unsigned long long>(c.complete),
               static_cast<unsigned long long>(c.lost), static_cast<unsigned long long>(c.locks),
               static_cast<unsigned long long>(c.stalls), static_cast<unsigned long long>(c.wrong_length),
               static_cast<unsigned long long>(send_fail), 1e-6 * static_cast<double>(c.longest_ns),
-              1e-6 * static_cast<double>(gate.bound_ns()));
+              1e-6 * static_cast<double>(gate.bound_ns()), 1e-9 * static_cast<double>(c.complete_ns),
+              1e-9 * static_cast<double>(c.lost_ns));
   const std::pair<const char*, std::uint64_t> kv[] = {{"syncs", c.cycles},   {"complete", c.complete},
                                                       {"lost", c.lost},       {"locks", c.locks},
                                                       {"stalls", c.stalls},   {"wrong_length", c.wrong_length},
                                                       {"send_failures", send_fail}};
   for (const auto& [k, val] : kv) std::printf("SYNC\t%s\t%llu\n", k, static_cast<unsigned long long>(val));
+  std::printf("SYNC\tcomplete_ms\t%.3f\nSYNC\tlost_ms\t%.3f\n", 1e-6 * static_cast<double>(c.complete_ns),
+              1e-6 * static_cast<double>(c.lost_ns));
   for (std::size_t i = 0; i < gate.size(); ++i)
     if (gate.missed(i) != 0)
       std::printf("SYNC\tmissed_0x%03X\t%llu\n", static_cast<unsigned>(gate.id(i).id),
