@@ -15,7 +15,10 @@
 #
 # The trajectory: tests/vcan_faults/trajectory.csv (tools/faults/make-trajectory.sh), 1.6 s
 # around the home pose (0, 0, -0.7556) m, from rest to rest, peak speed about 0.1 m/s:
-# gentle, so that what a test sees is the fault.
+# gentle, so that what a test sees is the fault. Shorter ones (make-trajectory.sh 0.8 / 0.4)
+# for the scenarios whose fault comes at once: trajectory-short.csv (0.8 s, 200 cycles: the
+# random losses, the babbling sender, the heartbeat time-out) and trajectory-0.4.csv (0.4 s,
+# 100 cycles: the other bus faults, the pose stream faults at set 50).
 set -u
 . "$DELTA_VCAN_TOOLS/lib.sh"
 FB=${DELTA_BUILD_DIR:?} FS=${DELTA_SOURCE_DIR:?}

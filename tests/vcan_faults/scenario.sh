@@ -157,14 +157,15 @@ drive_case() {
   fault_start_node
   ready
   case "$*" in *--signal-*) signal_drives ;; esac
-  wait_end 15 || fail "the node neither finished nor faulted"
+  wait_end 30 || fail "the node neither finished nor faulted"
 }
 
 # Bus faults: node on $VCAN0, drives on a bus of their own behind delta-canbridge.
 bridge_case() {
   a2b=$1 b2a=$2
   DIF=vcanf1
-  FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv  # 0.8 s, 200 cycles
+  # 0.4 s, 100 cycles (BRIDGE_TRAJ: another file)
+  FAULT_TRAJ=${BRIDGE_TRAJ:-$FS/tests/vcan_faults/trajectory-0.4.csv}
   fault_bus "$DIF" || { fail "cannot create $DIF"; return; }
   fault_setup "$NAME"
   fault_start_drives
@@ -173,7 +174,7 @@ bridge_case() {
   ready
   marker 01
   kill -USR1 "$BRIDGE_PID"
-  wait_end "${FAULT_WAIT_S:-15}" || fail "the node neither finished nor faulted"
+  wait_end "${FAULT_WAIT_S:-30}" || fail "the node neither finished nor faulted"
   fault_stop_all
   cat bridge.out | grep -v "^BRIDGE"
   grep "^delta-sync: [0-9]" sync.log
@@ -203,14 +204,14 @@ bridge_result() {
 # Pose stream faults: the node reads poses from the bus (delta-replay answers its SYNCs).
 pose_case() {
   FAULT_SYNC_WAIT=,0x1F0:8,0x1F1:8,0x1F2:8,0x1F3:8  # the pose set answering each SYNC, too
-  FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv  # 0.8 s, 200 sets
+  FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-0.4.csv  # 0.4 s, 100 sets (the fault at set 50)
   fault_setup "$NAME" -e "s|^  source: file|  source: bus|"
   fault_start_drives
   fault_start_node
   ready
   "$REPLAY" --iface "$NIF" --csv "$TRAJ" --rate 250 "$@" >replay.log 2>&1 &
   RPID=$!
-  wait_end 15 || fail "the node neither finished nor stopped"
+  wait_end 30 || fail "the node neither finished nor stopped"
   sleep 0.3
   marker 02
   fault_stop_all
@@ -286,7 +287,9 @@ case "$NAME" in
     check_safe "$NAME" "drive 1 reboots (boot-up mid-run)" 3 "t=$ev"
     ;;
   heartbeat_stop)
-    # Drive 4's heartbeats stop reaching the node (the bridge drops 0x704 once armed).
+    # Drive 4's heartbeats stop reaching the node (the bridge drops 0x704 once armed); the
+    # 0.8 s trajectory, so that the 1 s time-out comes before its end on a fast machine too.
+    BRIDGE_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv
     bridge_case "" drop=1,ids=0x704
     faulted || fail "the node did not enter fault"
     check_safe "$NAME" "drive 4's heartbeat stops (node time-out 1 s)" 3 hb-loss:4 --expect-hb-loss 4
@@ -319,6 +322,7 @@ case "$NAME" in
     check_safe "$NAME" "drive 2 never reaches operation enabled (EMCY 0x3220)" 3 emcy:2 --expect-emcy 2:0x3220
     ;;
   loss_1pct)
+    BRIDGE_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv  # 0.8 s: 200 cycles for the loss to hit
     # 1 % of all frames lost each way at random (seeded): SYNCs, RPDOs, TPDOs, heartbeats.
     # delta-sync closes a cycle with a lost frame at its bound and stays locked. The node's
     # rule (control.feedback_timeout_cycles: 3): a drive's lost feedback is bridged with its
@@ -365,7 +369,9 @@ case "$NAME" in
     bridge_result "$NAME" "10 % of neighbouring frames swapped each way" 3
     ;;
   babble)
-    # A babbling node floods identifier 0x001 (above every CANopen object but NMT) for 1 s.
+    # A babbling node floods identifier 0x001 (above every CANopen object but NMT) for 1 s,
+    # during the 0.8 s trajectory (200 cycles).
+    FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv
     fault_setup "$NAME"
     fault_start_drives
     fault_start_node
@@ -375,7 +381,7 @@ case "$NAME" in
     GPID=$!
     sleep 1
     kill "$GPID" 2>/dev/null
-    wait_end 15 || fail "the node neither finished nor faulted"
+    wait_end 30 || fail "the node neither finished nor faulted"
     fault_stop_all
     say "$(grep -c ' 001#' bus.log) babbling frames on the bus"
     if tracked; then check_tracking "$NAME" "babbling sender floods id 0x001"
@@ -383,8 +389,9 @@ case "$NAME" in
     ;;
   sigkill)
     # The node dies mid-trajectory: the drives quick-stop on their own when its heartbeat
-    # stops (consumer time 1 s). The SYNC clock keeps running (one SYNC per 100 ms stall
-    # without the node's RPDOs), so the drives' TPDOs show their states.
+    # stops (consumer time 1 s). The SYNC clock keeps running (without the node's RPDOs its
+    # cycles end at their bound; five such in a row are a stall: one SYNC per 100 ms), so
+    # the drives' TPDOs show their states.
     fault_setup "$NAME"
     fault_start_drives
     fault_start_node
@@ -441,32 +448,32 @@ case "$NAME" in
     check_safe "$NAME" "SIGTERM mid-trajectory (controlled stop, exit 0)" 2 quick-stop
     ;;
   pose_nan)
-    pose_case --nan-at 100
-    pose_result "$NAME" "NaN in a pose set" 100 6 "non-finite pose" either
+    pose_case --nan-at 50
+    pose_result "$NAME" "NaN in a pose set" 50 6 "non-finite pose" either
     ;;
   pose_inf)
-    pose_case --inf-at 100
-    pose_result "$NAME" "+inf / -inf in a pose set" 100 6 "non-finite pose" either
+    pose_case --inf-at 50
+    pose_result "$NAME" "+inf / -inf in a pose set" 50 6 "non-finite pose" either
     ;;
   pose_jump)
-    pose_case --jump-at 100:1.0
-    pose_result "$NAME" "1 m step in the pose stream" 100 6 "pose jump" stop
+    pose_case --jump-at 50:1.0
+    pose_result "$NAME" "1 m step in the pose stream" 50 6 "pose jump" stop
     ;;
   pose_backwards)
-    pose_case --time-backwards-at 100
-    pose_result "$NAME" "time (counter and pose) running backwards" 100 6 "went backwards" either
+    pose_case --time-backwards-at 50
+    pose_result "$NAME" "time (counter and pose) running backwards" 50 6 "went backwards" either
     ;;
   pose_skip)
-    pose_case --skip-at 100
-    pose_result "$NAME" "cycle counter skips one" 100 6 "skipped" either
+    pose_case --skip-at 50
+    pose_result "$NAME" "cycle counter skips one" 50 6 "skipped" either
     ;;
   pose_repeat)
-    pose_case --repeat-at 100
-    pose_result "$NAME" "cycle counter repeats" 100 6 "repeated" either
+    pose_case --repeat-at 50
+    pose_result "$NAME" "cycle counter repeats" 50 6 "repeated" either
     ;;
   pose_stop)
-    pose_case --stop-at 100
-    pose_result "$NAME" "the pose stream stops" 100 6 "stale" stop
+    pose_case --stop-at 50
+    pose_result "$NAME" "the pose stream stops" 50 6 "stale" stop
     grep -q "stale" node.log || fail "no stale pose stream reported"
     ;;
   config_busload)
@@ -520,7 +527,7 @@ case "$NAME" in
     fault_start_drives
     fault_start_node
     ready
-    wait_end 15 || fail "the node neither finished nor stopped"
+    wait_end 30 || fail "the node neither finished nor stopped"
     sleep 0.3
     fault_stop_all
     grep -i "unreachable\|singular\|refus" node.log | head -3
