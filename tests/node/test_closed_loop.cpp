@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "delta/config/trajectory_csv.hpp"
+#include "delta/control/ramp_in.hpp"
 #include "node_rig.hpp"
 
 using namespace delta;
@@ -19,27 +20,15 @@ using State = canopen::cia402::State;
 
 namespace {
 
-/// The test trajectory blended in from rest: p = p0 + w(t) (p_test(t) - p0) with
-/// w = 10 s^3 - 15 s^4 + 6 s^5, s = t / ramp, so position, speed and acceleration start
-/// at rest at p0 = p_test(0) and equal the report's trajectory from t = ramp on. Exact
-/// derivatives. Written to a CSV file sampled at `period`.
+/// The test trajectory entered from rest over `ramp` (control/ramp_in.hpp: position, speed
+/// and acceleration start at rest at p_test(0) and equal the report's trajectory from
+/// t = ramp on), written to a CSV file sampled at `period` over [0, duration].
 std::string gentle_trajectory_file(double period, double duration, double ramp = 1.0) {
   std::vector<model::CartesianSample> v;
   const model::CartesianSample s0 = model::test_trajectory(0.0);
   for (int k = 0; k * period <= duration + 1e-12; ++k) {
     const double t = k * period;
-    const model::CartesianSample q = model::test_trajectory(t);
-    const double u = std::min(t / ramp, 1.0);
-    const double w = u * u * u * (10 - 15 * u + 6 * u * u);
-    const double wd = t < ramp ? 30 * u * u * (1 - u) * (1 - u) / ramp : 0.0;
-    const double wdd = t < ramp ? 60 * u * (1 - u) * (1 - 2 * u) / (ramp * ramp) : 0.0;
-    const model::Vec3 d = q.p - s0.p;
-    model::CartesianSample o;
-    o.t = t;
-    o.p = s0.p + w * d;
-    o.pd = wd * d + w * q.pd;
-    o.pdd = wdd * d + 2 * wd * q.pd + w * q.pdd;
-    v.push_back(o);
+    v.push_back(control::ramp_in(model::test_trajectory(t), s0, t, ramp));
   }
   const std::string path = ::testing::TempDir() + "node_gentle_trajectory.csv";
   EXPECT_TRUE(config::write_trajectory_csv(path, v, true));
@@ -125,6 +114,20 @@ void boot_to_running(Rig& r) {
   }
 }
 
+/// boot_to_running(), then track() over `cycles`; prints the figures under `what` (`peak`:
+/// what peak_cmd_Nm is) and checks that the robot followed the motion (at least 390
+/// cycles compared, the desired x spanning more than 0.2 m of the trajectory's +-0.25 m).
+Tracking boot_and_track(Rig& r, int cycles, const char* what, const char* peak) {
+  boot_to_running(r);
+  const Tracking t = track(r, cycles);
+  std::printf("%s: path error RMS %.3e m, max %.3e m; crank RMS %.3e rad, max %.3e rad; %s %.2f N m "
+              "(%zu cycles)\n",
+              what, t.rms_m, t.max_m, t.rms_rad, t.max_rad, peak, t.peak_cmd_Nm, t.n);
+  EXPECT_GE(t.n, 390u);
+  EXPECT_GT(t.x_span_m, 0.2) << "the robot followed the trajectory (x spans +-0.25 m)";
+  return t;
+}
+
 void stop_and_disable(Rig& r) {
   r.node->request(kRequestShutdown);
   ASSERT_TRUE(r.reach(SupervisorState::Idle, 500)) << control::state_name(r.node->state());
@@ -145,13 +148,8 @@ void stop_and_disable(Rig& r) {
 
 TEST(NodeClosedLoop, CspComputedTorqueFeedforwardTracksTheTestTrajectory) {
   Rig r(yaml("csp_torque"), model::test_trajectory(0.0));
-  boot_to_running(r);
-  const Tracking t = track(r, 400);  // 1.6 s of the trajectory at 250 Hz
-  std::printf("CSP + computed-torque feedforward: path error RMS %.3e m, max %.3e m; crank RMS %.3e rad, "
-              "max %.3e rad; peak torque offset %.2f N m (%zu cycles)\n",
-              t.rms_m, t.max_m, t.rms_rad, t.max_rad, t.peak_cmd_Nm, t.n);
-  EXPECT_GE(t.n, 390u);
-  EXPECT_GT(t.x_span_m, 0.2) << "the robot followed the trajectory (x spans +-0.25 m)";
+  // 1.6 s of the trajectory at 250 Hz
+  const Tracking t = boot_and_track(r, 400, "CSP + computed-torque feedforward", "peak torque offset");
   // Measured 1.37 mm RMS, 2.71 mm max at 250 Hz: the simulated drives' own position and
   // velocity loops (8 kHz) with the node's velocity and torque offsets.
   EXPECT_LT(t.rms_m, 2e-3);
@@ -163,13 +161,7 @@ TEST(NodeClosedLoop, CspComputedTorqueFeedforwardTracksTheTestTrajectory) {
 TEST(NodeClosedLoop, CstComputedTorqueTracksTheTestTrajectory) {
   Rig r(yaml("cst_computed_torque", "", 1000), model::test_trajectory(0.0));
   for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(r.cfg.master.drives[i].mode, canopen::cia402::kModeCst);
-  boot_to_running(r);
-  const Tracking t = track(r, 1600);
-  std::printf("CST computed torque: path error RMS %.3e m, max %.3e m; crank RMS %.3e rad, max %.3e rad; "
-              "peak torque %.2f N m (%zu cycles)\n",
-              t.rms_m, t.max_m, t.rms_rad, t.max_rad, t.peak_cmd_Nm, t.n);
-  EXPECT_GE(t.n, 390u);
-  EXPECT_GT(t.x_span_m, 0.2) << "the robot followed the trajectory (x spans +-0.25 m)";
+  const Tracking t = boot_and_track(r, 1600, "CST computed torque", "peak torque");
   // Measured 10.5 mm RMS, 19.6 mm max at 1 kHz on CAN FD. The node closes the loop over
   // the bus: the law compares the target for t(k+1) with feedback sampled at t(k-1)
   // (two periods of delay), which bounds what computed torque achieves here.
