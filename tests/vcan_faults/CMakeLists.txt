@@ -7,6 +7,12 @@ target_include_directories(test_fault_line PRIVATE ${PROJECT_SOURCE_DIR}/tools/f
 if(TARGET delta_sync_gate)
   delta_add_test(test_sync_gate SOURCES test_sync_gate.cpp LIBS delta_sync_gate)
 endif()
+# delta-capture's checks for these scenarios (tools/capture is configured after tests/: the
+# library is linked by name), on the layout of tests/vcan_can/can.yaml.
+if(TARGET delta_node AND EXISTS ${PROJECT_SOURCE_DIR}/tools/capture/capture.hpp)
+  delta_add_test(test_capture_faults SOURCES test_capture_faults.cpp LIBS delta_capture)
+  target_compile_definitions(test_capture_faults PRIVATE DELTA_CAN_YAML="${PROJECT_SOURCE_DIR}/tests/vcan_can/can.yaml")
+endif()
 if(TARGET delta_replay_stream)
   delta_add_test(test_hostile_stream SOURCES test_hostile_stream.cpp LIBS delta_replay_stream)
 endif()
@@ -18,24 +24,21 @@ endif()
 
 
 # On a kernel bus: one test per scenario of scenario.sh (what each injects and expects is
-# there), all in the one guest boot of the vcan suite, together under 150 s of guest time
-# (a scenario takes 3-15 s in a TCG guest: boot of the drives, the run, the capture check).
-# Registered: a drive that faults, reboots, loses its heartbeat, refuses an SDO, never
-# enables or is missing; the node killed or stopped; a pose stream with a NaN or that
-# stops; an infeasible bus load; the drives' feedback lost in bursts behind the bridge
-# (measured: these 12 take 95-115 s in a TCG guest on a loaded host).
-# Passed in the guest too, left out for the suite's time: following_error pose_inf
-# pose_jump pose_backwards pose_skip pose_repeat unreachable singular babble delay
-# duplicate reorder loss_10pct. loss_1pct keeps tracking but every lost frame stalls the
-# lock-step SYNC clock (~25 s a run). Run any of them with tools/vcan/run-suite.sh and a
-# manifest line each:
-#   vcan_test 'babble' '40' '<source>/tests/vcan_faults/scenario.sh' 'babble'
+# there), all in the one guest boot of the vcan suite. Registered: a drive that faults,
+# reboots, loses its heartbeat, refuses an SDO, never enables, is missing or reports a
+# following error; the node killed or stopped; a pose stream with a NaN, infinities, a 1 m
+# step, time running backwards, a counter that skips or repeats, or that stops; trajectories
+# to an unreachable and a singular pose; an infeasible bus load; frames lost (1 %, 10 %,
+# bursts), delayed, duplicated or reordered behind the bridge; a babbling sender.
 if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   # TIMEOUT is the guard that kills a hung scenario, not a bound of what it measures: a
-  # scenario takes 5-25 s in the emulated guest on a loaded machine.
+  # scenario takes 5-25 s in the emulated guest on a loaded machine (each waits at most 30 s
+  # for the node's end itself).
   foreach(s drive_fault never_enabled missing_drive drive_reboot heartbeat_stop sdo_abort sigkill sigterm
-            pose_nan pose_stop pose_jump unreachable singular config_busload loss_burst)
+            pose_nan pose_stop pose_jump unreachable singular config_busload loss_burst
+            loss_1pct loss_10pct delay duplicate reorder babble pose_inf pose_backwards pose_skip pose_repeat
+            following_error)
     delta_add_vcan_test(NAME faults_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 60)
   endforeach()
 endif()

@@ -509,6 +509,12 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
   // The stop: once the event instant is known, every drive must reach a safe state, and
   // nothing may command enable or motion after the grace period.
   std::uint64_t syncs_after_event = 0;
+  // The hold count: each RPDO's last payload, SYNCs after hold_from_s.
+  std::map<std::uint32_t, std::string> rpdo_last;
+  std::uint64_t syncs_after_hold = 0;
+  // in whole microseconds from the first frame (exact against a time printed to 6 decimals)
+  const std::int64_t hold_from_us = X.hold_from_s >= 0 ? std::llround(X.hold_from_s * 1e6) : -1;
+  const std::int64_t hold_end_us = X.hold_end_s >= 0 ? std::llround(X.hold_end_s * 1e6) : -1;
   auto all_safe_check = [&](double t) {
     if (!event_t || r.safe_t >= 0) return;
     for (const auto& d : dr)
@@ -612,6 +618,7 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
       sync_times.push_back(f.t);
       r.events["sync"].add(f.t);
       if (event_t && f.t > *event_t) ++syncs_after_event;
+      if (hold_from_us >= 0 && f.t_us - r.t0_us >= hold_from_us) ++syncs_after_hold;
       bool all_en = !dr.empty();
       for (const auto& d : dr)
         if (!(d.sw_known && std::string(state_of(d.sw)) == "operation_enabled")) all_en = false;
@@ -649,6 +656,13 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
       }
       ++r.rpdos;
       r.events["rpdo"].add(f.t);
+      if (hold_from_us >= 0 && (hold_end_us < 0 || f.t_us - r.t0_us < hold_end_us)) {
+        std::string payload(reinterpret_cast<const char*>(f.data.data()), f.len);
+        const auto last = rpdo_last.find(id);
+        if (f.t_us - r.t0_us >= hold_from_us && last != rpdo_last.end() && last->second != payload)
+          r.hold_cycles = static_cast<int>(syncs_after_hold);
+        rpdo_last[id] = std::move(payload);
+      }
       const DriveLayout& D = *d.L;
       const double counts_per_rad = D.direction * D.gear * D.counts_per_rev / (2.0 * std::numbers::pi);
       // The node reacts in its next cycles: unsafe only after the grace of
@@ -793,6 +807,16 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
       r.events[code == 0 ? "emcy_reset" : "emcy"].add(f.t);
       d.emcy_codes.push_back(code);
       note(drive_name(i) + ": EMCY " + hex(code, 4) + " register " + hex(reg, 2) + " at " + fixed(f.t - r.t0, 6) + " s");
+      if (code != 0 && ev != nullptr &&
+          std::find(X.safe_on_emcy.begin(), X.safe_on_emcy.end(), code) != X.safe_on_emcy.end()) {
+        if (event_t && f.t >= *event_t) {
+          d.safe = true;  // the drive's own reaction: quick stop
+          all_safe_check(f.t);
+        } else {
+          violation(drive_name(i) + ": EMCY " + hex(code, 4) + " (its own safe reaction) at " + fixed(f.t - r.t0, 6) +
+                    " s, before the stop event");
+        }
+      }
       if (code != 0 && ev != nullptr && !event_t && ev->kind == EventSpec::Kind::Emcy &&
           (ev->node == 0 || ev->node == node))
         event_t = f.t;
@@ -982,6 +1006,10 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
       }
     }
   }
+
+  if (X.hold_within >= 0 && r.hold_cycles > X.hold_within)
+    violation("setpoints still changing " + std::to_string(r.hold_cycles) + " SYNC cycles after " +
+              fixed(X.hold_from_s, 6) + " s, expected held within " + std::to_string(X.hold_within));
 
   // ---- expectations
   auto nodes_of = [&](std::uint8_t n) {
@@ -1177,6 +1205,7 @@ void print_machine(std::ostream& os, const Result& r) {
   if (r.safe_t >= 0) kv("safe_state_s", fixed(r.safe_t - r.event_t, 6));
   kv("unsafe_frames", std::to_string(r.unsafe_frames));
   kv("hold_max_rad", num(r.hold_max_rad));
+  kv("hold_cycles", std::to_string(r.hold_cycles));
   if (r.window.found) {
     const auto& w = r.window;
     kv("window_cycles", std::to_string(w.cycles));

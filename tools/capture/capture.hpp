@@ -173,6 +173,20 @@ struct Expect {
   /// operation enabled, from this many SYNCs after the first such SYNC to the last SYNC of
   /// that run (-1: no window)
   int window_skip = -1;
+  /// >= 0 (s after the first frame, to the microsecond): the hold count starts here, a SYNC
+  /// at this instant being its first cycle (Result::hold_cycles)
+  double hold_from_s = -1.0;
+  /// >= 0 (s after the first frame): RPDOs from here on are not looked at by the hold count
+  /// (e.g. a test's end marker, before the node's own shutdown changes its controlwords)
+  double hold_end_s = -1.0;
+  /// >= 0: the setpoints are held within this many SYNC cycles of hold_from_s: no RPDO's
+  /// payload changes later than that (before hold_end_s); needs hold_from_s (-1: not checked)
+  int hold_within = -1;
+  /// EMCY codes with which a drive reports its own safe reaction, e.g. 0x8130 (heartbeat /
+  /// life guard error: the drive quick-stops by itself, and no TPDO may show its state any
+  /// more). From the stop event on, such an EMCY makes the drive safe; before the event it
+  /// is a violation (the drive reacted to a loss that had not happened).
+  std::vector<std::uint16_t> safe_on_emcy;
 };
 
 /// First and last time of an event kind, and how often.
@@ -222,6 +236,10 @@ struct Result {
   int safe_state_cycles = -1;  ///< SYNCs after the event up to the safe instant
   std::uint64_t unsafe_frames = 0;
   double hold_max_rad = 0;     ///< largest CSP target excursion after the grace (hold check)
+  /// SYNC cycles after Expect::hold_from_s up to the last change of any RPDO's payload
+  /// (before Expect::hold_end_s): from then on every drive's setpoints repeat unchanged.
+  /// -1 if none changed after hold_from_s (or no hold_from_s).
+  int hold_cycles = -1;
   std::vector<std::string> violations;  ///< one line each
   std::vector<std::string> notes;       ///< decoded events worth a line (EMCY, SDO aborts, ...)
 };

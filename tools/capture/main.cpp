@@ -95,6 +95,19 @@ int main(int argc, char** argv) {
                  "RAD: after the --stopped-after event and its grace, every CSP target position stays within "
                  "RAD (joint side) of the drive's first target after the grace (the axis is held)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--hold-from", X.hold_from_s,
+                 "SEC (after the first frame): count the SYNC cycles from here to the last change of any RPDO's "
+                 "payload (CAPTURE hold_cycles; -1: none changed)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--hold-end", X.hold_end_s, "SEC: RPDOs from here on are not counted by --hold-from")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--expect-hold-within", X.hold_within,
+                 "N: no RPDO payload changes later than N SYNC cycles after --hold-from (the node holds)")
+      ->check(CLI::NonNegativeNumber);
+  std::vector<std::string> safe_emcy;
+  app.add_option("--safe-on-emcy", safe_emcy,
+                 "CODE: an EMCY with CODE from a drive at or after the --stopped-after event makes it safe (its "
+                 "own quick stop, e.g. 0x8130 on the master's heartbeat loss); before the event: a violation");
   app.add_option("--load-window", X.window_skip,
                  "SKIP: the bus load over the streaming window, the first run of SYNCs with every drive in "
                  "operation enabled, from SKIP SYNCs after its first one to its last one (CAPTURE window_* lines: "
@@ -113,7 +126,12 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("--expect-safe-within", "needs --stopped-after");
     } else if (X.hold_tolerance_rad >= 0) {
       throw CLI::ValidationError("--hold-tolerance", "needs --stopped-after");
+    } else if (!safe_emcy.empty()) {
+      throw CLI::ValidationError("--safe-on-emcy", "needs --stopped-after");
     }
+    if ((X.hold_within >= 0 || X.hold_end_s >= 0) && X.hold_from_s < 0)
+      throw CLI::ValidationError("--expect-hold-within", "--expect-hold-within and --hold-end need --hold-from");
+    for (const auto& e : safe_emcy) X.safe_on_emcy.push_back(static_cast<std::uint16_t>(number(e, "--safe-on-emcy")));
     for (const auto& e : sdo_state) {
       const auto v = config::split_fields(e, ':');
       if (v.size() != 2) throw CLI::ValidationError("--expect-sdo-state", "NODE:STATE[,STATE...]");
