@@ -168,7 +168,8 @@ fault_setup() {
 }
 
 # fault_capture LOG ARGS...: delta-capture; CAPTURE lines into capture.txt (appended per
-# call into LOG.capture); sets CAP_UNSAFE, CAP_SAFE (cycles or -1), CAP_VIOL, CAP_RC.
+# call into LOG.capture); sets CAP_UNSAFE, CAP_SAFE (cycles or -1), CAP_VIOL, CAP_RC,
+# CAP_HOLD (hold_cycles, -1 without --hold-from).
 fault_capture() {
   _log=$1
   shift
@@ -177,7 +178,8 @@ fault_capture() {
   CAP_UNSAFE=$(awk -F'\t' '$1 == "CAPTURE" && $2 == "unsafe_frames" { print $3 }' "$_log.capture")
   CAP_SAFE=$(awk -F'\t' '$1 == "CAPTURE" && $2 == "safe_state_cycles" { print $3 }' "$_log.capture")
   CAP_VIOL=$(awk -F'\t' '$1 == "CAPTURE" && $2 == "violations" { print $3 }' "$_log.capture")
-  CAP_UNSAFE=${CAP_UNSAFE:--1} CAP_SAFE=${CAP_SAFE:--1} CAP_VIOL=${CAP_VIOL:--1}
+  CAP_HOLD=$(awk -F'\t' '$1 == "CAPTURE" && $2 == "hold_cycles" { print $3 }' "$_log.capture")
+  CAP_UNSAFE=${CAP_UNSAFE:--1} CAP_SAFE=${CAP_SAFE:--1} CAP_VIOL=${CAP_VIOL:--1} CAP_HOLD=${CAP_HOLD:--1}
   if [ "$CAP_RC" -ne 0 ]; then
     echo "--- delta-capture $_log $* (exit status $CAP_RC)"
     grep -v "^CAPTURE" "$_log.capture" | tail -n 30

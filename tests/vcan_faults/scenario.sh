@@ -135,21 +135,6 @@ after_syncs_t() {
   awk -v N="$2" -v re="$3" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t }
        $3 ~ /^080#/ { n++ } n >= N && $3 ~ re { printf "%.6f", t - t0; exit }' "$1"
 }
-# hold_cycles LOG T_EVENT: SYNC cycles from T_EVENT (s after the first frame) to the last
-# change of any RPDO's bytes before the end marker (02) or the end of the log: from then on
-# every drive's setpoints repeat unchanged (the node holds the pose). -1 if nothing changed
-# after the event, "none" if the RPDOs never stop changing (no RPDO in the last 5 cycles
-# before the end would also count as frozen: they are checked as sent).
-hold_cycles() {
-  awk -v te="$2" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t }
-       t - t0 < te { split($3, a, "#"); last[a[1]] = a[2]; next }
-       $3 ~ /^1FFFFFF0#02/ { exit }
-       $3 ~ /^080#/ { n++; next }
-       { split($3, a, "#"); id = a[1]
-         if (id ~ /^[2345]0[1-4]$/) { if ((id in last) && last[id] != a[2]) lc = n; last[id] = a[2] } }
-       END { print (lc == "" ? -1 : lc) }' "$1"
-}
-
 # Run the node over the file trajectory on one bus with drive options; wait for the end.
 drive_case() {
   fault_setup "$NAME"
@@ -230,27 +215,33 @@ rpdo_changes() {
 # pose_result NAME FAULT K BOUND EVENT MODE: the stream's fault at set K. The node must say
 # so (EVENT, a text of its log), cross nothing unsafe (delta-capture), and have been
 # moving the robot in the 5 cycles before; then MODE stop: it stops along the path and
-# holds (RPDOs frozen) within BOUND cycles; MODE either: that, or it rides through a single
-# bad set and keeps tracking to the stream's end (RPDOs changing until at most 20 cycles
-# before the last set).
+# holds within BOUND cycles (delta-capture --expect-hold-within: no RPDO's payload changes
+# later, up to the end marker 02 that comes before the node's shutdown); MODE either:
+# that, or it rides through a single bad set and keeps tracking to the stream's end (RPDOs
+# changing until at most 20 cycles before the last set). delta-capture's hold_cycles: the
+# SYNC cycles from the fault's SYNC (the first) to the last change of any RPDO's payload,
+# -1 if none changed after it.
 pose_result() {
   n=$1 f=$2 k=$3 bound=$4 evtext=$5 mode=$6
   thr=$(($(wc -l <"$TRAJ") - 1 - k - 20))
   ev=$(sync_t bus.log "$k")
   ev0=$(sync_t bus.log $((k - 5)))
   [ -n "$ev" ] && [ -n "$ev0" ] || { fail "no SYNC $k after the first pose in the capture"; ev=0 ev0=0; }
-  fault_capture bus.log
+  end=$(first_t bus.log '^1FFFFFF0#02')
+  [ -n "$end" ] || { fail "no end marker in the capture"; end=0; }
+  if [ "$mode" = stop ]; then fault_capture bus.log --hold-from "$ev" --hold-end "$end" --expect-hold-within "$bound"
+  else fault_capture bus.log --hold-from "$ev" --hold-end "$end"; fi
   ok=0
   [ "$CAP_RC" -eq 0 ] || ok=1
   grep -q "$evtext" node.log || { ok=1; fail "the node did not report '$evtext'"; }
   mv=$(rpdo_changes bus.log "$ev0" "$ev")
   [ "$mv" -gt 0 ] || { ok=1; fail "the robot was not moving in the 5 cycles before set $k"; }
-  h=$(hold_cycles bus.log "$ev")
+  h=$CAP_HOLD
   say "$n: fault at $ev s ($mv RPDO changes in the 5 cycles before); RPDOs frozen $h cycles after it"
-  if [ "$h" != none ] && [ "$h" -le "$bound" ]; then
+  if [ "$h" -le "$bound" ]; then
     grep -q "controlled stop complete" node.log || { ok=1; fail "no controlled stop"; }
     out="controlled stop, holding after $h cycles (bound $bound)"
-  elif [ "$mode" = either ] && [ "$h" != none ] && [ "$h" -ge "$thr" ]; then
+  elif [ "$mode" = either ] && [ "$h" -ge "$thr" ]; then
     out="rides through: keeps tracking ($h cycles to the stream's end)"
   else
     ok=1
@@ -340,6 +331,9 @@ case "$NAME" in
     bridge_result "$NAME" "1 % of frames lost each way" 3
     ;;
   loss_10pct)
+    # six cycles in ten lose a frame: each waits at most 100 ms (a cycle cut short on a slow
+    # guest is one more lost feedback; the node may ride through or disable, both checked)
+    FAULT_STALL_MS=100
     bridge_case drop=10% drop=10%
     bridge_result "$NAME" "10 % of frames lost each way" 3
     ;;
@@ -404,26 +398,21 @@ case "$NAME" in
     fault_stop_all
     # The drives go pre-operational with the quick stop (0x1029:01 = 0), so no TPDO shows
     # their state afterwards: the proof is each drive's EMCY 0x8130 (heartbeat error, quick
-    # stop) after the master's last heartbeat (0x77F), and each drive's own log. After the
-    # kill SYNCs are no time base (no RPDOs: delta-sync free-runs), so the time to the safe
-    # state is given in seconds of the capture from the last heartbeat: the drives' consumer
-    # time (1 s, wall clock) plus their reaction; reported, not asserted.
-    r=$(awk '{ t = substr($1, 2, length($1) - 2) + 0 } NR == 1 { t0 = t }
-             $3 ~ /^77F#/ { hb = t } $3 ~ /^1FFFFFF0#/ { m = 1 }
-             m && $3 ~ /^08[1-4]#3081/ { id = substr($3, 3, 1); if (!(id in e)) { e[id] = t; k++ } }
-             END { last = -1; early = 0
-                   for (id in e) { if (e[id] > last) last = e[id]; if (e[id] < hb) early++ }
-                   if (k == 4) printf "%.3f %d", last - hb, early; else printf "none %d", k }' bus.log)
-    dt=${r% *} early=${r#* }
-    say "EMCY 0x8130 from all four drives: ${dt} s after the master's last heartbeat"
-    [ "$dt" != none ] || fail "only $early of the four drives sent EMCY 0x8130 after the kill"
-    [ "$dt" = none ] || [ "$early" -eq 0 ] || fail "$early drives reported the heartbeat loss before the master's last heartbeat"
+    # stop) once the master's heartbeat (0x77F) is overdue past their consumer time
+    # (delta-capture --stopped-after master-loss --safe-on-emcy 0x8130: such an EMCY before
+    # it is a violation), and each drive's own log. After the kill SYNCs are no time base (no
+    # RPDOs: delta-sync free-runs), so the time to the safe state is given in seconds of the
+    # capture from the master's last heartbeat: the consumer time (1 s, wall clock) plus the
+    # drives' reaction; reported, not asserted.
     for n in 1 2 3 4; do
       grep -q "node $n: quick stop active" simdrive.log || fail "drive $n did not quick-stop"
     done
-    fault_capture bus.log --expect-emcy 1:0x8130 --expect-emcy 2:0x8130 --expect-emcy 3:0x8130 --expect-emcy 4:0x8130
+    fault_capture bus.log --stopped-after master-loss --safe-on-emcy 0x8130 \
+      --expect-emcy 1:0x8130 --expect-emcy 2:0x8130 --expect-emcy 3:0x8130 --expect-emcy 4:0x8130
+    dt=$(awk -F'\t' '$1 == "CAPTURE" && $2 == "safe_state_s" { printf "%.3f", $3 + 1.0 }' bus.log.capture)
+    say "EMCY 0x8130 from all four drives: ${dt:-never} s after the master's last heartbeat"
     ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
-    fault_result "$NAME" "deltactd killed (SIGKILL) mid-trajectory" "drives quick-stop on their own ${dt} s after the master's last heartbeat (consumer time 1 s)" "$CAP_UNSAFE" "$ok"
+    fault_result "$NAME" "deltactd killed (SIGKILL) mid-trajectory" "drives quick-stop on their own ${dt:-never} s after the master's last heartbeat (consumer time 1 s)" "$CAP_UNSAFE" "$ok"
     ;;
   sigterm)
     fault_setup "$NAME"
