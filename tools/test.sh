@@ -3,7 +3,8 @@
 # CAN-bus tests — in a QEMU guest when this kernel has no vcan —, the fuzz targets for a
 # bounded time), then the unit and integration tests under AddressSanitizer +
 # UndefinedBehaviorSanitizer (tools/sanitize.sh's asan subset) and the threaded tests under
-# ThreadSanitizer. `bash tools/sanitize.sh full` runs every native test under ASan+UBSan.
+# ThreadSanitizer, and clang-tidy over the files changed since its last clean check
+# (tools/tidy.sh --changed). `bash tools/sanitize.sh full` runs every native test under ASan+UBSan.
 # Extra arguments go to ctest (e.g. -L native, -R Model).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,4 +24,7 @@ ctest --test-dir "$BUILD" --output-on-failure -j "$JOBS" "$@"
 if [ $# -eq 0 ]; then
   echo "== test.sh: AddressSanitizer + UBSan (unit and integration tests), ThreadSanitizer (threaded tests)"
   bash tools/sanitize.sh
+  # clang-tidy over the files whose inputs differ from the last clean check (tools/tidy-baseline).
+  echo "== test.sh: clang-tidy over what changed since tools/tidy-baseline (tools/tidy.sh --changed)"
+  bash tools/tidy.sh --changed
 fi
