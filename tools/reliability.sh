@@ -99,12 +99,18 @@ MID
 
 clang-tidy with the committed .clang-tidy (bugprone, performance, the static analyzer's
 core/C++/unix checks and a few modernize/readability checks; the exclusions and their
-reasons are in the file), every warning an error (tools/tidy.sh).
+reasons are in the file), every warning an error (tools/tidy.sh), over the product's code:
+every .cpp under src/ and tools/ (not the tests). A full pass (`bash tools/tidy.sh`, most of
+an hour) writes tools/tidy-baseline: per file, a key over clang-tidy's version, the
+configuration, the compile command, the file and every project header it includes. The
+test command runs `bash tools/tidy.sh --changed`: only the files whose key differs from
+the baseline's (edited, a header they include edited, new), failing on any warning.
+Rows: the last full pass, the last pass over named files, the test command's last gate.
 
 TAIL
   echo "| Tool | Scope | Warnings | Time [s] | Result | Measured |"
   echo "|---|---|---:|---:|---|---|"
-  for t in "$TIDY_TSV" "$(dirname "$TIDY_TSV")/tidy-files.tsv"; do
+  for t in "$TIDY_TSV" "$(dirname "$TIDY_TSV")/tidy-files.tsv" "$(dirname "$TIDY_TSV")/tidy-changed.tsv"; do
     [ -s "$t" ] && awk -F'\t' -v w="$(when "$t")" '{printf "| %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, w}' "$t"
   done
   cat <<'SOAK'
