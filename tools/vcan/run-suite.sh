@@ -115,6 +115,20 @@ build_initramfs() {
     [ -x "/usr/bin/$t" ] && add_elf "/usr/bin/$t"
   done
   [ -x /usr/sbin/tc ] && add_elf /usr/sbin/tc
+  # systemd, only for a manifest with tests from tests/vcan_systemd/ (they run deltactd as a
+  # service of a systemd user manager): the manager, systemctl, systemd-sysusers, their libraries and the
+  # user units a manager needs to come up (default.target and what it pulls in).
+  if grep -q "/tests/vcan_systemd/" "$MANIFEST" && [ -x /lib/systemd/systemd ]; then
+    add_elf /lib/systemd/systemd
+    add_elf /usr/bin/systemctl
+    [ -x /usr/bin/systemd-sysusers ] && add_elf /usr/bin/systemd-sysusers
+    mkdir -p "$R/usr/lib/systemd/user"
+    for t in default.target basic.target sockets.target timers.target paths.target shutdown.target \
+             exit.target systemd-exit.service app.slice background.slice session.slice; do
+      [ -f "/usr/lib/systemd/user/$t" ] && cp "/usr/lib/systemd/user/$t" "$R/usr/lib/systemd/user/"
+    done
+    echo "initramfs_systemd 1" >>"$OUT/summary.txt"
+  fi
   # The source tree (without VCS data and build trees) and the build tree without
   # objects, archives and CMake's bookkeeping, at the same absolute paths.
   local f

@@ -1,0 +1,311 @@
+#!/bin/sh
+# systemd_restart.sh: deltactd run by a real systemd manager from the shipped unit
+# (systemd/deltactd@.service, with the drop-in 50-vcan-test.conf.in beside this script)
+# against the simulated drives on a kernel CAN bus, with the bus captured throughout.
+#
+# The manager is root's systemd USER instance (systemd --user) in the vcan guest: the
+# guest's PID 1 is busybox, and a user manager needs only /run/systemd/system (its
+# "booted with systemd" check), a cgroup2 hierarchy and $XDG_RUNTIME_DIR. The unit is the
+# shipped file, copied unchanged into the manager's unit path; the drop-in resets only
+# what a user manager cannot do or the guest does not have (each reset is listed with its
+# reason in the drop-in). One run, one instance deltactd@vcantest.service:
+#   1. start: READY=1 (ActiveState=active) comes only after every drive shows operation
+#      enabled on the bus (systemd's ActiveEnterTimestamp against the capture);
+#   2. SIGKILL of the main PID mid-trajectory: the drives quick-stop on their own (EMCY
+#      0x8130, heartbeat consumer), systemd restarts the node after RestartSec
+#      (NRestarts=1), the node boots the drives again (NMT, re-enable) and is READY again;
+#   3. SIGSTOP of the main PID (a hung node): no WATCHDOG=1, WatchdogSec expires, systemd
+#      kills it (SIGABRT) and restarts it (NRestarts=2), the drives having quick-stopped
+#      on their own meanwhile; READY again;
+#   4. SIGTERM of the main PID: controlled stop, exit status 0, Result=success, not
+#      restarted (Restart=on-failure);
+#   5. the capture, cut into the three lives of the node (at the first NMT command after
+#      each fault), checked by delta-capture: nothing non-finite or out of limits, the
+#      quick stops and re-enables, and after the SIGTERM's stop nothing moves.
+# Times are printed (the guest's, emulated: they say what happened, not how fast a real
+# machine is); only orderings are asserted.
+#
+# Only in the vcan guest (DELTA_VCAN_MODE=guest): the test writes /etc/delta-ct, creates
+# /run/systemd/system and mounts cgroup2, which is fine in the throw-away guest but not on
+# a developer's machine; natively it says so and passes without running.
+set -u
+. "$DELTA_SOURCE_DIR/tests/vcan_faults/lib.sh"
+NAME=systemd_restart
+INST=vcantest
+UNIT=deltactd@$INST.service
+HERE=$FS/tests/vcan_systemd
+SYSTEMD=/lib/systemd/systemd
+MGR_PID= DEVKMSG= SYNC_PID= SIMD_PID=
+
+if [ "${DELTA_VCAN_MODE:-}" != guest ]; then
+  echo "faults_systemd_restart: runs only in the vcan guest (it changes /etc, /run and the cgroup mounts); not run (mode ${DELTA_VCAN_MODE:-?})"
+  exit 0
+fi
+[ -x "$SYSTEMD" ] && command -v systemctl >/dev/null || {
+  echo "FAIL: no systemd in the guest (tools/vcan/run-suite.sh puts it in for tests/vcan_systemd/)"
+  exit 1
+}
+
+# ---- the manager --------------------------------------------------------------------
+# Not under /run/user: ProtectHome=yes hides that from the service, and the manager's
+# notify socket lives in $XDG_RUNTIME_DIR/systemd/.
+export XDG_RUNTIME_DIR=/run/delta-vcan-systemd
+# What a machine booted with systemd has and the busybox guest has not: the "booted"
+# directory, a cgroup2 hierarchy, /root and /home (ProtectHome= hides them: they must
+# exist), /dev/pts and /dev/shm (PrivateDevices= binds them into the service's /dev), the
+# user from systemd/deltact.sysusers, and (below, once the manager runs)
+# /run/systemd/inaccessible, the nodes PID 1 makes at boot for the sandboxing to mount
+# over hidden paths.
+MADE_BOOTED= MOUNTED_CG= MOUNTED_INACC= MADE_PASSWD= MOUNTED_RUN=
+# /run a tmpfs of its own, as on every systemd machine: with ProtectKernelTunables= (which
+# implies MountAPIVFS=) a /run that is no mount point is not the host's in the service's
+# namespace, and the manager's notify socket is gone there (sd_notify: ENOENT).
+grep -q " /run tmpfs " /proc/mounts || { mkdir -p /run && mount -t tmpfs -o mode=755 tmpfs /run && MOUNTED_RUN=1; }
+[ -d /run/systemd/system ] || { mkdir -p /run/systemd/system; MADE_BOOTED=1; }
+grep -q " /sys/fs/cgroup cgroup2 " /proc/mounts || { mount -t cgroup2 none /sys/fs/cgroup && MOUNTED_CG=1; }
+mkdir -p /root /home /dev/pts /dev/shm
+grep -q " /dev/pts devpts " /proc/mounts || mount -t devpts devpts /dev/pts
+grep -q " /dev/shm tmpfs " /proc/mounts || mount -t tmpfs tmpfs /dev/shm
+mkdir -p /etc
+[ -e /etc/passwd ] || MADE_PASSWD=1
+systemd-sysusers "$FS/systemd/deltact.sysusers" || { echo "FAIL: systemd-sysusers $FS/systemd/deltact.sysusers"; exit 1; }
+rm -rf "$XDG_RUNTIME_DIR"
+mkdir -p "$XDG_RUNTIME_DIR/systemd/user/deltactd@.service.d"
+chmod 700 "$XDG_RUNTIME_DIR"
+
+sctl() { systemctl --user "$@"; }
+# marker NN: an extended-id frame on the node's bus at a fault's moment (no CANopen node
+# uses 29-bit identifiers; the node's filters drop it), as tests/vcan_faults/scenario.sh.
+marker() { cansend "$NIF" 1FFFFFF0#$1; }
+# prop NAME: a property of the unit, its value only.
+prop() { sctl show --value -p "$1" "$UNIT" 2>/dev/null; }
+# prop_us NAME: a timestamp property as seconds since the epoch with microseconds.
+prop_us() {
+  v=$(sctl show --value --timestamp=us+utc -p "$1" "$UNIT" 2>/dev/null)  # "Mon 2026-12-14 01:07:52.123456 UTC"
+  set -- $v
+  [ $# -ge 3 ] || { echo ""; return; }
+  s=$(date -u -d "$2 ${3%.*}" +%s 2>/dev/null) || { echo ""; return; }
+  echo "$s.${3#*.}"
+}
+# wait_active N TIMEOUT_S: until ActiveState=active with NRestarts=N; 1 after the time-out.
+wait_active() {
+  _end=$(($(fault_now) + $2))
+  while [ "$(fault_now)" -lt "$_end" ]; do
+    [ "$(prop ActiveState)" = active ] && [ "$(prop NRestarts)" = "$1" ] && return 0
+    sleep 0.2
+  done
+  return 1
+}
+# wait_gone TIMEOUT_S: until ActiveState is inactive or failed.
+wait_gone() {
+  _end=$(($(fault_now) + $1))
+  while [ "$(fault_now)" -lt "$_end" ]; do
+    case "$(prop ActiveState)" in inactive|failed) return 0 ;; esac
+    sleep 0.2
+  done
+  return 1
+}
+show_unit() {
+  sctl show -p ActiveState -p SubState -p Result -p MainPID -p NRestarts -p ExecMainCode -p ExecMainStatus "$UNIT" |
+    tr '\n' ' '
+  echo
+}
+cleanup() {
+  sctl stop "$UNIT" >/dev/null 2>&1
+  [ -n "$MGR_PID" ] && { kill -TERM "$MGR_PID" 2>/dev/null; wait "$MGR_PID" 2>/dev/null; }
+  [ -n "${SYNC_PID:-}" ] && { kill -TERM "$SYNC_PID" 2>/dev/null; wait "$SYNC_PID"; }
+  [ -n "${SIMD_PID:-}" ] && { kill -TERM "$SIMD_PID" 2>/dev/null; wait "$SIMD_PID"; }
+  vcan_stop_candump
+  mlog
+  [ -n "$DEVKMSG" ] && echo "$DEVKMSG" >/proc/sys/kernel/printk_devkmsg
+  rm -f "/etc/delta-ct/$INST.yaml"
+  rm -rf "$XDG_RUNTIME_DIR"
+  [ -n "$MOUNTED_INACC" ] && umount /run/systemd/inaccessible 2>/dev/null
+  [ -n "$MOUNTED_CG" ] && umount /sys/fs/cgroup 2>/dev/null
+  [ -n "$MOUNTED_RUN" ] && umount /run 2>/dev/null
+  [ -n "$MADE_PASSWD" ] && rm -f /etc/passwd /etc/group /etc/shadow /etc/gshadow
+}
+# The manager logs to the kernel's ring buffer (a user manager's "console" is
+# /dev/console); mlog copies its lines to manager.log.
+mlog() { dmesg | grep "systemd\[$MGR_PID\]" >manager.log; }
+show_logs() {
+  mlog
+  echo "--- manager.log"; tail -n 40 manager.log
+  fault_show
+}
+# give_up TEXT: a step without which the rest means nothing.
+give_up() {
+  fail "$1"
+  show_unit
+  cleanup
+  show_logs
+  fault_result "$NAME" "systemd: restart after SIGKILL and watchdog, SIGTERM" "not reached" "?" 1
+  exit 1
+}
+
+# Work files, configuration, start angles, candump (tests/vcan_faults/lib.sh).
+fault_setup "$NAME"
+mkdir -p /etc/delta-ct
+cp "$CFG" "/etc/delta-ct/$INST.yaml"  # the unit's --config /etc/delta-ct/%i.yaml; $CFG (same text) stays for the checks
+: >node.log
+cp "$FS/systemd/deltactd@.service" "$XDG_RUNTIME_DIR/systemd/user/"
+sed -e "s|@NODE@|$NODE|" -e "s|@IFACE@|$NIF|" -e "s|@LOG@|$PWD/node.log|" "$HERE/50-vcan-test.conf.in" \
+  >"$XDG_RUNTIME_DIR/systemd/user/deltactd@.service.d/50-vcan-test.conf"
+
+# A watchdog kill is SIGABRT: no core file of the node in the guest's RAM.
+ulimit -c 0
+# /dev/kmsg without its rate limit (10 lines per 5 s), for the manager's log.
+DEVKMSG=$(cat /proc/sys/kernel/printk_devkmsg)
+echo on >/proc/sys/kernel/printk_devkmsg
+T_MGR=$(cut -d' ' -f1 /proc/uptime)
+"$SYSTEMD" --user --log-target=kmsg --log-level=info >manager.out 2>&1 &
+MGR_PID=$!
+i=0
+until [ "$(sctl is-system-running 2>/dev/null)" = running ] || [ "$(sctl is-system-running 2>/dev/null)" = degraded ]; do
+  i=$((i + 1))
+  [ $i -lt 150 ] && kill -0 "$MGR_PID" 2>/dev/null || give_up "the systemd user manager did not come up"
+  sleep 0.1
+done
+say "systemd $(sctl --version | head -n1 | cut -d' ' -f2) user manager up after $(fault_since "$T_MGR") s ($(sctl is-system-running))"
+if [ ! -e /run/systemd/inaccessible ]; then
+  mkdir -p /run/systemd/inaccessible
+  mount --bind "$XDG_RUNTIME_DIR/systemd/inaccessible" /run/systemd/inaccessible && MOUNTED_INACC=1
+fi
+# The service runs as deltact (User= of the unit) and must reach the manager's notify
+# socket, as it reaches a system manager's /run/systemd/notify (mode 0777). A user
+# manager's socket is its own user's (0755): opened up here, with the way to it.
+chmod 755 "$XDG_RUNTIME_DIR" "$XDG_RUNTIME_DIR/systemd"
+chmod 777 "$XDG_RUNTIME_DIR/systemd/notify"
+say "user deltact: $(id deltact 2>&1); notify socket $(ls -l "$XDG_RUNTIME_DIR/systemd/notify" | cut -d' ' -f1)"
+[ "$(prop LoadState)" = loaded ] || give_up "$UNIT not loaded: $(prop LoadState) $(prop LoadError)"
+say "$UNIT: $(prop FragmentPath) + $(prop DropInPaths); Type=$(prop Type) WatchdogUSec=$(prop WatchdogUSec) Restart=$(prop Restart) RestartUSec=$(prop RestartUSec)"
+
+# ---- the drives and the SYNC clock (as tests/vcan_faults/lib.sh's fault_start_node) ----
+fault_start_drives
+"$SYNCCLK" --iface "$NIF" --period-us 100000 --stall-ms 200 \
+  --wait 0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204,0x301,0x302,0x303,0x304 \
+  >sync.log 2>&1 &
+SYNC_PID=$!
+NODE_PID=
+
+# ---- 1. start: READY=1 only once the drives are enabled ----------------------------
+# default.target wants the unit: referenced, it stays loaded after its clean exit (an
+# unreferenced inactive unit is collected at once, its Result and exit status with it).
+sctl add-wants default.target "$UNIT" >/dev/null 2>&1 && sctl daemon-reload || give_up "systemctl add-wants failed"
+T_START=$(cut -d' ' -f1 /proc/uptime)
+sctl start --no-block "$UNIT" || give_up "systemctl start $UNIT failed"
+sleep 0.5
+ST0=$(prop ActiveState)/$(prop SubState)
+say "start: $ST0 0.5 s after systemctl start"
+wait_active 0 40 || give_up "$UNIT not active 40 s after the start"
+READY1=$(prop_us ActiveEnterTimestamp)
+PID1=$(prop MainPID)
+say "start: active (READY=1) $(fault_since "$T_START") s after systemctl start, main PID $PID1"
+[ "$ST0" = "activating/start" ] || [ "$ST0" = "active/running" ] || fail "unexpected state $ST0 while starting"
+W1=$(prop WatchdogTimestampMonotonic)
+sleep 1.5
+W2=$(prop WatchdogTimestampMonotonic)
+[ -n "$W1" ] && [ "$W2" != "$W1" ] && [ "$W2" != 0 ] || fail "no WATCHDOG=1 seen in 1.5 s of running (watchdog timestamp $W1 -> $W2)"
+say "running: WATCHDOG=1 fed (watchdog timestamp $W1 -> $W2 us)"
+
+# ---- 2. SIGKILL mid-trajectory -> drives quick-stop, systemd restarts it ----------
+marker 01
+T_KILL=$(cut -d' ' -f1 /proc/uptime)
+kill -KILL "$PID1"
+wait_active 1 40 || give_up "no restart to active (NRestarts=1) 40 s after SIGKILL"
+PID2=$(prop MainPID)
+READY2=$(prop_us ActiveEnterTimestamp)
+say "SIGKILL: active again (NRestarts=$(prop NRestarts), main PID $PID2) $(fault_since "$T_KILL") s after the kill"
+[ "$PID2" != "$PID1" ] || fail "the main PID did not change after the restart"
+mlog
+grep -q "Main process exited, code=killed, status=9/KILL" manager.log || fail "the manager did not see the SIGKILL"
+grep -q "restart counter is at 1" manager.log || fail "no restart scheduled by systemd after the SIGKILL"
+for n in 1 2 3 4; do
+  grep -q "node $n: quick stop active" simdrive.log || fail "drive $n did not quick-stop after the SIGKILL"
+done
+sleep 1
+
+# ---- 3. SIGSTOP (hung loop) -> watchdog -> kill and restart --------------------------
+marker 02
+T_STOP=$(cut -d' ' -f1 /proc/uptime)
+kill -STOP "$PID2"
+wait_active 2 40 || give_up "no watchdog restart to active (NRestarts=2) 40 s after SIGSTOP"
+PID3=$(prop MainPID)
+READY3=$(prop_us ActiveEnterTimestamp)
+say "SIGSTOP: active again (NRestarts=$(prop NRestarts), main PID $PID3) $(fault_since "$T_STOP") s after the stop"
+mlog
+grep -q "Watchdog timeout" manager.log || fail "the manager did not report a watchdog time-out"
+grep -q "Failed with result 'watchdog'" manager.log || fail "the failure is not the watchdog's"
+grep -q "restart counter is at 2" manager.log || fail "no restart scheduled by systemd after the watchdog"
+[ "$(grep -c "quick stop active" simdrive.log)" -ge 8 ] || fail "the drives did not quick-stop again while the node hung"
+sleep 0.5
+
+# ---- 4. SIGTERM -> controlled stop, exit 0, not restarted ---------------------------
+marker 03
+kill -TERM "$PID3"
+wait_gone 20 || give_up "still $(prop ActiveState) 20 s after SIGTERM"
+END_ST="$(prop ActiveState) $(prop Result) code=$(prop ExecMainCode) status=$(prop ExecMainStatus)"
+say "SIGTERM: $END_ST"
+# Restart=on-failure must not restart a clean exit: still inactive after RestartSec.
+sleep 3
+AFTER="$(prop ActiveState) NRestarts=$(prop NRestarts)"
+say "SIGTERM: 3 s later: $AFTER"
+[ "$END_ST" = "inactive success code=1 status=0" ] || fail "after SIGTERM: $END_ST, expected inactive success, exited with status 0"
+[ "$AFTER" = "inactive NRestarts=2" ] || fail "restarted after a clean exit: $AFTER"
+[ "$(grep -c "all drives in operation enabled: ready" node.log)" -eq 3 ] || fail "the node was not ready three times"
+grep -q "stopping: controlled stop" node.log || fail "no controlled stop after SIGTERM"
+show_unit
+cleanup
+
+# ---- 5. the capture, one part per life of the node ----------------------------------
+# Cut before the first NMT command (000#) after each fault's marker: the restarted node's
+# boot starts there.
+awk 'BEGIN { part = 1 }
+     $3 ~ /^1FFFFFF0#0[12]/ { armed = 1 }
+     armed && $3 ~ /^000#/ { part++; armed = 0 }
+     { print > ("life" part ".log") }' bus.log
+[ -f life3.log ] || fail "the capture does not show three boots of the node"
+# ready_after PART READY_EPOCH: READY=1 minus the first SYNC with all drives enabled (s).
+ready_after() {
+  t0=$(awk 'NR == 1 { print substr($1, 2, length($1) - 2); exit }' "$1")
+  en=$(awk -F'\t' '$2 == "window_start_s" { print $3 }' "$1.capture")
+  [ -n "$en" ] && [ -n "$2" ] || { echo "?"; return; }
+  awk -v r="$2" -v t0="$t0" -v en="$en" 'BEGIN { printf "%.6f", (r - t0) - en }'
+}
+all4() { for n in 1 2 3 4; do printf ' %s %s:%s' "$1" "$n" "$2"; done; }
+UNSAFE=0
+# life 1: enabled, READY, killed: every drive's EMCY 0x8130 (heartbeat lost -> quick stop).
+fault_capture life1.log --load-window 0 $(all4 --expect-emcy 0x8130) $(all4 --expect-state operation_enabled)
+UNSAFE=$((UNSAFE + CAP_UNSAFE)); [ "$CAP_RC" -eq 0 ] || fail "life 1: delta-capture failed"
+D1=$(ready_after life1.log "$READY1")
+# life 2: NMT, enabled again, READY, hung: EMCY 0x8130 again.
+fault_capture life2.log --load-window 0 --expect-nmt start $(all4 --expect-emcy 0x8130) $(all4 --expect-state operation_enabled)
+UNSAFE=$((UNSAFE + CAP_UNSAFE)); [ "$CAP_RC" -eq 0 ] || fail "life 2: delta-capture failed"
+D2=$(ready_after life2.log "$READY2")
+FR2=$(awk -F'\t' '$2 == "fault_reset_count" { print $3 }' life2.log.capture)
+# life 3: NMT, enabled again, READY, SIGTERM: controlled stop, safe within 2 cycles of
+# the first quick-stop / disable controlword, nothing enabling or moving after it.
+fault_capture life3.log --load-window 0 --expect-nmt start $(all4 --expect-state operation_enabled) \
+  --stopped-after quick-stop --expect-safe-within 2
+UNSAFE=$((UNSAFE + CAP_UNSAFE)); [ "$CAP_RC" -eq 0 ] || fail "life 3: delta-capture failed"
+D3=$(ready_after life3.log "$READY3")
+FR3=$(awk -F'\t' '$2 == "fault_reset_count" { print $3 }' life3.log.capture)
+say "READY=1 after the first SYNC with all four drives enabled: +$D1 s, +$D2 s, +$D3 s (lives 1-3)"
+say "fault resets in the capture at reboot: life 2 ${FR2:-?}, life 3 ${FR3:-?}"
+for d in "$D1" "$D2" "$D3"; do
+  case "$d" in
+    "?") fail "no READY time or no enabled cycle to compare" ;;
+    -*) fail "READY=1 ($d s) before the drives were enabled" ;;
+  esac
+done
+# The whole capture: no non-finite or out-of-limit setpoint anywhere.
+fault_capture bus.log
+[ "$CAP_RC" -eq 0 ] || fail "delta-capture on the whole capture failed"
+say "capture: $(awk -F'\t' '$2 == "frames" { print $3 }' bus.log.capture) frames, $CAP_UNSAFE unsafe (whole), $UNSAFE unsafe (per life)"
+UNSAFE=$((UNSAFE + CAP_UNSAFE))
+
+[ "$FAULT_RC" -eq 0 ] || show_logs
+ok=0; [ "$FAULT_RC" -eq 0 ] || ok=1
+fault_result "$NAME" "systemd (user manager): SIGKILL -> restart, SIGSTOP -> watchdog restart, SIGTERM -> exit 0" \
+  "READY=1 after enable in all 3 boots; restarted after SIGKILL and watchdog; SIGTERM: exit 0, not restarted" "$UNSAFE" "$ok"
+exit $FAULT_RC
