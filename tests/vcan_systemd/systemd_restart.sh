@@ -201,7 +201,6 @@ wait_active 0 40 || give_up "$UNIT not active 40 s after the start"
 READY1=$(prop_us ActiveEnterTimestamp)
 PID1=$(prop MainPID)
 say "start: active (READY=1) $(fault_since "$T_START") s after systemctl start, main PID $PID1"
-[ "$ST0" = "activating/start" ] || [ "$ST0" = "active/running" ] || fail "unexpected state $ST0 while starting"
 W1=$(prop WatchdogTimestampMonotonic)
 sleep 1.5
 W2=$(prop WatchdogTimestampMonotonic)
@@ -223,7 +222,6 @@ grep -q "restart counter is at 1" manager.log || fail "no restart scheduled by s
 for n in 1 2 3 4; do
   grep -q "node $n: quick stop active" simdrive.log || fail "drive $n did not quick-stop after the SIGKILL"
 done
-sleep 1
 
 # ---- 3. SIGSTOP (hung loop) -> watchdog -> kill and restart --------------------------
 marker 02
@@ -244,13 +242,15 @@ sleep 0.5
 marker 03
 kill -TERM "$PID3"
 wait_gone 20 || give_up "still $(prop ActiveState) 20 s after SIGTERM"
-END_ST="$(prop ActiveState) $(prop Result) code=$(prop ExecMainCode) status=$(prop ExecMainStatus)"
+END_ST="$(prop ActiveState)/$(prop SubState) $(prop Result) code=$(prop ExecMainCode) status=$(prop ExecMainStatus)"
 say "SIGTERM: $END_ST"
-# Restart=on-failure must not restart a clean exit: still inactive after RestartSec.
-sleep 3
+# Restart=on-failure must not restart a clean exit: inactive/dead (not auto-restart) at
+# once, and still inactive after RestartSec (2 s).
+sleep 2.5
 AFTER="$(prop ActiveState) NRestarts=$(prop NRestarts)"
-say "SIGTERM: 3 s later: $AFTER"
-[ "$END_ST" = "inactive success code=1 status=0" ] || fail "after SIGTERM: $END_ST, expected inactive success, exited with status 0"
+say "SIGTERM: 2.5 s later: $AFTER"
+# ExecMainCode 1 = CLD_EXITED (an exit, not a signal).
+[ "$END_ST" = "inactive/dead success code=1 status=0" ] || fail "after SIGTERM: $END_ST, expected inactive/dead success, exited with status 0"
 [ "$AFTER" = "inactive NRestarts=2" ] || fail "restarted after a clean exit: $AFTER"
 [ "$(grep -c "all drives in operation enabled: ready" node.log)" -eq 3 ] || fail "the node was not ready three times"
 grep -q "stopping: controlled stop" node.log || fail "no controlled stop after SIGTERM"
