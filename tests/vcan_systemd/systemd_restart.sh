@@ -35,16 +35,16 @@ INST=vcantest
 UNIT=deltactd@$INST.service
 HERE=$FS/tests/vcan_systemd
 SYSTEMD=/lib/systemd/systemd
-MGR_PID= DEVKMSG= SYNC_PID= SIMD_PID=
+MGR_PID='' DEVKMSG='' SYNC_PID='' SIMD_PID=''
 
 if [ "${DELTA_VCAN_MODE:-}" != guest ]; then
   echo "faults_systemd_restart: runs only in the vcan guest (it changes /etc, /run and the cgroup mounts); not run (mode ${DELTA_VCAN_MODE:-?})"
   exit 0
 fi
-[ -x "$SYSTEMD" ] && command -v systemctl >/dev/null || {
+if ! [ -x "$SYSTEMD" ] || ! command -v systemctl >/dev/null; then
   echo "FAIL: no systemd in the guest (tools/vcan/run-suite.sh puts it in for tests/vcan_systemd/)"
   exit 1
-}
+fi
 
 # ---- the manager --------------------------------------------------------------------
 # Not under /run/user: ProtectHome=yes hides that from the service, and the manager's
@@ -56,12 +56,12 @@ export XDG_RUNTIME_DIR=/run/delta-vcan-systemd
 # user from systemd/deltact.sysusers, and (below, once the manager runs)
 # /run/systemd/inaccessible, the nodes PID 1 makes at boot for the sandboxing to mount
 # over hidden paths.
-MADE_BOOTED= MOUNTED_CG= MOUNTED_INACC= MADE_PASSWD= MOUNTED_RUN=
+MOUNTED_CG='' MOUNTED_INACC='' MADE_PASSWD='' MOUNTED_RUN=''
 # /run a tmpfs of its own, as on every systemd machine: with ProtectKernelTunables= (which
 # implies MountAPIVFS=) a /run that is no mount point is not the host's in the service's
 # namespace, and the manager's notify socket is gone there (sd_notify: ENOENT).
 grep -q " /run tmpfs " /proc/mounts || { mkdir -p /run && mount -t tmpfs -o mode=755 tmpfs /run && MOUNTED_RUN=1; }
-[ -d /run/systemd/system ] || { mkdir -p /run/systemd/system; MADE_BOOTED=1; }
+mkdir -p /run/systemd/system  # in the tmpfs above: gone with it
 grep -q " /sys/fs/cgroup cgroup2 " /proc/mounts || { mount -t cgroup2 none /sys/fs/cgroup && MOUNTED_CG=1; }
 mkdir -p /root /home /dev/pts /dev/shm
 grep -q " /dev/pts devpts " /proc/mounts || mount -t devpts devpts /dev/pts
@@ -76,7 +76,7 @@ chmod 700 "$XDG_RUNTIME_DIR"
 sctl() { systemctl --user "$@"; }
 # marker NN: an extended-id frame on the node's bus at a fault's moment (no CANopen node
 # uses 29-bit identifiers; the node's filters drop it), as tests/vcan_faults/scenario.sh.
-marker() { cansend "$NIF" 1FFFFFF0#$1; }
+marker() { cansend "$NIF" "1FFFFFF0#$1"; }
 # prop NAME: a property of the unit, its value only.
 prop() { sctl show --value -p "$1" "$UNIT" 2>/dev/null; }
 # prop_us NAME: a timestamp property as seconds since the epoch with microseconds.
@@ -143,7 +143,10 @@ give_up() {
   exit 1
 }
 
-# Work files, configuration, start angles, candump (tests/vcan_faults/lib.sh).
+# Work files, configuration, start angles, candump (tests/vcan_faults/lib.sh). The
+# trajectory: tools/faults/make-trajectory.sh 6 (that of the fault scenarios, 6 s long):
+# in lock-step a guest runs 400 cycles in 2.6-8 s, the kill comes about 2 s after READY.
+FAULT_TRAJ=$HERE/trajectory.csv
 fault_setup "$NAME"
 mkdir -p /etc/delta-ct
 cp "$CFG" "/etc/delta-ct/$INST.yaml"  # the unit's --config /etc/delta-ct/%i.yaml; $CFG (same text) stays for the checks
@@ -153,7 +156,7 @@ sed -e "s|@NODE@|$NODE|" -e "s|@IFACE@|$NIF|" -e "s|@LOG@|$PWD/node.log|" "$HERE
   >"$XDG_RUNTIME_DIR/systemd/user/deltactd@.service.d/50-vcan-test.conf"
 
 # A watchdog kill is SIGABRT: no core file of the node in the guest's RAM.
-ulimit -c 0
+ulimit -c 0  # busybox ash and dash have -c
 # /dev/kmsg without its rate limit (10 lines per 5 s), for the manager's log.
 DEVKMSG=$(cat /proc/sys/kernel/printk_devkmsg)
 echo on >/proc/sys/kernel/printk_devkmsg
@@ -163,7 +166,7 @@ MGR_PID=$!
 i=0
 until [ "$(sctl is-system-running 2>/dev/null)" = running ] || [ "$(sctl is-system-running 2>/dev/null)" = degraded ]; do
   i=$((i + 1))
-  [ $i -lt 150 ] && kill -0 "$MGR_PID" 2>/dev/null || give_up "the systemd user manager did not come up"
+  if [ $i -ge 150 ] || ! kill -0 "$MGR_PID" 2>/dev/null; then give_up "the systemd user manager did not come up"; fi
   sleep 0.1
 done
 say "systemd $(sctl --version | head -n1 | cut -d' ' -f2) user manager up after $(fault_since "$T_MGR") s ($(sctl is-system-running))"
@@ -208,6 +211,7 @@ W2=$(prop WatchdogTimestampMonotonic)
 say "running: WATCHDOG=1 fed (watchdog timestamp $W1 -> $W2 us)"
 
 # ---- 2. SIGKILL mid-trajectory -> drives quick-stop, systemd restarts it ----------
+grep -q "trajectory end" node.log && fail "the trajectory had already ended at the kill (not mid-trajectory)"
 marker 01
 T_KILL=$(cut -d' ' -f1 /proc/uptime)
 kill -KILL "$PID1"
@@ -219,6 +223,10 @@ say "SIGKILL: active again (NRestarts=$(prop NRestarts), main PID $PID2) $(fault
 mlog
 grep -q "Main process exited, code=killed, status=9/KILL" manager.log || fail "the manager did not see the SIGKILL"
 grep -q "restart counter is at 1" manager.log || fail "no restart scheduled by systemd after the SIGKILL"
+# mtime TEXT: the kernel time stamp (s since boot, as /proc/uptime) of the manager's first
+# log line with TEXT.
+mtime() { grep -m1 "$1" manager.log | sed 's/^\[ *\([0-9.]*\)\].*/\1/'; }
+say "SIGKILL: systemd saw the exit $(awk -v a="$T_KILL" -v b="$(mtime "code=killed")" 'BEGIN { printf "%.2f", b - a }') s after the kill, scheduled the restart $(awk -v a="$(mtime "code=killed")" -v b="$(mtime "restart counter is at 1")" 'BEGIN { printf "%.2f", b - a }') s after that (RestartSec=2)"
 for n in 1 2 3 4; do
   grep -q "node $n: quick stop active" simdrive.log || fail "drive $n did not quick-stop after the SIGKILL"
 done
@@ -233,6 +241,7 @@ READY3=$(prop_us ActiveEnterTimestamp)
 say "SIGSTOP: active again (NRestarts=$(prop NRestarts), main PID $PID3) $(fault_since "$T_STOP") s after the stop"
 mlog
 grep -q "Watchdog timeout" manager.log || fail "the manager did not report a watchdog time-out"
+say "SIGSTOP: watchdog time-out $(awk -v a="$T_STOP" -v b="$(mtime "Watchdog timeout")" 'BEGIN { printf "%.2f", b - a }') s after the stop (WatchdogSec=2, counted from the last WATCHDOG=1)"
 grep -q "Failed with result 'watchdog'" manager.log || fail "the failure is not the watchdog's"
 grep -q "restart counter is at 2" manager.log || fail "no restart scheduled by systemd after the watchdog"
 [ "$(grep -c "quick stop active" simdrive.log)" -ge 8 ] || fail "the drives did not quick-stop again while the node hung"
