@@ -6,9 +6,12 @@
 # The manager is root's systemd USER instance (systemd --user) in the vcan guest: the
 # guest's PID 1 is busybox, and a user manager needs only /run/systemd/system (its
 # "booted with systemd" check), a cgroup2 hierarchy and $XDG_RUNTIME_DIR. The unit is the
-# shipped file, copied unchanged into the manager's unit path; the drop-in resets only
-# what a user manager cannot do or the guest does not have (each reset is listed with its
-# reason in the drop-in). One run, one instance deltactd@vcantest.service:
+# shipped file, copied unchanged into the manager's unit path; the drop-in replaces only
+# ExecStart= (the build tree's binary, the test bus, the lock-step SYNC option) and
+# StandardOutput= (no journald in the guest), with the reasons there. All the hardening
+# stays in force, User=deltact and its capabilities included: a user manager running as
+# root can apply it, once the guest has what a systemd machine has (set up below, each
+# item with the reason). One run, one instance deltactd@vcantest.service:
 #   1. start: READY=1 (ActiveState=active) comes only after every drive shows operation
 #      enabled on the bus (systemd's ActiveEnterTimestamp against the capture);
 #   2. SIGKILL of the main PID mid-trajectory: the drives quick-stop on their own (EMCY
