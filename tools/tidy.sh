@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # clang-tidy over src/ and the C++ of tools/ with the committed .clang-tidy (every
 # warning is an error). The scope is the product's code: src/ and tools/ (the tests under
-# tests/ are not checked). A full pass takes about 45 s per file on 2 cores (the
-# configured check set runs the static analyzer): most of an hour.
+# tests/ are not checked). A full pass takes about 22 s of a core per file (the
+# configured check set runs the static analyzer): 731 s for 66 files on 2 cores, 1296 s
+# while other builds ran.
 #
 #   bash tools/tidy.sh                   full pass: every .cpp under src/ and tools/;
 #                                        rewrites tools/tidy-baseline (commit it)
