@@ -100,7 +100,7 @@ MID
 clang-tidy with the committed .clang-tidy (bugprone, performance, the static analyzer's
 core/C++/unix checks and a few modernize/readability checks; the exclusions and their
 reasons are in the file), every warning an error (tools/tidy.sh), over the product's code:
-every .cpp under src/ and tools/ (not the tests). A full pass (`bash tools/tidy.sh`, 12 to 22
+every .cpp under src/ and tools/ (not the tests). A full pass (`bash tools/tidy.sh`, 10 to 22
 minutes on 2 cores) writes tools/tidy-baseline: per file, a key over clang-tidy's version, the
 configuration, the compile command, the file and every project header it includes. The
 test command runs `bash tools/tidy.sh --changed`: only the files whose key differs from

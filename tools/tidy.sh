@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # clang-tidy over src/ and the C++ of tools/ with the committed .clang-tidy (every
 # warning is an error). The scope is the product's code: src/ and tools/ (the tests under
-# tests/ are not checked). A full pass takes about 22 s of a core per file (the
-# configured check set runs the static analyzer): 731 s for 66 files on 2 cores, 1296 s
-# while other builds ran.
+# tests/ are not checked). A full pass takes 17 to 22 s of a core per file (the
+# configured check set runs the static analyzer): 574 to 731 s for 66 files on 2 cores,
+# 1296 s for 65 while other builds ran.
 #
 #   bash tools/tidy.sh                   full pass: every .cpp under src/ and tools/;
 #                                        rewrites tools/tidy-baseline (commit it)
