@@ -319,7 +319,8 @@ void Master::on_frame(const CanFrame& f, std::uint64_t now) {
         return;
       }
       st.heartbeat_seen = true;
-      st.last_heartbeat_ns = now;
+      st.last_heartbeat_ns =
+          cfg_.rx_timestamps && f.timestamp_ns != 0 && f.timestamp_ns < now ? f.timestamp_ns : now;
       st.nmt_known = true;
       st.nmt = hb->state;
       if (hb->state == NmtState::BootUp) {

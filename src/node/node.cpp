@@ -113,6 +113,9 @@ bool Node::configure(std::string& error) {
     error = std::string("control: ") + why;
     return false;
   }
+  // The heartbeat consumer times count from the frames' reception where the bus stamps
+  // them on the cycle's clock (SocketCAN; not the in-process loopback of the simulations).
+  cfg_.master.rx_timestamps = bus_.monotonic_rx_timestamps();
   if (!master_->configure(cfg_.master)) {
     error = std::string("bus: ") + master_->error_text();
     return false;

@@ -321,6 +321,40 @@ TEST(Master, LostHeartbeatIsReportedWithinTheTimeout) {
   EXPECT_FALSE(r.m->enable(0, r.t));
 }
 
+// With rx_timestamps the consumer time runs from the heartbeat's reception: a heartbeat
+// received 30 ms before the call that hands it in is 30 ms old at once, and the time-out
+// fires 50 ms after its reception, not 50 ms after the call. Without, it ages from the call.
+TEST(Master, HeartbeatAgesFromItsReceiveTimestampWhenTheBusStampsOnTheCycleClock) {
+  for (const bool stamps : {true, false}) {
+    Rig r(1);
+    MasterConfig c = config(cia402::kModeCsp, 1);
+    c.rx_timestamps = stamps;
+    ASSERT_TRUE(r.m->configure(c));
+    ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+    r.drives[0].heartbeat_enabled = false;
+    for (int k = 0; k < 25; ++k) r.step();  // the drive's last heartbeat is 25..45 ms old
+    CanFrame hb = make_heartbeat(1, NmtState::Operational);
+    hb.timestamp_ns = r.t - 30 * kMs;
+    r.m->on_frame(hb, r.t);
+    EXPECT_EQ(r.m->heartbeat_age_ns(0, r.t), stamps ? static_cast<std::int64_t>(30 * kMs) : 0) << stamps;
+    const std::uint64_t handed_in = r.t;
+    ASSERT_TRUE(r.run_until([&] { return r.m->status(0).heartbeat_lost; }, 200)) << stamps;
+    // The time-out is 50 ms after the reference (reception or hand-in), within one 1 ms step.
+    const std::uint64_t ref = stamps ? handed_in - 30 * kMs : handed_in;
+    EXPECT_GT(r.t - ref, 50 * kMs) << stamps;
+    EXPECT_LE(r.t - ref, 51 * kMs) << stamps;
+    // A stamp later than the call (a frame that came in after the cycle's instant) counts
+    // as the call's time, never as a heartbeat from the future.
+    Rig f(1);
+    ASSERT_TRUE(f.m->configure(c));
+    ASSERT_TRUE(f.run_until([&] { return f.m->all_operational(); }, 1000));
+    CanFrame late = make_heartbeat(1, NmtState::Operational);
+    late.timestamp_ns = f.t + 5 * kMs;
+    f.m->on_frame(late, f.t);
+    EXPECT_EQ(f.m->heartbeat_age_ns(0, f.t), 0) << stamps;
+  }
+}
+
 TEST(Master, EmcyFaultIsReportedAndResetOnRisingEdge) {
   Rig r(1);
   ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 1)));

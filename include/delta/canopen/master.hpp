@@ -111,6 +111,11 @@ struct MasterConfig {
   std::uint8_t interpolator_len = 8;
   std::array<DriveConfig, kMaxDrives> drives{};
   std::size_t drive_count = 0;
+  /// Heartbeat consumer times from the frames' receive timestamps (CanFrame::timestamp_ns,
+  /// on the clock of now_ns, as CiA 301 counts them from the reception) instead of from the
+  /// call that handed the frame in. Set only when the transport's stamps are on that clock
+  /// (io::Transport::monotonic_rx_timestamps); a stamp later than now_ns counts as now_ns.
+  bool rx_timestamps = false;
 };
 
 /// The frames of one cycle of this configuration (SYNC, enabled PDOs, heartbeats amortised

@@ -69,6 +69,9 @@ class SocketCanTransport final : public Transport {
   /// is waiting.
   bool wait_readable(std::int64_t timeout_ns) noexcept override;
   const TransportStats& stats() const noexcept override { return stats_; }
+  [[nodiscard]] bool monotonic_rx_timestamps() const noexcept override {
+    return options_.clock == TimestampClock::Monotonic;
+  }
 
   [[nodiscard]] int native_handle() const noexcept { return fd_; }
   [[nodiscard]] const std::string& interface() const noexcept { return options_.interface; }

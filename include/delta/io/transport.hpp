@@ -41,6 +41,10 @@ class Transport {
   /// hot path unless it is SYNC-driven). Returns false on timeout.
   virtual bool wait_readable(std::int64_t timeout_ns) noexcept = 0;
   virtual const TransportStats& stats() const noexcept = 0;
+  /// True if received frames carry their receive time in CanFrame::timestamp_ns on
+  /// CLOCK_MONOTONIC (the clock of the real-time cycle), so that ages measured from them
+  /// (heartbeat consumer times) do not include the wait until a cycle took the frame.
+  [[nodiscard]] virtual bool monotonic_rx_timestamps() const noexcept { return false; }
 };
 
 }  // namespace delta::io
