@@ -71,7 +71,7 @@ drives:                      # required: exactly 4 entries, in this order: crank
     velocity_units_per_count_s: 1.0  # drive velocity units per count/s; default 1
     heartbeat_ms: 100        # [ms] drive's producer heartbeat (0x1017); 0 = off; default 100
     consumer_heartbeat_ms: 300  # [ms] drive's watch of the node's heartbeat (0x1016:1); 0 = off; default 300
-    heartbeat_timeout_ms: 0  # [ms] node's time-out on the drive's heartbeat; 0 = 2 x heartbeat_ms; default 0
+    heartbeat_timeout_ms: 0  # [ms] node's time-out on the drive's heartbeat, counted from its reception (the kernel's receive stamp on SocketCAN); 0 = 2 x heartbeat_ms; default 0
     reset_communication: true  # NMT reset communication at boot; default true
     vendor_id: 0             # expected 0x1018:1 (decimal or "0x..."); 0 = accept any; default 0
     product_code: 0          # expected 0x1018:2; 0 = accept any; default 0
