@@ -8,7 +8,7 @@ PKGS=(
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev libqhull-dev
-  libsystemd-dev libcli11-dev
+  libsystemd-dev libcli11-dev systemd
   python3 python3-numpy python3-matplotlib python3-sympy
   qemu-system-x86 busybox-static can-utils iproute2 rt-tests
   clang libclang-rt-14-dev clang-tidy
