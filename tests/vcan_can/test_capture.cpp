@@ -3,30 +3,14 @@
 // both holding and failing.
 #include <gtest/gtest.h>
 
-#include <sstream>
 #include <string>
 
-#include "capture.hpp"
+#include "capture_test_util.hpp"
 
 using namespace delta::capture;
+using namespace delta::capture::test_util;
 
 namespace {
-
-const Layout& layout() {
-  static const Layout L = layout_from(delta::node::load_node_config(DELTA_CAN_YAML));
-  return L;
-}
-
-Result run(const std::string& text, const Expect& x = {}) {
-  std::istringstream in(text);
-  return analyze(in, layout(), x);
-}
-
-bool has(const Result& r, const std::string& part) {
-  for (const auto& v : r.violations)
-    if (v.find(part) != std::string::npos) return true;
-  return false;
-}
 
 // Boot of node 1 (the others silent), NMT start, then cycles at 4 ms: SYNC, RPDO1 (cw,
 // target position), RPDO2 (velocity offset, torque offset), TPDO1 (statusword, position).

@@ -5,30 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <sstream>
 #include <string>
 
-#include "capture.hpp"
+#include "capture_test_util.hpp"
 
 using namespace delta::capture;
+using namespace delta::capture::test_util;
 
 namespace {
-
-const Layout& layout() {
-  static const Layout L = layout_from(delta::node::load_node_config(DELTA_CAN_YAML));
-  return L;
-}
-
-Result run(const std::string& text, const Expect& x = {}) {
-  std::istringstream in(text);
-  return analyze(in, layout(), x);
-}
-
-bool has(const Result& r, const std::string& part) {
-  for (const auto& v : r.violations)
-    if (v.find(part) != std::string::npos) return true;
-  return false;
-}
 
 // Node 1 boots (the others stay silent: a drive never enabled is safe), NMT start.
 const std::string kBoot =
