@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "capture.hpp"
+#include "delta/config/parse_number.hpp"
 #include "delta/config/trajectory_csv.hpp"
 
 using namespace delta;
@@ -16,13 +17,9 @@ using namespace delta;
 namespace {
 
 unsigned long number(const std::string& s, const std::string& opt) {
-  try {
-    std::size_t used = 0;
-    const unsigned long v = std::stoul(s, &used, 0);
-    if (used == s.size()) return v;
-  } catch (const std::exception&) {
-  }
-  throw CLI::ValidationError(opt, "not a number: '" + s + "'");
+  unsigned long v = 0;
+  if (!delta::config::parse_unsigned(s, v)) throw CLI::ValidationError(opt, "not a number: '" + s + "'");
+  return v;
 }
 
 /// NODE: 1..127, or "all" / "any" (0).

@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "delta/config/parse_number.hpp"
+
 namespace delta::faults {
 
 namespace {
@@ -134,14 +136,8 @@ std::vector<IdRange> parse_id_ranges(const std::string& s) {
   std::stringstream ss(s);
   std::string item;
   auto num = [&](const std::string& t) {
-    std::size_t used = 0;
     unsigned long v = 0;
-    try {
-      v = std::stoul(t, &used, 0);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != t.size() || v > 0x1FFFFFFF)
+    if (!delta::config::parse_unsigned(t, v) || v > 0x1FFFFFFF)
       throw std::invalid_argument("identifier '" + t + "' in '" + s + "'");
     return static_cast<std::uint32_t>(v);
   };

@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "delta/config/parse_number.hpp"
 #include "delta/config/trajectory_csv.hpp"
 #include "delta/control/pose_frames.hpp"
 #include "delta/io/socketcan.hpp"
@@ -122,14 +123,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     if (!test_traj && csv.empty()) throw CLI::ValidationError("source", "give --csv FILE or --test-trajectory");
-    std::size_t used = 0;
     unsigned long base = 0;
-    try {
-      base = std::stoul(base_s, &used, 0);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != base_s.size() || base > 0x7FA)
+    if (!delta::config::parse_unsigned(base_s, base) || base > 0x7FA)
       throw CLI::ValidationError("--base-id", "an 11-bit identifier with room for 6 frames: '" + base_s + "'");
     layout.base_id = static_cast<std::uint32_t>(base);
     layout.format = fd ? ctl::PoseFrameFormat::Fd : ctl::PoseFrameFormat::Classic;

@@ -43,6 +43,7 @@
 #include <string>
 #include <vector>
 
+#include "delta/config/parse_number.hpp"
 #include "delta/canopen/cia301.hpp"
 #include "delta/canopen/cia402.hpp"
 #include "delta/config/robot.hpp"
@@ -116,14 +117,9 @@ std::vector<std::string> split(const std::string& s, char sep) {
 }
 
 unsigned long number(const std::string& s, const std::string& what) {
-  try {
-    std::size_t used = 0;
-    const unsigned long v = std::stoul(s, &used, 0);
-    if (used != s.size()) throw std::invalid_argument(s);
-    return v;
-  } catch (const std::exception&) {
-    throw CLI::ValidationError(what, "not a number: '" + s + "'");
-  }
+  unsigned long v = 0;
+  if (!delta::config::parse_unsigned(s, v)) throw CLI::ValidationError(what, "not a number: '" + s + "'");
+  return v;
 }
 
 double seconds(const std::string& s, const std::string& what) {

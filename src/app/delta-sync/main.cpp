@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "cycle_gate.hpp"
+#include "delta/config/parse_number.hpp"
 #include "delta/canopen/cia301.hpp"
 #include "delta/io/socketcan.hpp"
 #include "delta/rt/time.hpp"
@@ -48,14 +49,8 @@ std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
 unsigned long number(const std::string& s, const std::string& what) {
-  std::size_t used = 0;
   unsigned long v = 0;
-  try {
-    v = std::stoul(s, &used, 0);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (s.empty() || used != s.size()) throw std::invalid_argument(what + ": '" + s + "' is not a number");
+  if (!delta::config::parse_unsigned(s, v)) throw std::invalid_argument(what + ": '" + s + "' is not a number");
   return v;
 }
 
