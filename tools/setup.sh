@@ -7,7 +7,7 @@ PKGS=(
   build-essential cmake ninja-build git pkg-config ca-certificates
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libmujoco-dev libqhull-dev
+  libmujoco-dev libqhull-dev libgl-dev libopengl-dev libglx-dev
   libsystemd-dev libcli11-dev systemd
   python3 python3-numpy python3-matplotlib python3-sympy
   qemu-system-x86 busybox-static can-utils iproute2 rt-tests
