@@ -10,46 +10,6 @@ namespace {
 constexpr std::uint16_t kTargetVelocity = 0x60FF;
 constexpr std::uint16_t kFollowingErrorActual = 0x60F4;
 
-// Little-endian bit packing: bit k of the payload is bit (k % 8) of byte k / 8.
-void put_bits(std::uint8_t* data, unsigned offset, unsigned bits, std::uint32_t value) {
-  if (offset % 8 == 0) {  // byte-aligned fast path
-    std::uint8_t* p = data + offset / 8;
-    switch (bits) {
-      case 8: p[0] = static_cast<std::uint8_t>(value); return;
-      case 16: put_u16(p, static_cast<std::uint16_t>(value)); return;
-      case 32: put_u32(p, value); return;
-      default: break;
-    }
-  }
-  for (unsigned i = 0; i < bits; ++i) {
-    const unsigned b = offset + i;
-    const auto mask = static_cast<std::uint8_t>(1u << (b % 8));
-    if ((value >> i) & 1u)
-      data[b / 8] = static_cast<std::uint8_t>(data[b / 8] | mask);
-    else
-      data[b / 8] = static_cast<std::uint8_t>(data[b / 8] & ~mask);
-  }
-}
-
-std::uint32_t get_bits(const std::uint8_t* data, unsigned offset, unsigned bits) {
-  // Fast path for byte-aligned entries, which is every mapping this project makes.
-  if (offset % 8 == 0) {
-    const std::uint8_t* p = data + offset / 8;
-    switch (bits) {
-      case 8: return p[0];
-      case 16: return get_u16(p);
-      case 32: return get_u32(p);
-      default: break;
-    }
-  }
-  std::uint32_t v = 0;
-  for (unsigned i = 0; i < bits; ++i) {
-    const unsigned b = offset + i;
-    if ((data[b / 8] >> (b % 8)) & 1u) v |= 1u << i;
-  }
-  return v;
-}
-
 std::uint32_t field_value(PdoField f, const ProcessValues& v) {
   switch (f) {
     case PdoField::Controlword: return v.controlword;
@@ -103,6 +63,55 @@ PdoMapping make_map(bool fd, std::initializer_list<PdoEntry> e) {
 }
 
 }  // namespace
+
+bool pdo_maps(const std::array<PdoSlot, 4>& slots, std::uint16_t index) {
+  for (const auto& s : slots) {
+    if (!s.enabled) continue;
+    for (std::size_t i = 0; i < s.map.count && i < kMaxPdoEntries; ++i)
+      if (s.map.entries[i].index == index && s.map.entries[i].sub == 0) return true;
+  }
+  return false;
+}
+
+// Little-endian bit packing: bit k of the payload is bit (k % 8) of byte k / 8.
+void pdo_put_bits(std::uint8_t* data, unsigned offset, unsigned bits, std::uint32_t value) {
+  if (offset % 8 == 0) {  // byte-aligned fast path
+    std::uint8_t* p = data + offset / 8;
+    switch (bits) {
+      case 8: p[0] = static_cast<std::uint8_t>(value); return;
+      case 16: put_u16(p, static_cast<std::uint16_t>(value)); return;
+      case 32: put_u32(p, value); return;
+      default: break;
+    }
+  }
+  for (unsigned i = 0; i < bits; ++i) {
+    const unsigned b = offset + i;
+    const auto mask = static_cast<std::uint8_t>(1u << (b % 8));
+    if ((value >> i) & 1u)
+      data[b / 8] = static_cast<std::uint8_t>(data[b / 8] | mask);
+    else
+      data[b / 8] = static_cast<std::uint8_t>(data[b / 8] & ~mask);
+  }
+}
+
+std::uint32_t pdo_get_bits(const std::uint8_t* data, unsigned offset, unsigned bits) {
+  // Fast path for byte-aligned entries, which is every mapping this project makes.
+  if (offset % 8 == 0) {
+    const std::uint8_t* p = data + offset / 8;
+    switch (bits) {
+      case 8: return p[0];
+      case 16: return get_u16(p);
+      case 32: return get_u32(p);
+      default: break;
+    }
+  }
+  std::uint32_t v = 0;
+  for (unsigned i = 0; i < bits; ++i) {
+    const unsigned b = offset + i;
+    if ((data[b / 8] >> (b % 8)) & 1u) v |= 1u << i;
+  }
+  return v;
+}
 
 unsigned PdoMapping::total_bits() const {
   unsigned t = 0;
@@ -196,7 +205,7 @@ PdoStatus encode_pdo(const PdoMapping& m, const ProcessValues& v, CanFrame& out)
   for (std::size_t i = 0; i < m.count; ++i) {
     const PdoEntry& e = m.entries[i];
     if (e.bits == 0 || e.bits > 32) return PdoStatus::BadEntry;
-    put_bits(out.data.data(), off, e.bits, field_value(pdo_field(e.index, e.sub), v));
+    pdo_put_bits(out.data.data(), off, e.bits, field_value(pdo_field(e.index, e.sub), v));
     off += e.bits;
   }
   out.len = static_cast<std::uint8_t>(len);
@@ -224,7 +233,7 @@ PdoStatus decode_pdo(const PdoMapping& m, const CanFrame& f, ProcessValues& v,
     if (e.bits == 0 || e.bits > 32) return PdoStatus::BadEntry;
     const PdoField fld = pdo_field(e.index, e.sub);
     if (fld != PdoField::None) {
-      set_field(fld, get_bits(f.data.data(), off, e.bits), v);
+      set_field(fld, pdo_get_bits(f.data.data(), off, e.bits), v);
       mask |= field_bit(fld);
     }
     off += e.bits;
@@ -249,7 +258,10 @@ std::uint16_t pdo_map_index(PdoDir dir, unsigned num) {
 std::size_t pdo_config_writes(PdoDir dir, unsigned num, std::uint8_t node, const PdoSlot& slot,
                               SdoWrite* out, std::size_t capacity) {
   if (num < 1 || num > 4 || !valid_node_id(node)) return 0;
-  const std::size_t need = slot.enabled ? 5u + slot.map.count : 1u;
+  const bool tx = dir == PdoDir::Tx;
+  const bool inhibit = tx && slot.inhibit_100us != 0;
+  const bool timer = tx && slot.event_ms != 0;
+  const std::size_t need = slot.enabled ? 5u + slot.map.count + (inhibit ? 1u : 0u) + (timer ? 1u : 0u) : 1u;
   if (capacity < need || slot.map.count > kMaxPdoEntries) return 0;
   const std::uint16_t comm = pdo_comm_index(dir, num);
   const std::uint16_t map = pdo_map_index(dir, num);
@@ -258,6 +270,8 @@ std::size_t pdo_config_writes(PdoDir dir, unsigned num, std::uint8_t node, const
   out[n++] = SdoWrite{comm, 1, cob | 0x80000000u, 4};
   if (!slot.enabled) return n;
   out[n++] = SdoWrite{comm, 2, slot.transmission_type, 1};
+  if (inhibit) out[n++] = SdoWrite{comm, 3, slot.inhibit_100us, 2};
+  if (timer) out[n++] = SdoWrite{comm, 5, slot.event_ms, 2};
   out[n++] = SdoWrite{map, 0, 0, 1};
   for (std::uint8_t i = 0; i < slot.map.count; ++i)
     out[n++] = SdoWrite{map, static_cast<std::uint8_t>(i + 1), slot.map.entries[i].encoded(), 4};
@@ -285,6 +299,70 @@ PdoMapping default_tpdo1(bool fd) {
 PdoMapping default_tpdo2(bool fd) {
   using namespace cia402;
   return make_map(fd, {{kVelocityActual, 0, 32}, {kTorqueActual, 0, 16}});
+}
+
+const char* pdo_preset_name(PdoPreset p) {
+  switch (p) {
+    case PdoPreset::CspOffsets: return "csp_offsets";
+    case PdoPreset::Cst: return "cst";
+    case PdoPreset::CspTorque8: return "csp_torque8";
+    case PdoPreset::CspVelocity8: return "csp_velocity8";
+  }
+  return "?";
+}
+
+bool pdo_preset_from_name(const char* name, PdoPreset& out) {
+  for (const PdoPreset p : {PdoPreset::CspOffsets, PdoPreset::Cst, PdoPreset::CspTorque8, PdoPreset::CspVelocity8}) {
+    const char* n = pdo_preset_name(p);
+    std::size_t i = 0;
+    while (n[i] != '\0' && n[i] == name[i]) ++i;
+    if (n[i] == '\0' && name[i] == '\0') {
+      out = p;
+      return true;
+    }
+  }
+  return false;
+}
+
+PdoLayout pdo_preset_layout(PdoPreset p, bool fd, std::int64_t cycle_period_ns) {
+  using namespace cia402;
+  PdoLayout l;
+  auto slot = [&](std::initializer_list<PdoEntry> e, std::uint8_t type = 1) {
+    PdoSlot s;
+    s.enabled = true;
+    s.transmission_type = type;
+    s.map = make_map(fd, e);
+    return s;
+  };
+  switch (p) {
+    case PdoPreset::CspOffsets:
+    case PdoPreset::Cst:
+      l.rpdo[0] = slot({});
+      l.rpdo[0].map = default_rpdo1(p == PdoPreset::Cst ? kModeCst : kModeCsp, fd);
+      if (p == PdoPreset::CspOffsets) {
+        l.rpdo[1] = slot({});
+        l.rpdo[1].map = default_rpdo2(fd);
+      }
+      l.tpdo[0] = slot({});
+      l.tpdo[0].map = default_tpdo1(fd);
+      l.tpdo[1] = slot({});
+      l.tpdo[1].map = default_tpdo2(fd);
+      break;
+    case PdoPreset::CspTorque8:
+    case PdoPreset::CspVelocity8:
+      if (p == PdoPreset::CspTorque8) {
+        l.rpdo[0] = slot({{kTargetPosition, 0, 32}, {kTorqueOffset, 0, 16}, {kControlword, 0, 16}});
+      } else {
+        l.rpdo[0] = slot({{kTargetPosition, 0, 32}, {kVelocityOffset, 0, 32}});
+        l.rpdo[1] = slot({{kControlword, 0, 16}}, 255);
+        // Two cycles, in 100 us (rounded up): the worst case of the budget.
+        const std::int64_t two = cycle_period_ns > 0 ? (2 * cycle_period_ns + 99'999) / 100'000 : 0;
+        l.rpdo[1].inhibit_100us = static_cast<std::uint16_t>(two > 0xFFFF ? 0xFFFF : two);
+      }
+      l.tpdo[0] = slot({{kStatusword, 0, 16}, {kPositionActual, 0, 32}, {kTorqueActual, 0, 16}});
+      break;
+  }
+  return l;
 }
 
 }  // namespace delta::canopen

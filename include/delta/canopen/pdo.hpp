@@ -59,12 +59,36 @@ struct PdoMapping {
 
 enum class PdoDir : std::uint8_t { Rx, Tx };  ///< seen from the drive: Rx = master -> drive
 
+/// CiA 301 transmission types: 0 acyclic synchronous, 1..240 every n-th SYNC, 254/255
+/// event-driven (manufacturer- / profile-specific event).
+constexpr bool is_synchronous(std::uint8_t type) { return type <= 240; }
+constexpr bool is_event_driven(std::uint8_t type) { return type == 254 || type == 255; }
+
 /// One PDO slot of a drive (PDO number 1..4 is the slot position in DriveConfig).
+///
+/// Event-driven RPDOs (transmission 254/255) are produced by the master: sent in the cycle
+/// a mapped value changes, at most once per `inhibit_100us` (the CiA 301 inhibit time of
+/// the producer, counted in SYNC cycles rounded up, the unit of the bus-load budget; a
+/// change inside it goes out in the first cycle after it) and again after `event_ms`
+/// without a change (the producer's event timer, 0 = off). Neither is written
+/// to the drive (its 0x14xx has no inhibit time, and its sub 5 would be a receive
+/// deadline). For TPDOs both are written to the drive's 0x18xx:3 and :5 when non-zero.
 struct PdoSlot {
   bool enabled = false;
   std::uint8_t transmission_type = 1;  ///< 1 = synchronous, every SYNC
+  std::uint16_t inhibit_100us = 0;     ///< minimum spacing of event-driven transmissions [100 us]
+  std::uint16_t event_ms = 0;          ///< event timer [ms]; 0 = off
   PdoMapping map;
 };
+
+/// The PDOs of one drive: RPDO1..4 (master -> drive) and TPDO1..4 (drive -> master).
+struct PdoLayout {
+  std::array<PdoSlot, 4> rpdo{};
+  std::array<PdoSlot, 4> tpdo{};
+};
+
+/// True if an enabled slot maps `index` (sub 0).
+bool pdo_maps(const std::array<PdoSlot, 4>& slots, std::uint16_t index);
 
 /// Drive process values that PDOs can carry, in device units. One struct serves both
 /// directions: the master encodes RPDOs from it and decodes TPDOs into it (a simulated
@@ -113,6 +137,11 @@ enum class PdoStatus : std::uint8_t {
 };
 const char* pdo_status_text(PdoStatus s);
 
+/// Little-endian bit packing of a payload (bit k is bit k % 8 of byte k / 8): `bits` (1..32)
+/// bits of `value` at bit `offset`, and back.
+void pdo_put_bits(std::uint8_t* data, unsigned offset, unsigned bits, std::uint32_t value);
+std::uint32_t pdo_get_bits(const std::uint8_t* data, unsigned offset, unsigned bits);
+
 /// Checks a mapping: entry count, lengths, known fields mapped with their natural length.
 PdoStatus validate(const PdoMapping& m);
 
@@ -133,10 +162,11 @@ struct SdoWrite {
   std::uint8_t size = 4;
 };
 
-inline constexpr std::size_t kMaxPdoConfigWrites = 4 + kMaxPdoEntries;
+inline constexpr std::size_t kMaxPdoConfigWrites = 6 + kMaxPdoEntries;
 
 /// CiA 301 configuration sequence for PDO `num` (1..4) of `node`:
 ///   comm:1 <- COB-ID | 0x80000000 (disable), comm:2 <- transmission type,
+///   [TPDO: comm:3 <- inhibit time, comm:5 <- event timer, each when non-zero],
 ///   map:0 <- 0, map:1..n <- entries, map:0 <- n, comm:1 <- COB-ID (enable).
 /// A disabled slot gives the first write only. Returns the number of writes (0 if `num`
 /// is out of range or `out` too small).
@@ -154,5 +184,26 @@ PdoMapping default_rpdo1(std::int8_t mode, bool fd = false);
 PdoMapping default_rpdo2(bool fd = false);
 PdoMapping default_tpdo1(bool fd = false);
 PdoMapping default_tpdo2(bool fd = false);
+
+/// The named PDO layouts (drives[].pdo in the node's configuration):
+///   csp_offsets    the default layout above for CSP (RPDO1 controlword + target position,
+///                  RPDO2 velocity + torque offset, TPDO1 statusword + position actual,
+///                  TPDO2 velocity + torque actual; 6 bytes each, all synchronous)
+///   cst            the default layout above for CST (RPDO1 controlword + target torque,
+///                  TPDO1 and TPDO2 as csp_offsets)
+///   csp_torque8    RPDO1 target position i32, torque offset i16, controlword u16; TPDO1
+///                  statusword u16, position actual i32, torque actual i16: one 8-byte
+///                  synchronous frame each way (no velocity offset, no velocity actual)
+///   csp_velocity8  RPDO1 target position i32, velocity offset i32 (synchronous); RPDO2 the
+///                  controlword alone, event-driven (255): sent when it changes, at most
+///                  every two cycles (its inhibit time), so its worst case is half a frame
+///                  per cycle; TPDO1 as csp_torque8
+enum class PdoPreset : std::uint8_t { CspOffsets, Cst, CspTorque8, CspVelocity8 };
+const char* pdo_preset_name(PdoPreset p);
+/// The preset of a name; false if there is none.
+bool pdo_preset_from_name(const char* name, PdoPreset& out);
+/// The layout of a preset; `fd` marks the mappings as CAN FD PDOs, `cycle_period_ns` sets
+/// the inhibit time of csp_velocity8's event-driven controlword (two cycles).
+PdoLayout pdo_preset_layout(PdoPreset p, bool fd, std::int64_t cycle_period_ns);
 
 }  // namespace delta::canopen
