@@ -2,6 +2,8 @@
 
 #include <cstdarg>
 #include <cstdio>
+#include <cstring>
+#include <limits>
 
 namespace delta::canopen {
 
@@ -11,13 +13,37 @@ constexpr std::uint16_t kIdentity = 0x1018;
 constexpr std::uint16_t kProducerHeartbeat = 0x1017;
 constexpr std::uint16_t kConsumerHeartbeat = 0x1016;
 
-bool maps(const std::array<PdoSlot, 4>& slots, std::uint16_t index) {
-  for (const auto& s : slots) {
-    if (!s.enabled) continue;
-    for (std::size_t i = 0; i < s.map.count; ++i)
-      if (s.map.entries[i].index == index && s.map.entries[i].sub == 0) return true;
+bool maps(const std::array<PdoSlot, 4>& slots, std::uint16_t index) { return pdo_maps(slots, index); }
+
+/// A setpoint (changes every cycle while streaming), not a command.
+bool maps_setpoint(const PdoMapping& m) {
+  for (std::size_t i = 0; i < m.count && i < kMaxPdoEntries; ++i) {
+    switch (pdo_field(m.entries[i].index, m.entries[i].sub)) {
+      case PdoField::TargetPosition:
+      case PdoField::TargetVelocity:
+      case PdoField::VelocityOffset:
+      case PdoField::TorqueOffset:
+      case PdoField::TargetTorque: return true;
+      default: break;
+    }
   }
   return false;
+}
+
+/// Frames per cycle of one PDO (see LoadCase).
+double pdo_per_cycle(const PdoSlot& s, bool rx, LoadCase which, std::int64_t period_ns) {
+  const std::uint8_t type = s.transmission_type;
+  if (!is_event_driven(type)) return rx || type <= 1 ? 1.0 : 1.0 / type;
+  const double cycle_s = static_cast<double>(period_ns) * 1e-9;
+  const std::int64_t inhibit_ns = 100'000LL * s.inhibit_100us;
+  // TPDO: the drive's inhibit time on its own clock; RPDO: the master's, in whole cycles.
+  if (!rx) return inhibit_ns > 0 ? cycle_s / (static_cast<double>(inhibit_ns) * 1e-9) : 1.0;
+  const std::int64_t cycles = period_ns > 0 ? (inhibit_ns + period_ns - 1) / period_ns : 1;
+  const double worst = cycles > 1 ? 1.0 / static_cast<double>(cycles) : 1.0;
+  if (which == LoadCase::WorstCase || maps_setpoint(s.map)) return worst;
+  if (s.event_ms == 0) return 0.0;
+  const double timer = cycle_s / (1e-3 * s.event_ms);
+  return timer < worst ? timer : worst;
 }
 
 const char* mode_name(std::int8_t m) {
@@ -50,7 +76,7 @@ DriveConfig default_drive_config(std::uint8_t node, std::int8_t mode, bool fd) {
   return c;
 }
 
-CycleTraffic cycle_traffic(const MasterConfig& c) {
+CycleTraffic cycle_traffic(const MasterConfig& c, LoadCase which) {
   CycleTraffic t;
   const double cycle_s = static_cast<double>(c.cycle_period_ns) * 1e-9;
   const bool brs = c.fd && c.bus.data_bps > c.bus.nominal_bps;
@@ -63,7 +89,8 @@ CycleTraffic cycle_traffic(const MasterConfig& c) {
       for (const PdoSlot& s : *slots)
         if (s.enabled) {
           const std::uint8_t len = s.map.length();
-          t.add(CycleFrame{s.map.fd ? fd_padded_length(len) : len, s.map.fd, s.map.fd && brs, 1.0});
+          const double n = pdo_per_cycle(s, slots == &d.rpdo, which, c.cycle_period_ns);
+          if (n > 0.0) t.add(CycleFrame{s.map.fd ? fd_padded_length(len) : len, s.map.fd, s.map.fd && brs, n});
         }
     if (d.producer_heartbeat_ms) {
       ++heartbeats;
@@ -79,6 +106,10 @@ CycleTraffic cycle_traffic(const MasterConfig& c) {
 
 BusLoad bus_load(const MasterConfig& c) {
   return compute_bus_load(cycle_traffic(c), c.bus, static_cast<double>(c.cycle_period_ns) * 1e-9);
+}
+
+BusLoad bus_load_streaming(const MasterConfig& c) {
+  return compute_bus_load(cycle_traffic(c, LoadCase::Streaming), c.bus, static_cast<double>(c.cycle_period_ns) * 1e-9);
 }
 
 const char* boot_step_name(BootStep s) {
@@ -180,6 +211,13 @@ bool Master::configure(const MasterConfig& c) {
           return set_error("node %u: %cPDO%zu is CAN FD on a classic bus", n, dir == 0 ? 'R' : 'T', k + 1);
         if (slots[k].map.count == 0)
           return set_error("node %u: %cPDO%zu enabled with no entries", n, dir == 0 ? 'R' : 'T', k + 1);
+        const std::uint8_t type = slots[k].transmission_type;
+        if (!is_synchronous(type) && !is_event_driven(type))
+          return set_error("node %u: %cPDO%zu transmission type %u: expected 0..240, 254 or 255", n,
+                           dir == 0 ? 'R' : 'T', k + 1, type);
+        if (dir == 1 && is_event_driven(type) && slots[k].inhibit_100us == 0)
+          return set_error("node %u: TPDO%zu is event-driven without an inhibit time: its bus load has no bound", n,
+                           k + 1);
       }
     }
     if (!maps(d.rpdo, cia402::kControlword)) return set_error("node %u: no RPDO maps the controlword 0x6040", n);
@@ -196,6 +234,7 @@ bool Master::configure(const MasterConfig& c) {
       return set_error("node %u: %zu extra SDO writes, at most %zu", n, d.extra_write_count, kMaxExtraSdoWrites);
   }
   load_ = bus_load(c);
+  streaming_load_ = bus_load_streaming(c);
   char msg[200];
   if (!check_bus_load(load_, c.bus_load_ceiling, msg, sizeof msg)) return set_error("%s", msg);
 
@@ -211,6 +250,15 @@ bool Master::configure(const MasterConfig& c) {
     d.st.node = d.cfg.node_id;
     d.st.rated_torque_mNm = d.cfg.scaling.rated_torque_mNm;
     d.pv.mode = d.cfg.mode;
+    PdoDir bad_dir = PdoDir::Rx;
+    unsigned bad_num = 0;
+    const PdoStatus ps = compile_pdo_plan(d.cfg.pdo_layout(), d.cfg.node_id, d.plan, &bad_dir, &bad_num);
+    if (ps != PdoStatus::Ok)
+      return set_error("node %u: %cPDO%u: %s", d.cfg.node_id, bad_dir == PdoDir::Rx ? 'R' : 'T', bad_num,
+                       pdo_status_text(ps));
+    const auto period = static_cast<std::uint64_t>(cfg_.cycle_period_ns);
+    for (std::size_t k = 0; k < d.plan.rx_count; ++k)
+      d.inhibit_cycles[k] = (d.plan.rx[k].inhibit_ns + period - 1) / period;
     if (!build_boot_ops(d)) return set_error("node %u: boot sequence exceeds %zu SDO transfers", d.cfg.node_id, kMaxBootOps);
   }
   nmt_n_ = 0;
@@ -279,6 +327,8 @@ void Master::restart_boot(Drive& d, bool send_reset) {
   d.pv.statusword = 0;
   d.st.statusword = 0;
   d.st.state = cia402::decode_state(0);
+  d.events = {};
+  d.pos_count = 0;
 }
 
 void Master::nmt(NmtCommand cmd, std::uint8_t node) {
@@ -357,14 +407,14 @@ void Master::on_frame(const CanFrame& f, std::uint64_t now) {
       return;
     default: break;
   }
-  for (unsigned k = 0; k < 4; ++k) {
-    if (f.id != pdo_cob_id(PdoDir::Tx, k + 1, node)) continue;
-    const PdoSlot& s = d->cfg.tpdo[k];
-    if (!s.enabled || st.boot != BootStep::Operational) {
+  for (std::size_t k = 0; k < d->plan.tx_count; ++k) {
+    const PlannedPdo& p = d->plan.tx[k];
+    if (f.id != p.cob_id) continue;
+    if (st.boot != BootStep::Operational) {
       ++frames_ignored_;
       return;
     }
-    if (decode_pdo(s.map, f, d->pv) != PdoStatus::Ok) {
+    if (!decode_planned(p, f, d->pv)) {
       ++st.tpdo_errors;
       return;
     }
@@ -372,6 +422,16 @@ void Master::on_frame(const CanFrame& f, std::uint64_t now) {
     d->tpdo_sync = sync_count_;
     st.statusword = d->pv.statusword;
     st.state = cia402::decode_state(d->pv.statusword);
+    if ((p.fields & field_bit(PdoField::PositionActual)) != 0) {
+      // The history for the velocity estimate: one sample per SYNC (a repeat replaces it).
+      if (d->pos_count > 0 && d->pos_sync[2] == sync_count_) {
+        d->pos[2] = d->pv.position_actual;
+      } else {
+        d->pos = {d->pos[1], d->pos[2], d->pv.position_actual};
+        d->pos_sync = {d->pos_sync[1], d->pos_sync[2], sync_count_};
+        if (d->pos_count < 3) ++d->pos_count;
+      }
+    }
     return;
   }
   ++frames_ignored_;
@@ -609,13 +669,55 @@ JointFeedback Master::feedback(std::size_t i) const {
   if (i >= cfg_.drive_count) return fb;
   const Drive& d = d_[i];
   fb.q_rad = d.scaler.counts_to_position(d.pv.position_actual);
-  fb.qd_rad_s = d.scaler.device_to_velocity(d.pv.velocity_actual);
-  fb.tau_Nm = d.scaler.permille_to_torque(d.pv.torque_actual);
+  if (d.plan.receives(PdoField::VelocityActual)) {
+    fb.qd_rad_s = d.scaler.device_to_velocity(d.pv.velocity_actual);
+  } else {
+    fb.qd_rad_s = estimated_velocity(d);
+    fb.velocity_estimated = true;
+  }
+  fb.tau_Nm = d.plan.receives(PdoField::TorqueActual) ? d.scaler.permille_to_torque(d.pv.torque_actual)
+                                                      : std::numeric_limits<double>::quiet_NaN();
   fb.statusword = d.pv.statusword;
   fb.state = cia402::decode_state(d.pv.statusword);
   fb.sync_count = d.tpdo_sync;
   fb.fresh = d.st.tpdo_received > 0 && d.tpdo_sync == sync_count_;
   return fb;
+}
+
+double Master::estimated_velocity(const Drive& d) const {
+  if (d.pos_count < 2 || cfg_.cycle_period_ns <= 0) return 0.0;
+  const double T = static_cast<double>(cfg_.cycle_period_ns) * 1e-9;
+  // Differences modulo 2^32: the counts may wrap.
+  auto diff = [](std::int32_t b, std::int32_t a) {
+    return static_cast<double>(static_cast<std::int32_t>(static_cast<std::uint32_t>(b) - static_cast<std::uint32_t>(a)));
+  };
+  const std::uint64_t gap = d.pos_sync[2] - d.pos_sync[1];
+  if (gap == 0) return 0.0;
+  double counts_per_s = 0.0;
+  if (d.pos_count >= 3 && gap == 1 && d.pos_sync[1] - d.pos_sync[0] == 1)
+    counts_per_s = (3.0 * diff(d.pos[2], d.pos[1]) - diff(d.pos[1], d.pos[0])) / (2.0 * T);
+  else
+    counts_per_s = diff(d.pos[2], d.pos[1]) / (static_cast<double>(gap) * T);
+  return d.scaler.counts_rate_to_velocity(counts_per_s);
+}
+
+void Master::emit_event_pdo(Drive& d, std::size_t k, const ProcessValues& pv, std::uint64_t now, FrameSink& out) {
+  const PlannedPdo& p = d.plan.rx[k];
+  Drive::EventState& e = d.events[k];
+  CanFrame f;
+  encode_planned(p, pv, f);
+  const bool changed = !e.sent || e.len != f.len || std::memcmp(e.data.data(), f.data.data(), f.len) != 0;
+  const bool timer = e.sent && p.event_ns != 0 && now - e.last_ns >= p.event_ns;
+  if (!changed && !timer) return;
+  // The inhibit time counts in cycles (rounded up), the unit of the budget: a change
+  // inside it goes out in the first cycle after it.
+  if (e.sent && sync_count_ - e.last_sync < d.inhibit_cycles[k]) return;
+  if (!out.push(f)) return;
+  e.sent = true;
+  e.last_ns = now;
+  e.last_sync = sync_count_;
+  e.len = f.len;
+  std::memcpy(e.data.data(), f.data.data(), f.len);
 }
 
 void Master::emit_cycle(std::uint64_t now, FrameSink& out) {
@@ -652,12 +754,14 @@ void Master::emit_cycle(std::uint64_t now, FrameSink& out) {
       pv.target_torque = 0;
       pv.target_velocity = 0;
     }
-    for (unsigned k = 0; k < 4; ++k) {
-      const PdoSlot& s = d.cfg.rpdo[k];
-      if (!s.enabled) continue;
+    for (std::size_t k = 0; k < d.plan.rx_count; ++k) {
+      if (d.plan.rx[k].event) {
+        emit_event_pdo(d, k, pv, now, out);
+        continue;
+      }
       CanFrame f;
-      f.id = pdo_cob_id(PdoDir::Rx, k + 1, d.cfg.node_id);
-      if (encode_pdo(s.map, pv, f) == PdoStatus::Ok) out.push(f);
+      encode_planned(d.plan.rx[k], pv, f);
+      out.push(f);
     }
   }
 }

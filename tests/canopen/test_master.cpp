@@ -553,3 +553,186 @@ TEST(Master, IdentityMismatchAndZeroRatedTorqueAreRefused) {
     EXPECT_DOUBLE_EQ(r.m->status(0).rated_torque_mNm, 2000.0);
   }
 }
+
+// ---- PDO layouts from presets: what is mapped is what is sent and used
+
+namespace {
+MasterConfig preset_config(PdoPreset p, std::int64_t period_ns) {
+  MasterConfig c = config(cia402::kModeCsp);
+  c.cycle_period_ns = period_ns;
+  for (std::size_t i = 0; i < c.drive_count; ++i) c.drives[i].set_pdo_layout(pdo_preset_layout(p, false, period_ns));
+  return c;
+}
+
+std::size_t count_id(const std::vector<CanFrame>& v, std::uint32_t id, std::size_t from = 0) {
+  std::size_t n = 0;
+  for (std::size_t k = from; k < v.size(); ++k) n += v[k].id == id;
+  return n;
+}
+}  // namespace
+
+TEST(Master, Torque8SendsOneFrameEachWayAndUsesWhatIsMapped) {
+  Rig r(4);
+  ASSERT_TRUE(r.m->configure(preset_config(PdoPreset::CspTorque8, 2 * kMs))) << r.m->error_text();
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+  const FakeDrive& d0 = r.drives[0];
+  EXPECT_EQ(d0.od_.at({0x1600, 0}), 3u);
+  EXPECT_EQ(d0.od_.at({0x1600, 3}), 0x60400010u);
+  EXPECT_EQ(d0.od_.at({0x1A00, 3}), 0x60770010u);
+  EXPECT_TRUE(d0.od_.at({0x1401, 1}) & 0x80000000u);
+  EXPECT_TRUE(d0.od_.at({0x1801, 1}) & 0x80000000u);
+  ASSERT_TRUE(r.m->enable_all(r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+  for (std::size_t i = 0; i < 4; ++i) {
+    JointSetpoint sp;
+    sp.q_rad = 0.05;
+    sp.qd_rad_s = 0.5;  // not mapped: not sent
+    sp.tau_Nm = 2.54;   // 200 per mille
+    r.m->set_setpoint(i, sp);
+  }
+  const std::size_t from = r.sent.size();
+  for (int k = 0; k < 16; ++k) r.step();
+  for (std::size_t k = from; k < r.sent.size(); ++k) {
+    const CanFrame& f = r.sent[k];
+    const std::uint32_t fn = f.id & 0x780;
+    EXPECT_NE(fn, 0x300u) << "no RPDO2 in csp_torque8";
+    if (fn == 0x200) {
+      EXPECT_EQ(f.len, 8u);
+      EXPECT_EQ(get_u16(&f.data[6]), cia402::kCwEnableOperation);  // controlword last
+      EXPECT_EQ(get_i16(&f.data[4]), 200);                          // torque offset at byte 4
+    }
+  }
+  EXPECT_EQ(count_id(r.sent, 0x201, from), 8u);  // one per SYNC, 8 SYNCs in 16 ms
+  EXPECT_EQ(r.drives[1].last_rx.velocity_offset, 0);
+  EXPECT_EQ(r.drives[1].last_rx.torque_offset, 200);
+  const JointFeedback fb = r.m->feedback(1);
+  EXPECT_NEAR(fb.tau_Nm, 2.54, 1e-12);  // 0x6077 is mapped
+  EXPECT_TRUE(fb.velocity_estimated);   // 0x606C is not
+  EXPECT_NEAR(fb.qd_rad_s, 0.0, 1e-12);  // at rest on its target
+}
+
+TEST(Master, VelocityIsEstimatedFromPositionsWithout0x606C) {
+  // The drive's position follows its target, a parabola q = a t^2 / 2 one sample per
+  // SYNC: the three-point estimate is the exact slope at the sample (up to the counts).
+  Rig r(1);
+  MasterConfig c = preset_config(PdoPreset::CspTorque8, 2 * kMs);
+  c.drive_count = 1;
+  ASSERT_TRUE(r.m->configure(c)) << r.m->error_text();
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  ASSERT_TRUE(r.m->enable(0, r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+  const double a = 40.0, T = 2e-3;
+  std::uint64_t cycle = r.m->sync_count(), j = 0;
+  double worst = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    if (r.m->sync_count() != cycle) {
+      cycle = r.m->sync_count();
+      ++j;
+      JointSetpoint sp;
+      sp.q_rad = 0.5 * a * std::pow(static_cast<double>(j) * T, 2.0);
+      r.m->set_setpoint(0, sp);
+      const JointFeedback fb = r.m->feedback(0);
+      if (j > 10 && fb.q_rad > 1e-3) {
+        EXPECT_TRUE(fb.velocity_estimated);
+        const double exact = std::sqrt(2.0 * a * fb.q_rad);  // q = a t^2 / 2 -> qd = a t
+        worst = std::max(worst, std::abs(fb.qd_rad_s - exact));
+      }
+    }
+    r.step();
+  }
+  EXPECT_GT(j, 150u);
+  // One count (4.8e-6 rad) in each of 3 q(k) - 4 q(k-1) + q(k-2) over 2 T, and the
+  // rounding of q itself inside the square root; a two-point difference would be a T / 2
+  // = 0.04 rad/s late.
+  EXPECT_LT(worst, 0.01);
+}
+
+TEST(Master, Velocity8SendsTheControlwordOnlyWhenItChanges) {
+  Rig r(4);
+  ASSERT_TRUE(r.m->configure(preset_config(PdoPreset::CspVelocity8, 2 * kMs))) << r.m->error_text();
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+  EXPECT_EQ(r.drives[0].od_.at({0x1401, 2}), 255u);  // event-driven on the drive too
+  EXPECT_EQ(r.drives[0].od_.at({0x1601, 1}), 0x60400010u);
+  for (int k = 0; k < 20; ++k) r.step();
+  // Switch on disabled: the master sends shutdown (0x06), then nothing while that holds.
+  EXPECT_EQ(r.drives[1].last_rx.controlword, cia402::kCwShutdown);
+  const std::size_t idle = r.sent.size();
+  for (int k = 0; k < 20; ++k) r.step();
+  EXPECT_EQ(count_id(r.sent, 0x302, idle), 0u);
+  ASSERT_TRUE(r.m->enable_all(r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 100));
+  const std::size_t enabled = r.sent.size();
+  for (int k = 0; k < 100; ++k) {
+    JointSetpoint sp;
+    sp.q_rad = 1e-3 * k;
+    sp.qd_rad_s = 0.5;
+    for (std::size_t i = 0; i < 4; ++i) r.m->set_setpoint(i, sp);
+    r.step();
+  }
+  EXPECT_EQ(count_id(r.sent, 0x302, enabled), 0u);   // streaming: the controlword stays 0x0F
+  EXPECT_EQ(count_id(r.sent, 0x202, enabled), 50u);  // the setpoints every SYNC
+  EXPECT_EQ(r.drives[1].last_rx.velocity_offset,
+            static_cast<std::int32_t>(std::lround(0.5 * 10.0 * 131072.0 / (2.0 * 3.14159265358979323846))));
+  // Every controlword frame at least the inhibit time (two cycles) after the previous one.
+  std::uint64_t last = 0;
+  std::size_t n = 0;
+  std::uint64_t t = 0;
+  for (const CanFrame& f : r.sent) {
+    if (f.id == kSyncId) t += 2 * kMs;  // the frames' time: the SYNC grid
+    if (f.id != 0x302) continue;
+    if (n++ > 0) {
+      EXPECT_GE(t - last, 4 * kMs) << "frame " << n;
+    }
+    last = t;
+  }
+  EXPECT_GE(n, 3u);  // shutdown, switch on, enable operation
+  r.m->quick_stop_all();
+  const std::size_t stop = r.sent.size();
+  for (int k = 0; k < 10; ++k) r.step();
+  EXPECT_GE(count_id(r.sent, 0x302, stop), 1u);
+  EXPECT_EQ(r.drives[1].last_rx.controlword & 0x07, cia402::kCwQuickStop);
+}
+
+TEST(Master, TorqueFeedbackIsNanWithout0x6077) {
+  Rig r(1);
+  MasterConfig c = preset_config(PdoPreset::CspVelocity8, 2 * kMs);
+  c.drive_count = 1;
+  c.drives[0].tpdo[0].map = PdoMapping{};
+  c.drives[0].tpdo[0].map.add(0x6041, 0, 16);
+  c.drives[0].tpdo[0].map.add(0x6064, 0, 32);
+  ASSERT_TRUE(r.m->configure(c)) << r.m->error_text();
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  for (int k = 0; k < 10; ++k) r.step();
+  EXPECT_TRUE(std::isnan(r.m->feedback(0).tau_Nm));
+  EXPECT_EQ(r.m->feedback(0).state, cia402::State::ReadyToSwitchOn);  // the statusword is mapped
+}
+
+TEST(Master, BusLoadCountsTheMappingAndEventDrivenPdosAtTheirWorstCase) {
+  // Heartbeats: the master every 50 ms, four drives every 20 ms, 65 bits each.
+  const double hb = (2.0 / 50.0 + 4.0 * 2.0 / 20.0) * 65.0;
+  Master m;
+  ASSERT_TRUE(m.configure(preset_config(PdoPreset::CspTorque8, 2 * kMs))) << m.error_text();
+  // SYNC 55 bits, 8 frames of 8 bytes at 135 bits, per 2000 us.
+  EXPECT_NEAR(m.load().load, (55.0 + 8.0 * 135.0 + hb) / 2000.0, 1e-12);
+  EXPECT_NEAR(m.streaming_load().load, m.load().load, 1e-12);
+  EXPECT_LE(m.load().load, 0.70);
+  ASSERT_TRUE(m.configure(preset_config(PdoPreset::CspVelocity8, 2 * kMs))) << m.error_text();
+  // + 4 controlword frames of 2 bytes (75 bits) at most every other cycle; none while streaming.
+  EXPECT_NEAR(m.load().load, (55.0 + 8.0 * 135.0 + 4.0 * 0.5 * 75.0 + hb) / 2000.0, 1e-12);
+  EXPECT_NEAR(m.streaming_load().load, (55.0 + 8.0 * 135.0 + hb) / 2000.0, 1e-12);
+  EXPECT_LE(m.load().load, 0.70);
+  // Without the inhibit time an event-driven RPDO counts once per cycle.
+  MasterConfig c = preset_config(PdoPreset::CspVelocity8, 2 * kMs);
+  for (std::size_t i = 0; i < 4; ++i) c.drives[i].rpdo[1].inhibit_100us = 0;
+  ASSERT_TRUE(m.configure(c));
+  EXPECT_NEAR(m.load().load, (55.0 + 8.0 * 135.0 + 4.0 * 75.0 + hb) / 2000.0, 1e-12);
+  // An event-driven TPDO needs an inhibit time (the drive's, 0x1800:3).
+  c.drives[2].tpdo[0].transmission_type = 255;
+  EXPECT_FALSE(m.configure(c));
+  EXPECT_NE(std::string(m.error_text()).find("node 3: TPDO1 is event-driven without an inhibit time"),
+            std::string::npos)
+      << m.error_text();
+  c.drives[2].tpdo[0].inhibit_100us = 10;  // at most every 1 ms: two per 2 ms cycle
+  ASSERT_TRUE(m.configure(c)) << m.error_text();
+  EXPECT_NEAR(m.load().load, (55.0 + 9.0 * 135.0 + 4.0 * 75.0 + hb) / 2000.0, 1e-12);
+}

@@ -1,6 +1,7 @@
-// The master's cyclic path allocates nothing: set_setpoint(), poll() (SYNC, RPDOs, CiA 402
-// driver, heartbeats, SDO client), on_frame() (TPDOs, heartbeats, EMCY) and feedback(),
-// counted with the allocation hooks of the rt layer.
+// The master's cyclic path allocates nothing: set_setpoint(), poll() (SYNC, RPDOs from the
+// PDO plan, event-driven ones included, CiA 402 driver, heartbeats, SDO client), on_frame()
+// (TPDOs, heartbeats, EMCY) and feedback() (with the velocity estimate), counted with the
+// allocation hooks of the rt layer, for the PDO presets.
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -12,7 +13,10 @@
 
 using namespace delta::canopen;
 
-TEST(MasterNoAlloc, CyclicPathDoesNotAllocate) {
+namespace {
+/// The cycle with PDO layout `p` (csp_velocity8: the event-driven controlword; csp_torque8
+/// and csp_velocity8: the velocity estimated from positions).
+void cyclic_path_does_not_allocate(PdoPreset p) {
   ASSERT_TRUE(delta::rt::alloc_hooks_installed());
   MasterConfig c;
   c.cycle_period_ns = 4'000'000;
@@ -22,6 +26,7 @@ TEST(MasterNoAlloc, CyclicPathDoesNotAllocate) {
     c.drives[i] = default_drive_config(static_cast<std::uint8_t>(i + 1), cia402::kModeCsp);
     c.drives[i].scaling.gear_ratio = 10.0;
     c.drives[i].producer_heartbeat_ms = 20;
+    c.drives[i].set_pdo_layout(pdo_preset_layout(p, false, c.cycle_period_ns));
   }
   auto m = std::make_unique<Master>();
   ASSERT_TRUE(m->configure(c)) << m->error_text();
@@ -54,3 +59,8 @@ TEST(MasterNoAlloc, CyclicPathDoesNotAllocate) {
   EXPECT_EQ(m->status(0).state, cia402::State::OperationEnabled);
   EXPECT_EQ(allocations, 0u);
 }
+}  // namespace
+
+TEST(MasterNoAlloc, CyclicPathDoesNotAllocate) { cyclic_path_does_not_allocate(PdoPreset::CspOffsets); }
+TEST(MasterNoAlloc, CyclicPathDoesNotAllocateWithTorque8) { cyclic_path_does_not_allocate(PdoPreset::CspTorque8); }
+TEST(MasterNoAlloc, CyclicPathDoesNotAllocateWithVelocity8) { cyclic_path_does_not_allocate(PdoPreset::CspVelocity8); }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <optional>
 
 #include "delta/canopen/master.hpp"
 #include "delta/io/loopback.hpp"
@@ -30,7 +31,7 @@ struct SimRig {
   FrameSink sink;
   std::uint64_t t = 0;
 
-  explicit SimRig(std::int8_t mode) {
+  explicit SimRig(std::int8_t mode, std::optional<PdoPreset> preset = std::nullopt) {
     for (auto& a : axes) a.inertia = 0.05;
     plant = std::make_unique<sd::InertiaPlant>(axes.data(), axes.size());
     MasterConfig c;
@@ -48,6 +49,7 @@ struct SimRig {
       c.drives[i].scaling.direction = params[i].direction;
       c.drives[i].scaling.torque_limit_Nm = 20.0;
       // rated torque: read from the drive's 0x6076
+      if (preset) c.drives[i].set_pdo_layout(pdo_preset_layout(*preset, false, kCycle));
     }
     set = std::make_unique<sd::DriveSet>(bus.port(1), *plant, params.data(), 4, sd::Advance::LockStep);
     EXPECT_TRUE(m->configure(c)) << m->error_text();
@@ -119,5 +121,43 @@ TEST(MasterWithSimDrives, CstTorqueReachesThePlant) {
     // Per mille quantisation: 3.2 N m rated / 1000 * gear 10 = 0.032 N m per step at the joint.
     EXPECT_NEAR(r.plant->applied_torque(i), 1.0 + static_cast<double>(i), 0.016 + 1e-12) << i;
     EXPECT_NEAR(r.m->feedback(i).tau_Nm, 1.0 + static_cast<double>(i), 0.016 + 1e-12) << i;
+  }
+}
+
+TEST(MasterWithSimDrives, TheEightBytePresetsConfigureAndTrack) {
+  // The drives take the mapping the master writes under CiA 301's rules (PDO invalid,
+  // count 0, entries, count, valid) and run on it: the event-driven controlword of
+  // csp_velocity8 included.
+  for (const PdoPreset p : {PdoPreset::CspTorque8, PdoPreset::CspVelocity8}) {
+    SCOPED_TRACE(pdo_preset_name(p));
+    SimRig r(cia402::kModeCsp, p);
+    ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 3000)) << r.err(0);
+    const auto& od = r.set->drive(0).objects();
+    EXPECT_EQ(od.rpdo_map_count[0], p == PdoPreset::CspTorque8 ? 3u : 2u);
+    EXPECT_EQ(od.rpdo_map[0][0], 0x607A0020u);
+    EXPECT_EQ(od.tpdo_map[0][2], 0x60770010u);
+    EXPECT_EQ(od.rpdo_type[1], p == PdoPreset::CspVelocity8 ? 255u : 1u);
+    ASSERT_TRUE(r.m->enable_all(r.t));
+    ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 500)) << r.err(0);
+    const std::uint64_t t0 = r.t;
+    for (int k = 0; k < 1200; ++k) {
+      const double s = 1e-9 * static_cast<double>(r.t - t0);
+      const double q = std::min(0.2 * s, 0.2);
+      for (std::size_t i = 0; i < 4; ++i)
+        r.m->set_setpoint(i, JointSetpoint{q + 0.05 * static_cast<double>(i), s < 1.0 ? 0.2 : 0.0, 0.0});
+      r.step();
+    }
+    for (std::size_t i = 0; i < 4; ++i) {
+      const JointFeedback fb = r.m->feedback(i);
+      EXPECT_EQ(fb.state, cia402::State::OperationEnabled) << i;
+      EXPECT_NEAR(fb.q_rad, 0.2 + 0.05 * static_cast<double>(i), 2e-3) << i;
+      EXPECT_TRUE(fb.velocity_estimated);
+      EXPECT_NEAR(fb.qd_rad_s, r.plant->joint(i).qd, 1e-3) << i;  // at rest: the estimate is the plant's speed
+      EXPECT_NEAR(fb.tau_Nm, r.set->drive(i).motor_torque_Nm() * 10.0, 0.05) << i;  // 0x6077 mapped in both
+      EXPECT_EQ(r.m->status(i).error.kind, DriveErrorKind::None) << r.err(i);
+      EXPECT_EQ(r.set->drive(i).counters().rpdo_length_errors, 0u);
+    }
+    r.m->quick_stop_all();
+    ASSERT_TRUE(r.run_until([&] { return r.m->status(0).state != cia402::State::OperationEnabled; }, 100));
   }
 }

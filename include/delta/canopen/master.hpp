@@ -33,6 +33,7 @@
 #include "delta/canopen/cia402_driver.hpp"
 #include "delta/canopen/frame.hpp"
 #include "delta/canopen/pdo.hpp"
+#include "delta/canopen/pdo_plan.hpp"
 #include "delta/canopen/scaling.hpp"
 #include "delta/canopen/sdo_client.hpp"
 
@@ -89,6 +90,18 @@ struct DriveConfig {
   Identity expected{};              ///< vendor / product to check; 0 = accept any
   std::array<SdoWrite, kMaxExtraSdoWrites> extra_writes{};  ///< written after 0x6060
   std::size_t extra_write_count = 0;
+
+  /// Appends an SDO write to the boot sequence (after 0x6060); false if the list is full.
+  bool add_write(const SdoWrite& w) {
+    if (extra_write_count >= extra_writes.size()) return false;
+    extra_writes[extra_write_count++] = w;
+    return true;
+  }
+  [[nodiscard]] PdoLayout pdo_layout() const { return PdoLayout{rpdo, tpdo}; }
+  void set_pdo_layout(const PdoLayout& l) {
+    rpdo = l.rpdo;
+    tpdo = l.tpdo;
+  }
 };
 
 /// A drive with the default PDO layout of pdo.hpp for `mode` (CST: no RPDO2).
@@ -118,10 +131,25 @@ struct MasterConfig {
   bool rx_timestamps = false;
 };
 
-/// The frames of one cycle of this configuration (SYNC, enabled PDOs, heartbeats amortised
-/// over the cycle, interpolator frames), for the bus-load budget.
-CycleTraffic cycle_traffic(const MasterConfig& c);
+/// Which traffic a budget counts.
+///   WorstCase  every PDO at its highest rate: synchronous PDOs every n-th SYNC (type n;
+///              type 0: every SYNC), event-driven RPDOs once per max(cycle, inhibit time),
+///              event-driven TPDOs once per inhibit time (the drive's 0x18xx:3)
+///   Streaming  what a steady stream of setpoints carries: synchronous PDOs as above,
+///              event-driven RPDOs that map a setpoint (target, offset) every cycle, those
+///              that map commands only (controlword, mode) at their event timer (0 = never),
+///              event-driven TPDOs as in the worst case
+/// Both add SYNC, heartbeats of master and drives (amortised over the cycle) and the
+/// interpolator's frames.
+enum class LoadCase : std::uint8_t { WorstCase, Streaming };
+
+/// The frames of one cycle of this configuration, for the bus-load budget.
+CycleTraffic cycle_traffic(const MasterConfig& c, LoadCase which = LoadCase::WorstCase);
+/// The budget the master refuses a configuration on (LoadCase::WorstCase).
 BusLoad bus_load(const MasterConfig& c);
+/// The same for a steady stream (LoadCase::Streaming): what a capture of the streaming
+/// cycles shows.
+BusLoad bus_load_streaming(const MasterConfig& c);
 
 enum class BootStep : std::uint8_t {
   Idle,
@@ -199,10 +227,17 @@ struct JointSetpoint {
   double tau_Nm = 0.0;
 };
 
+/// Feedback in SI. What the TPDOs do not carry is derived or marked:
+///   qd  0x606C velocity actual when mapped; else estimated from the positions 0x6064 of
+///       the last TPDOs and the SYNCs they answer: (3 q(k) - 4 q(k-1) + q(k-2)) / (2 T)
+///       over three consecutive cycles (exact at constant acceleration, the velocity at
+///       the sample instant), (q(k) - q(j)) / ((k - j) T) across a gap, 0 before two samples
+///   tau 0x6077 torque actual when mapped; else NaN (the drive does not report it)
 struct JointFeedback {
   double q_rad = 0.0;
   double qd_rad_s = 0.0;
   double tau_Nm = 0.0;
+  bool velocity_estimated = false;  ///< qd from positions (0x606C not mapped)
   std::uint16_t statusword = 0;
   cia402::State state = cia402::State::Unknown;
   bool fresh = false;  ///< a TPDO arrived since the last SYNC
@@ -223,7 +258,8 @@ class Master {
   bool configure(const MasterConfig& c);
   [[nodiscard]] const char* error_text() const { return error_.data(); }
   [[nodiscard]] const MasterConfig& config() const { return cfg_; }
-  [[nodiscard]] const BusLoad& load() const { return load_; }
+  [[nodiscard]] const BusLoad& load() const { return load_; }  ///< worst case (LoadCase::WorstCase)
+  [[nodiscard]] const BusLoad& streaming_load() const { return streaming_load_; }
 
   void on_frame(const CanFrame& f, std::uint64_t now_ns);
   PollResult poll(std::uint64_t now_ns, FrameSink& out);
@@ -248,6 +284,7 @@ class Master {
   bool set_setpoint(std::size_t i, const JointSetpoint& sp);
   [[nodiscard]] JointFeedback feedback(std::size_t i) const;
   [[nodiscard]] const ProcessValues& process_values(std::size_t i) const { return d_[i].pv; }
+  [[nodiscard]] const PdoPlan& pdo_plan(std::size_t i) const { return d_[i].plan; }
 
   [[nodiscard]] std::size_t drive_count() const { return cfg_.drive_count; }
   [[nodiscard]] const DriveStatus& status(std::size_t i) const { return d_[i].st; }
@@ -282,6 +319,21 @@ class Master {
     bool booted = false;  ///< boot-up / heartbeat seen in WaitBootUp
     std::uint64_t deadline_ns = 0;
     std::uint64_t tpdo_sync = 0;
+    PdoPlan plan{};
+    /// Event-driven RPDOs: the payload last sent and when (per plan.rx entry).
+    struct EventState {
+      bool sent = false;
+      std::uint64_t last_ns = 0;
+      std::uint64_t last_sync = 0;
+      std::uint8_t len = 0;
+      std::array<std::uint8_t, kFdPdoBytes> data{};
+    };
+    std::array<EventState, 4> events{};
+    std::array<std::uint64_t, 4> inhibit_cycles{};  ///< per plan.rx entry
+    /// The last three positions 0x6064 and the SYNC each answers (velocity estimate).
+    std::array<std::int32_t, 3> pos{};
+    std::array<std::uint64_t, 3> pos_sync{};
+    std::uint8_t pos_count = 0;
   };
 
   bool build_boot_ops(Drive& d);
@@ -289,11 +341,14 @@ class Master {
   void boot_poll(Drive& d, std::uint64_t now, FrameSink& out);
   void handle_result(Drive& d, const SdoResult& r, std::uint64_t now);
   void emit_cycle(std::uint64_t now, FrameSink& out);
+  void emit_event_pdo(Drive& d, std::size_t k, const ProcessValues& pv, std::uint64_t now, FrameSink& out);
+  [[nodiscard]] double estimated_velocity(const Drive& d) const;
   void restart_boot(Drive& d, bool send_reset);
   [[gnu::format(printf, 2, 3)]] bool set_error(const char* fmt, ...);
 
   MasterConfig cfg_{};
   BusLoad load_{};
+  BusLoad streaming_load_{};
   std::array<Drive, kMaxDrives> d_{};
   std::array<char, 320> error_{};
   std::array<CanFrame, 16> nmt_q_{};

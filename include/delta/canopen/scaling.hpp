@@ -66,6 +66,8 @@ class Scaler {
   [[nodiscard]] double counts_to_position(std::int32_t counts) const;
   [[nodiscard]] Scaled<std::int32_t> velocity_to_device(double qd_rad_s) const;
   [[nodiscard]] double device_to_velocity(std::int32_t v) const;
+  /// A position rate in counts/s (e.g. from two position samples) -> joint speed [rad/s].
+  [[nodiscard]] double counts_rate_to_velocity(double counts_per_s) const { return counts_per_s / counts_per_rad_; }
   /// Joint torque [N m] -> per mille of the rated motor torque (0x6071 / 0x6077).
   [[nodiscard]] Scaled<std::int16_t> torque_to_permille(double tau_Nm) const;
   [[nodiscard]] double permille_to_torque(std::int16_t pm) const;

@@ -130,8 +130,10 @@ int main(int argc, char** argv) {
     logger->error("{}", err);
     return 1;
   }
-  logger->info("bus load {:.1f} % of the cycle ({:.1f} us)", 100.0 * n->master().load().load,
-               1e6 * n->master().load().busy_s);
+  logger->info("bus load {:.1f} % of the cycle ({:.1f} us) while streaming; worst case {:.1f} % ({:.1f} us) "
+               "with the event-driven PDOs at their highest rate",
+               100.0 * n->master().streaming_load().load, 1e6 * n->master().streaming_load().busy_s,
+               100.0 * n->master().load().load, 1e6 * n->master().load().busy_s);
 
   auto stats = std::make_unique<rt::CycleStats>();
   std::unique_ptr<node::StatusServer> status;
