@@ -178,3 +178,38 @@ TEST(SimPdo, FdPdosOnRequest) {
   std::uint32_t v = 0;
   EXPECT_EQ(b.read(1, 0x1000, 0, v), 0u);
 }
+
+TEST(SimPdo, EventDrivenTpdoOnChangeNotSoonerThanItsInhibitTime) {
+  Bench b({default_drive(1)});
+  // TPDO1 = statusword, event-driven, inhibit 10 ms, no event timer.
+  ASSERT_EQ(b.write(1, 0x1800, 1, 0x181 | kInvalid, 4), 0u);
+  ASSERT_EQ(b.write(1, 0x1800, 2, 255, 1), 0u);
+  ASSERT_EQ(b.write(1, 0x1800, 3, 100, 2), 0u);
+  ASSERT_EQ(b.write(1, 0x1800, 1, 0x40000181, 4), 0u);
+  std::vector<std::pair<int, CanFrame>> seen;  // (ms, frame)
+  int ms = 0;
+  auto note = [&](const std::vector<CanFrame>& fs) {
+    for (const auto& f : fs)
+      if (f.id == 0x181) seen.emplace_back(ms, f);
+  };
+  note(b.exchange({co::make_nmt(co::NmtCommand::Start, 1)}));
+  auto wait1 = [&] {
+    ++ms;  // wait_ms advances the clock before it polls
+    note(b.wait_ms(1));
+  };
+  while (ms < 50) wait1();
+  ASSERT_EQ(seen.size(), 1u);  // its first transmission, then nothing while the statusword stays
+  EXPECT_EQ(seen[0].first, 0);
+  // Shutdown, then switch on 1 ms later: two changes inside one inhibit time give two
+  // frames 10 ms apart, the second with the latest state.
+  note(b.exchange({co::make_sdo_download(1, c4::kControlword, 0, c4::kCwShutdown, 2)}));
+  wait1();
+  note(b.exchange({co::make_sdo_download(1, c4::kControlword, 0, c4::kCwSwitchOn, 2)}));
+  for (int k = 0; k < 30; ++k) wait1();
+  ASSERT_EQ(seen.size(), 3u);
+  EXPECT_EQ(c4::decode_state(co::get_u16(&seen[1].second.data[0])), c4::State::ReadyToSwitchOn);
+  EXPECT_EQ(c4::decode_state(co::get_u16(&seen[2].second.data[0])), c4::State::SwitchedOn);
+  EXPECT_EQ(seen[1].first, 50);
+  EXPECT_EQ(seen[2].first - seen[1].first, 10);
+  EXPECT_TRUE(b.sync().empty());
+}

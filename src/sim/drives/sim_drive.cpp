@@ -512,12 +512,12 @@ void SimDrive::apply_rpdo(std::size_t n, std::int64_t now_ns, FrameSink& out) no
   if (cw) on_controlword(out);
 }
 
-void SimDrive::send_tpdo(std::size_t n, FrameSink& out, bool only_if_changed) noexcept {
+bool SimDrive::send_tpdo(std::size_t n, FrameSink& out, bool only_if_changed) noexcept {
   CanFrame f;
   f.id = od_.tpdo_cob[n] & 0x7FF;
   std::size_t pos = 0;
   for (std::size_t k = 0; k < od_.tpdo_map_count[n]; ++k) {
-    if (tmap_[n][k] < 0) return;
+    if (tmap_[n][k] < 0) return false;
     const Entry& e = table().e[static_cast<std::size_t>(tmap_[n][k])];
     const std::uint32_t v = load(od_, e);
     for (std::size_t b = 0; b < e.size && pos < 8; ++b) f.data[pos++] = static_cast<std::uint8_t>(v >> (8 * b));
@@ -526,10 +526,11 @@ void SimDrive::send_tpdo(std::size_t n, FrameSink& out, bool only_if_changed) no
   if (p_.fd_pdos) f.flags = CanFrame::kFd | CanFrame::kBrs;
   if (only_if_changed && tpdo_sent_once_[n] &&
       std::memcmp(tpdo_last_[n].data(), f.data.data(), pos) == 0)
-    return;
+    return false;
   std::memcpy(tpdo_last_[n].data(), f.data.data(), pos);
   tpdo_sent_once_[n] = true;
   out.emit(f);
+  return true;
 }
 
 void SimDrive::emcy(std::uint16_t code, FrameSink& out) noexcept {
@@ -875,13 +876,21 @@ void SimDrive::tick(std::int64_t now_ns, FrameSink& out) noexcept {
           p_.sync_timeout_periods * cycle_period_s()) {
     raise_fault(0x8700, 0x10, out);
   }
-  // event-driven TPDOs
+  // event-driven TPDOs: on a change of the mapped data and when the event timer runs out,
+  // never sooner than the inhibit time after the last transmission
   if (nmt_ == co::NmtState::Operational) {
+    bool fresh = false;
     for (std::size_t n = 0; n < ObjectStore::kPdos; ++n) {
-      if (!pdo_valid(od_.tpdo_cob[n]) || od_.tpdo_type[n] < 254 || od_.tpdo_event[n] == 0) continue;
-      if (now_ns >= tpdo_next_event_ns_[n]) {
+      if (!pdo_valid(od_.tpdo_cob[n]) || od_.tpdo_type[n] < 254) continue;
+      const std::int64_t inhibit = static_cast<std::int64_t>(od_.tpdo_inhibit[n]) * 100'000;
+      if (tpdo_sent_once_[n] && now_ns - tpdo_last_tx_ns_[n] < inhibit) continue;
+      const bool timer = od_.tpdo_event[n] != 0 && now_ns >= tpdo_next_event_ns_[n];
+      if (!fresh) {
         refresh();
-        send_tpdo(n, out, false);
+        fresh = true;
+      }
+      if (send_tpdo(n, out, !timer)) {
+        tpdo_last_tx_ns_[n] = now_ns;
         tpdo_next_event_ns_[n] = now_ns + static_cast<std::int64_t>(od_.tpdo_event[n]) * kMs;
       }
     }

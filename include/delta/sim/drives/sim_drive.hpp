@@ -15,7 +15,9 @@
 //    0x06040041; more than 8 entries or more than 64 bits: 0x06040042.
 //    RPDO transmission types 0..240 take effect at the next SYNC, 254/255 at once.
 //    TPDO types 1..240 are sent every n-th SYNC, 0 on SYNC when the data changed,
-//    254/255 by the event timer (sub 5, ms) only. A short RPDO -> EMCY 0x8210, ignored.
+//    254/255 when the mapped data change and by the event timer (sub 5, ms), never sooner
+//    than the inhibit time (sub 3, 100 us) after the last one. A short RPDO -> EMCY 0x8210,
+//    ignored.
 //  - SYNC: first the TPDOs (actual values at the SYNC instant), then pending RPDOs are
 //    applied and the motion set-points latched for the coming cycle.
 //  - CiA 402 state machine, transitions 1-12, 13+14 (fault reaction = disable at once),
@@ -175,7 +177,8 @@ class SimDrive {
   void handle_sdo(const CanFrame& f, std::int64_t now_ns, FrameSink& out) noexcept;
   void handle_rpdo(std::size_t n, const CanFrame& f, std::int64_t now_ns, FrameSink& out) noexcept;
   void apply_rpdo(std::size_t n, std::int64_t now_ns, FrameSink& out) noexcept;
-  void send_tpdo(std::size_t n, FrameSink& out, bool only_if_changed) noexcept;
+  /// True if the frame went out (not suppressed as unchanged, mapping valid).
+  bool send_tpdo(std::size_t n, FrameSink& out, bool only_if_changed) noexcept;
   void emcy(std::uint16_t code, FrameSink& out) noexcept;
   void on_controlword(FrameSink& out) noexcept;
   void on_mode() noexcept;
@@ -208,6 +211,7 @@ class SimDrive {
   std::array<std::array<std::uint8_t, 8>, ObjectStore::kPdos> tpdo_last_{};
   std::array<bool, ObjectStore::kPdos> tpdo_sent_once_{};
   std::array<std::int64_t, ObjectStore::kPdos> tpdo_next_event_ns_{};
+  std::array<std::int64_t, ObjectStore::kPdos> tpdo_last_tx_ns_{};
 
   // timers (communication clock)
   std::int64_t start_ns_ = 0;
