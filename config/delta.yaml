@@ -75,6 +75,42 @@ drives:                      # required: exactly 4 entries, in this order: crank
     reset_communication: true  # NMT reset communication at boot; default true
     vendor_id: 0             # expected 0x1018:1 (decimal or "0x..."); 0 = accept any; default 0
     product_code: 0          # expected 0x1018:2; 0 = accept any; default 0
+    pdo: csp_offsets         # the PDO layout, a preset (include/delta/canopen/pdo.hpp):
+                             #   csp_offsets  RPDO1 controlword + target position, RPDO2 velocity
+                             #                offset + torque offset, TPDO1 statusword + position
+                             #                actual, TPDO2 velocity actual + torque actual (6 bytes
+                             #                each, synchronous); the default for csp_* modes
+                             #   cst          RPDO1 controlword + target torque, TPDO1 + TPDO2 as
+                             #                csp_offsets; the default for cst_* modes
+                             #   csp_torque8  one 8-byte RPDO (target position, torque offset,
+                             #                controlword) and one 8-byte TPDO (statusword, position
+                             #                actual, torque actual), both synchronous
+                             #   csp_velocity8  RPDO1 target position + velocity offset (synchronous),
+                             #                RPDO2 the controlword, event-driven (255: sent when it
+                             #                changes, at most every two cycles), TPDO1 as csp_torque8
+                             # or explicit lists instead of pdo (both rpdo and tpdo, PDO numbers 1..4,
+                             # the others disabled; entries "0xINDEX:SUB/BITS", packed in order):
+                             # rpdo:
+                             #   - {number: 1, transmission: 1, map: ["0x607A:0/32", "0x60B2:0/16", "0x6040:0/16"]}
+                             #   - {number: 2, transmission: 255, map: ["0x6040:0/16"]}
+                             # tpdo:
+                             #   - {number: 1, transmission: 1, map: ["0x6041:0/16", "0x6064:0/32", "0x6077:0/16"]}
+                             #   transmission  0..240 synchronous (a TPDO every n-th SYNC), 254 / 255
+                             #                event-driven; default 1
+                             #   inhibit_us   [us] event-driven only: the least spacing of two frames
+                             #                (RPDO: kept by the node, in whole cycles; TPDO: written
+                             #                to the drive's 0x18xx:3; required for an event-driven
+                             #                TPDO); default 0
+                             #   event_ms     [ms] event-driven only: sent again after this long without
+                             #                a change (TPDO: 0x18xx:5); default 0 = off
+                             # The node uses what is mapped: without 0x60B1 no velocity offset is
+                             # sent, without 0x606C the speed is estimated from the positions
+                             # (canopen/master.hpp, JointFeedback), without 0x6077 there is no torque
+                             # feedback (NaN in telemetry). A control mode that needs an object the
+                             # layout lacks is refused: 0x6040 in an RPDO, 0x6041 and 0x6064 in a
+                             # TPDO always; csp_* 0x607A, csp_velocity 0x60B1, csp_torque 0x60B2,
+                             # cst_* 0x6071. The bus load is computed from the layout, event-driven
+                             # PDOs at their highest rate (delta-busload --config FILE shows it).
   - {name: crank2, node_id: 2, gear_ratio: 10.0, torque_limit: 60.0}
   - {name: crank3, node_id: 3, gear_ratio: 10.0, torque_limit: 60.0}
   - {name: phi, node_id: 4, gear_ratio: 10.0, torque_limit: 5.0}

@@ -79,11 +79,155 @@ void read_bus(const Node& b, NodeConfig& out) {
   m.bus_load_ceiling = b.get_or<double>("bus_load_ceiling", 0.8, {0.0, 1.0, true, false});
 }
 
+// ---- PDO mappings: drives[].pdo (a preset) or drives[].rpdo / drives[].tpdo (lists)
+
+/// "0x607A:0/32" -> entry; fails at `v` naming what is wrong.
+canopen::PdoEntry parse_map_entry(const Node& v) {
+  const std::string s = v.as<std::string>();
+  auto bad = [&](const std::string& why) {
+    v.fail("'" + s + "': " + why + " (expected \"0xINDEX:SUB/BITS\", e.g. \"0x607A:0/32\")");
+  };
+  const std::size_t colon = s.find(':');
+  const std::size_t slash = s.find('/');
+  if (colon == std::string::npos || slash == std::string::npos || slash < colon) bad("not INDEX:SUB/BITS");
+  const std::string idx = s.substr(0, colon), sub = s.substr(colon + 1, slash - colon - 1), bits = s.substr(slash + 1);
+  auto number = [&](const std::string& t, unsigned long max, const char* what) {
+    const bool hex = t.size() > 2 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X');
+    if (t.empty() || (!hex && t.find_first_not_of("0123456789") != std::string::npos) ||
+        (hex && t.find_first_not_of("0123456789abcdefABCDEF", 2) != std::string::npos))
+      bad(std::string(what) + " '" + t + "' is not a number");
+    const unsigned long x = std::strtoul(t.c_str(), nullptr, hex ? 16 : 10);
+    if (x > max) bad(std::string(what) + " " + t + " out of range (at most " + std::to_string(max) + ")");
+    return x;
+  };
+  if (idx.size() < 3 || idx[0] != '0' || (idx[1] != 'x' && idx[1] != 'X')) bad("the index is not hexadecimal with 0x");
+  const auto index = static_cast<std::uint16_t>(number(idx, 0xFFFF, "index"));
+  const auto subindex = static_cast<std::uint8_t>(number(sub, 0xFF, "sub-index"));
+  const auto nbits = static_cast<std::uint8_t>(number(bits, 32, "length"));
+  if (nbits == 0) bad("length 0 bits");
+  const canopen::PdoField f = canopen::pdo_field(index, subindex);
+  if (f != canopen::PdoField::None && canopen::pdo_field_bits(f) != nbits)
+    bad("the object is " + std::to_string(canopen::pdo_field_bits(f)) + " bits long");
+  return canopen::PdoEntry{index, subindex, nbits};
+}
+
+/// One list, rpdo or tpdo: [{number, transmission, map, inhibit_us, event_ms}, ...].
+std::array<canopen::PdoSlot, 4> read_pdo_list(const Node& list, bool rx, bool fd) {
+  if (!list.is_sequence() || list.size() == 0 || list.size() > 4)
+    list.fail("expected a list of 1 to 4 PDOs ({number, transmission, map: [\"0xINDEX:SUB/BITS\", ...]})");
+  std::array<canopen::PdoSlot, 4> slots{};
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const Node p = list[k];
+    if (!p.is_map()) p.fail("expected a mapping {number, transmission, map}");
+    p.only_keys({"number", "transmission", "map", "inhibit_us", "event_ms"});
+    const int num = p.get<int>("number", Range::between(1, 4));
+    canopen::PdoSlot& s = slots[static_cast<std::size_t>(num - 1)];
+    if (s.enabled) fail_at(p, "number", std::to_string(num) + " given twice (expected each PDO number once)");
+    s.enabled = true;
+    const int type = p.get_or<int>("transmission", 1, Range::between(0, 255));
+    if (!canopen::is_synchronous(static_cast<std::uint8_t>(type)) && !canopen::is_event_driven(static_cast<std::uint8_t>(type)))
+      fail_at(p, "transmission", std::to_string(type) + " (expected 0..240 synchronous, 254 or 255 event-driven)");
+    s.transmission_type = static_cast<std::uint8_t>(type);
+    const long inhibit_us = p.get_or<long>("inhibit_us", 0, Range::between(0, 6'553'500));
+    s.inhibit_100us = static_cast<std::uint16_t>((inhibit_us + 99) / 100);
+    s.event_ms = static_cast<std::uint16_t>(p.get_or<int>("event_ms", 0, Range::between(0, 65535)));
+    if ((inhibit_us != 0 || s.event_ms != 0) && !canopen::is_event_driven(s.transmission_type))
+      fail_at(p, p.has("inhibit_us") ? "inhibit_us" : "event_ms", "given for a synchronous PDO (expected transmission 254 or 255)");
+    if (!rx && canopen::is_event_driven(s.transmission_type) && s.inhibit_100us == 0)
+      fail_at(p, "transmission", std::to_string(type) +
+                                     " without inhibit_us: an event-driven TPDO needs an inhibit time to bound its bus load");
+    const Node m = p.at("map");
+    if (!m.is_sequence() || m.size() == 0 || m.size() > canopen::kMaxPdoEntries)
+      m.fail("expected a list of 1 to 8 entries \"0xINDEX:SUB/BITS\"");
+    s.map.fd = fd;
+    for (std::size_t e = 0; e < m.size(); ++e) {
+      const canopen::PdoEntry en = parse_map_entry(m[e]);
+      s.map.add(en.index, en.sub, en.bits);
+    }
+    if (s.map.total_bits() > 8 * s.map.capacity_bytes())
+      m.fail(std::to_string(s.map.total_bits()) + " bits (expected at most " + std::to_string(8 * s.map.capacity_bytes()) +
+             (fd ? ", one CAN FD frame)" : ", one classic CAN frame: 8 bytes)"));
+  }
+  return slots;
+}
+
+/// control.mode as the file spells it.
+const char* mode_key(control::ControlMode m) {
+  switch (m) {
+    case control::ControlMode::CspPosition: return "csp_none";
+    case control::ControlMode::CspVelocity: return "csp_velocity";
+    case control::ControlMode::CspTorque: return "csp_torque";
+    case control::ControlMode::CstPd: return "cst_pd";
+    case control::ControlMode::CstComputedTorque: return "cst_computed_torque";
+  }
+  return "?";
+}
+
+/// The objects a control mode needs in the mapping, with what it uses them for.
+struct Needed {
+  bool rx;
+  std::uint16_t index;
+  const char* what;
+};
+
+/// Refuses a layout that lacks an object `mode` needs, at `rx_key` (RPDO objects) or
+/// `tx_key` (TPDO objects) of drive `d`.
+void check_mapping_for_mode(const Node& d, const char* rx_key, const char* tx_key, const std::string& source,
+                            const canopen::DriveConfig& c, control::ControlMode mode) {
+  std::vector<Needed> need = {{true, canopen::cia402::kControlword, "0x6040 controlword"},
+                              {false, canopen::cia402::kStatusword, "0x6041 statusword"},
+                              {false, canopen::cia402::kPositionActual, "0x6064 position actual"}};
+  switch (mode) {
+    case control::ControlMode::CspPosition: need.push_back({true, canopen::cia402::kTargetPosition, "0x607A target position"}); break;
+    case control::ControlMode::CspVelocity:
+      need.push_back({true, canopen::cia402::kTargetPosition, "0x607A target position"});
+      need.push_back({true, canopen::cia402::kVelocityOffset, "0x60B1 velocity offset (the velocity feedforward)"});
+      break;
+    case control::ControlMode::CspTorque:
+      need.push_back({true, canopen::cia402::kTargetPosition, "0x607A target position"});
+      need.push_back({true, canopen::cia402::kTorqueOffset, "0x60B2 torque offset (the computed-torque feedforward)"});
+      break;
+    case control::ControlMode::CstPd:
+    case control::ControlMode::CstComputedTorque:
+      need.push_back({true, canopen::cia402::kTargetTorque, "0x6071 target torque"});
+      break;
+  }
+  for (const Needed& n : need)
+    if (!canopen::pdo_maps(n.rx ? c.rpdo : c.tpdo, n.index))
+      fail_at(d, n.rx ? rx_key : tx_key, source + " lacks " + n.what + (n.rx ? " in an RPDO" : " in a TPDO") +
+                                            ", which control.mode " + mode_key(mode) + " needs (expected a mapping with it)");
+}
+
+/// The drive's PDO layout from pdo:, rpdo: / tpdo:, or the mode's default.
+void read_pdo_mapping(const Node& d, canopen::DriveConfig& c, const NodeConfig& out, std::int8_t mode) {
+  const bool lists = d.has("rpdo") || d.has("tpdo");
+  if (lists && d.has("pdo")) fail_at(d, d.has("rpdo") ? "rpdo" : "tpdo", "given with pdo: (expected a preset or rpdo/tpdo lists, not both)");
+  if (lists) {
+    if (!d.has("rpdo")) fail_at(d, "rpdo", "missing (explicit mappings need both rpdo and tpdo lists)");
+    if (!d.has("tpdo")) fail_at(d, "tpdo", "missing (explicit mappings need both rpdo and tpdo lists)");
+    canopen::PdoLayout l;
+    l.rpdo = read_pdo_list(d.at("rpdo"), true, out.master.fd);
+    l.tpdo = read_pdo_list(d.at("tpdo"), false, out.master.fd);
+    c.set_pdo_layout(l);
+    check_mapping_for_mode(d, "rpdo", "tpdo", "the rpdo/tpdo mapping", c, out.control.mode);
+    return;
+  }
+  canopen::PdoPreset p = mode == canopen::cia402::kModeCst ? canopen::PdoPreset::Cst : canopen::PdoPreset::CspOffsets;
+  if (auto v = d.find("pdo")) {
+    const std::string name = v->as<std::string>();
+    if (!canopen::pdo_preset_from_name(name.c_str(), p))
+      v->fail("'" + name + "' (expected csp_offsets, cst, csp_torque8 or csp_velocity8, or rpdo/tpdo lists)");
+  }
+  c.set_pdo_layout(canopen::pdo_preset_layout(p, out.master.fd, out.master.cycle_period_ns));
+  const char* key = d.has("pdo") ? "pdo" : "node_id";  // the default: named at the drive
+  check_mapping_for_mode(d, key, key, std::string("pdo ") + canopen::pdo_preset_name(p), c, out.control.mode);
+}
+
 void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_default) {
   d.only_keys({"name", "node_id", "mode", "gear_ratio", "counts_per_rev", "direction", "zero_offset",
                "rated_torque", "torque_offset_reference", "torque_limit", "velocity_units_per_count_s",
                "heartbeat_ms", "consumer_heartbeat_ms", "heartbeat_timeout_ms", "reset_communication",
-               "vendor_id", "product_code", "interpolation_submode"});
+               "vendor_id", "product_code", "interpolation_submode", "pdo", "rpdo", "tpdo"});
   static const char* const kNames[] = {"crank1", "crank2", "crank3", "phi"};
   out.drive_names[i] = d.get_or<std::string>("name", kNames[i]);
   const auto node = static_cast<std::uint8_t>(d.get<int>("node_id", Range::between(1, 127)));
@@ -95,6 +239,7 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
                            control::mode_name(out.control.mode) + " (expected " +
                            (mode_default == canopen::cia402::kModeCst ? "cst" : "csp") + ")");
   canopen::DriveConfig c = canopen::default_drive_config(node, mode, out.master.fd);
+  read_pdo_mapping(d, c, out, mode);
   canopen::DriveScaling& s = c.scaling;
   s.gear_ratio = d.get_or<double>("gear_ratio", 1.0, Range::positive());
   s.counts_per_rev = d.get_or<double>("counts_per_rev", 131072.0, Range::positive());

@@ -1,6 +1,6 @@
 # The controller node: configuration, the closed loop against simulated drives, and the
 # cycle under the allocation and system call guards.
-delta_add_test(node_config SOURCES test_config.cpp LIBS delta_node)
+delta_add_test(node_config SOURCES test_config.cpp test_config_pdo.cpp LIBS delta_node)
 target_compile_definitions(node_config PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/delta.yaml")
 
 if(TARGET delta_sim_drives)

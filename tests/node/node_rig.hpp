@@ -12,12 +12,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
-#include <fstream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "config_test_util.hpp"
 #include "delta/io/loopback.hpp"
 #include "delta/node/config.hpp"
 #include "delta/node/node.hpp"
@@ -26,18 +25,9 @@
 
 namespace delta::node::test {
 
-inline std::string read_text(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 /// robot/model sections of config/delta.yaml + `node_part`.
 inline NodeConfig make_config(const std::string& node_part) {
-  const std::string all = read_text(DELTA_CONFIG_YAML);
-  const std::string robot = all.substr(0, all.find("# ---- the controller node"));
-  return read_node_config(config::parse_string(robot + node_part, "rig.yaml"));
+  return read_node_config(config::parse_string(robot_part() + node_part, "rig.yaml"));
 }
 
 /// The delta robot's joint-space model as a plant (cranks coupled, phi separate).

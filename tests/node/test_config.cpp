@@ -7,58 +7,13 @@
 #include <sstream>
 #include <string>
 
+#include "config_test_util.hpp"
 #include "delta/node/config.hpp"
 
 using namespace delta;
 using node::NodeConfig;
 
-namespace {
-
-std::string read_text(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-/// The robot and model sections of the shipped file (everything before the node part).
-std::string robot_part() {
-  const std::string all = read_text(DELTA_CONFIG_YAML);
-  const auto cut = all.find("# ---- the controller node");
-  EXPECT_NE(cut, std::string::npos);
-  return all.substr(0, cut);
-}
-
-const char* kDrives =
-    "drives:\n"
-    "  - {node_id: 1, gear_ratio: 10}\n"
-    "  - {node_id: 2, gear_ratio: 10}\n"
-    "  - {node_id: 3, gear_ratio: 10}\n"
-    "  - {node_id: 4, gear_ratio: 10}\n";
-
-NodeConfig parse(const std::string& node_part) {
-  return node::read_node_config(config::parse_string(robot_part() + node_part, "test.yaml"));
-}
-
-/// The message of the ConfigError parse() throws ("" if none).
-std::string error_of(const std::string& node_part) {
-  try {
-    parse(node_part);
-  } catch (const config::ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-int line_of(const std::string& text, const std::string& needle) {
-  const auto pos = text.find(needle);
-  EXPECT_NE(pos, std::string::npos) << needle;
-  int line = 1;
-  for (std::size_t i = 0; i < pos; ++i) line += text[i] == '\n';
-  return line;
-}
-
-}  // namespace
+using namespace delta::node::test;
 
 TEST(NodeConfig, ShippedFileLoads) {
   const NodeConfig c = node::load_node_config(DELTA_CONFIG_YAML);
