@@ -9,7 +9,7 @@ endif()
 
 if(TARGET deltactd AND TARGET delta-simdrive AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
-  foreach(s csp cst csp-fd500 garbage fault heartbeat kill reject-mode sdo-abort sdo-timeout)
+  foreach(s csp cst csp-fd500 csp-torque8 csp-velocity8 fd1000 garbage fault heartbeat kill reject-mode sdo-abort sdo-timeout)
     delta_add_vcan_test(NAME can_${s} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scenario.sh ${s} TIMEOUT 45)
   endforeach()
 endif()

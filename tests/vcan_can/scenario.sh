@@ -23,6 +23,12 @@
 #                   capture's over the streaming window (delta-capture --load-window)
 #   cst             the same in CST at 500 Hz
 #   csp-fd500       the same in CSP on CAN FD (1/5 Mbit/s) at 500 Hz
+#   csp-torque8     the same in CSP at 500 Hz on classic CAN with drives[].pdo csp_torque8
+#                   (one 8-byte RPDO and TPDO per drive); the node's worst case <= 70 %
+#   csp-velocity8   the same in csp_velocity with csp_velocity8 (the controlword in an
+#                   event-driven RPDO2): none of them while streaming, and every one at
+#                   least its inhibit time (two SYNC cycles) after the previous one
+#   fd1000          CSP with csp_torque8 at 1 kHz on CAN FD (1/5 Mbit/s)
 #   fault           node 2 faults with EMCY 0x2310 mid-stream: reported with its text, all
 #                   quick-stop, deltactl reset sends the fault reset (rising edge of bit 7)
 #   heartbeat       node 3 stops its heartbeat mid-stream (the test writes 0 to its producer
@@ -58,15 +64,18 @@ say() { echo "$NAME: $*"; }
 # (busybox awk has no sin/cos: a quintic smooth step back and forth every 0.5 s, at rest
 # at both ends: 10 mm in x, 0.2 rad in phi)
 dt=0.004
-case "$NAME" in cst | csp-fd500) dt=0.002 ;; esac
+case "$NAME" in cst | csp-fd500 | csp-torque8 | csp-velocity8) dt=0.002 ;; fd1000) dt=0.001 ;; esac
 awk -v dt=$dt 'BEGIN { print "t,x,y,z,phi"
              for (i = 0; i * dt <= 10; i++) { t = i * dt; h = int(t / 0.5); u = t / 0.5 - h
                s = u * u * u * (10 - 15 * u + 6 * u * u); if (h % 2 == 1) s = 1 - s
                printf "%.6f,%.9f,0,-0.732733,%.9f\n", t, 0.01 * s, 0.2 * s } }' >swing.csv
-mode=csp_torque fd=false period=4000 dbr=0
+mode=csp_torque fd=false period=4000 dbr=0 pdo=""
 case "$NAME" in
   cst) mode=cst_pd period=2000 ;;
   csp-fd500) period=2000 fd=true dbr=5000000 IF=$VCAN1 ;;
+  csp-torque8) period=2000 pdo=csp_torque8 ;;
+  csp-velocity8) mode=csp_velocity period=2000 pdo=csp_velocity8 ;;
+  fd1000) period=1000 fd=true dbr=5000000 IF=$VCAN1 pdo=csp_torque8 ;;
 esac
 # heartbeat time-outs: 2 s both ways unless they are the scenario's subject
 hbt=2000 cons=2000
@@ -82,6 +91,8 @@ sed -e "s|^  mode: .*|  mode: $mode           # per scenario|" \
 # heartbeat: the node watches node 3 with the configured 250 ms
 [ "$NAME" = heartbeat ] && sed -i -e "/node_id: 3,/s|heartbeat_timeout_ms: $hbt|heartbeat_timeout_ms: 250|" run.yaml
 [ "$NAME" = fault ] && printf 'status:\n  socket: %s/status.sock\n' "$PWD" >>run.yaml
+# a PDO preset for every drive
+[ -n "$pdo" ] && sed -i -e "s|node_id: \([1-4]\),|node_id: \1, pdo: $pdo,|" run.yaml
 if [ "$NAME" = sdo-timeout ]; then
   SIMARGS="--nodes 1,2,3 --gear 10 --period-us $period"
 else
@@ -90,6 +101,8 @@ fi
 # the identifiers of one cycle for the SYNC clock: TPDO1/2, RPDO1, RPDO2 (not in CST)
 WAIT=0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204
 [ "$mode" = cst_pd ] || WAIT=$WAIT,0x301,0x302,0x303,0x304
+# the 8-byte presets: TPDO1 and RPDO1 (csp_velocity8's RPDO2 comes only when the controlword changes)
+[ -n "$pdo" ] && WAIT=0x181,0x182,0x183,0x184,0x201,0x202,0x203,0x204
 # garbage: the clock counts identifiers, not lengths, so a foreign short frame on an id it
 # waits for would end a cycle early; the foreign frames go to RPDO1 and TPDO2 ids, and the
 # clock waits for the TPDO1s and the node's last frames, the RPDO2s
@@ -151,7 +164,7 @@ ready() {
 }
 
 case "$NAME" in
-  csp | cst | csp-fd500)
+  csp | cst | csp-fd500 | csp-torque8 | csp-velocity8 | fd1000)
     ready
     wait_syncs 80 15 || fail "fewer than 80 SYNCs in 15 s after ready"
     ;;
@@ -227,7 +240,7 @@ value() { awk -F'\t' -v k="$1" '$1 == "CAPTURE" && $2 == k { print $3 }' "${2:-c
 ms() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.3f", 1000 * (b - a) }'; }
 [ "$src" -eq 0 ] || fail "delta-simdrive exited with $src"
 case "$NAME" in
-  csp | cst | csp-fd500 | garbage)
+  csp | cst | csp-fd500 | csp-torque8 | csp-velocity8 | fd1000 | garbage)
     m=csp
     [ "$NAME" = cst ] && m=cst
     [ "$nrc" -eq 0 ] || fail "deltactd exited with $nrc"
@@ -273,6 +286,21 @@ case "$NAME" in
       # configured period over the window's wall time)
       awk -v c="${computed#* }" -v m="${cap_us:-0}" 'BEGIN { d = (m - c) / c; if (d < 0) d = -d; exit !(d <= 0.02) }' ||
         fail "captured bus time per cycle $cap_us us vs computed ${computed#* } us"
+      # the budget the node refuses on: every PDO at its highest rate
+      worst=$(sed -n 's/.*worst case \([0-9.]*\) % .*/\1/p' node.log | head -n 1)
+      say "worst case computed by the node: $worst %; event-driven RPDOs in the capture: $(value event_rpdos), at least $(value event_rpdo_min_cycles) SYNC cycles apart"
+      echo "BUSLOAD_WORST $NAME worst_pct=$worst event_rpdos=$(value event_rpdos) event_min_cycles=$(value event_rpdo_min_cycles)"
+      case "$NAME" in
+        csp-torque8 | csp-velocity8)
+          awk -v w="${worst:-100}" 'BEGIN { exit !(w <= 70.0) }' || fail "worst-case bus load $worst % above 70 %"
+          ;;
+      esac
+      if [ "$NAME" = csp-velocity8 ]; then
+        # the controlword frames of the enable sequence and the stop, none while streaming
+        [ "$(value event_rpdos)" -ge 12 ] || fail "only $(value event_rpdos) event-driven controlword frames (4 drives x shutdown, switch on, enable)"
+        [ "$(value event_rpdo_min_cycles)" -ge 2 ] || fail "event-driven RPDOs $(value event_rpdo_min_cycles) SYNC cycles apart (inhibit 2)"
+        [ "$(value window_event_pdo_per_cycle)" = 0 ] || fail "event-driven RPDOs in the streaming window ($(value window_event_pdo_per_cycle) per cycle)"
+      fi
     fi
     ;;
   fault)

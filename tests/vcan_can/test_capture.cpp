@@ -422,3 +422,58 @@ TEST(Capture, HoldAfterTheStop) {
   x.hold_tolerance_rad = 0.02;  // within a wider stated tolerance
   EXPECT_TRUE(run(log_with("0E370300"), x).violations.empty());
 }
+
+// An event-driven controlword RPDO (csp_velocity8's RPDO2): its frames at least the
+// inhibit cycles apart, and the streaming window ends before the node's first controlword
+// that leaves operation enabled (it acts at once, before a TPDO can show it).
+TEST(Capture, EventDrivenControlwordSpacingAndTheWindowEnd) {
+  Layout L = layout();
+  L.drives.resize(1);
+  auto& d = L.drives[0];
+  d.rpdo.resize(2);
+  d.rpdo[0].fields = {Field{0x607A, 0, 0, 4}, Field{0x60B1, 0, 4, 4}};
+  d.rpdo[0].length = 8;
+  d.rpdo[1].fields = {Field{0x6040, 0, 0, 2}};
+  d.rpdo[1].length = 2;
+  d.rpdo[1].event = true;
+  d.rpdo[1].inhibit_cycles = 2;
+  auto log_of = [](const std::vector<std::pair<int, std::string>>& cws, int n, int enabled_from, int enabled_to) {
+    std::string s;
+    char b[160];
+    for (int k = 0; k < n; ++k) {
+      const double t = 100.0 + 0.004 * k;
+      std::snprintf(b, sizeof b, "(%.6f) vcan0 080#\n(%.6f) vcan0 201#0000000000000000\n", t, t + 1e-4);
+      s += b;
+      for (const auto& [at, cw] : cws)
+        if (at == k) {
+          std::snprintf(b, sizeof b, "(%.6f) vcan0 301#%s\n", t + 2e-4, cw.c_str());
+          s += b;
+        }
+      std::snprintf(b, sizeof b, "(%.6f) vcan0 181#%s\n", t + 3e-4,
+                    k >= enabled_from && k <= enabled_to ? "370000000000" : "310200000000");
+      s += b;
+    }
+    return s;
+  };
+  Expect x;
+  x.window_skip = 2;
+  std::istringstream in(log_of({{0, "0600"}, {2, "0700"}, {4, "0F00"}, {21, "0600"}}, 25, 5, 21));
+  const Result r = analyze(in, L, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  EXPECT_EQ(r.event_rpdos, 4u);
+  EXPECT_EQ(r.event_rpdo_min_cycles, 2);
+  ASSERT_TRUE(r.window.found);
+  // enabled TPDOs of cycles 5..21 -> all-enabled SYNCs 6..22; the stop controlword after
+  // SYNC 21 ends the window there: SYNCs 8..21
+  EXPECT_NEAR(r.window.t_a - r.t0, 8 * 0.004, 1e-9);
+  EXPECT_NEAR(r.window.t_z - r.t0, 21 * 0.004, 1e-9);
+  EXPECT_EQ(r.window.cycles, 13u);
+  EXPECT_NEAR(r.window.event_pdo, 0.0, 1e-12);
+  EXPECT_NEAR(r.window.pdo, 2.0, 1e-12);
+
+  std::istringstream close(log_of({{0, "0600"}, {1, "0700"}, {4, "0F00"}}, 10, 6, 9));
+  const Result r2 = analyze(close, L, x);
+  EXPECT_TRUE(has(r2, "event-driven RPDO 0x301 at")) << (r2.violations.empty() ? "" : r2.violations.front());
+  EXPECT_TRUE(has(r2, "1 SYNC cycles after the previous one (inhibit 2)"));
+  EXPECT_EQ(r2.event_rpdo_min_cycles, 1);
+}

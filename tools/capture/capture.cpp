@@ -304,6 +304,9 @@ Layout layout_from(const node::NodeConfig& c) {
         if (!s.enabled) continue;
         Pdo p;
         p.cob_id = canopen::pdo_cob_id(dir, n + 1, d.node_id);
+        p.event = canopen::is_event_driven(s.transmission_type);
+        if (p.event && dir == canopen::PdoDir::Rx && m.cycle_period_ns > 0)
+          p.inhibit_cycles = static_cast<unsigned>((100'000LL * s.inhibit_100us + m.cycle_period_ns - 1) / m.cycle_period_ns);
         unsigned bit = 0;
         for (std::size_t e = 0; e < s.map.count; ++e) {
           const auto& en = s.map.entries[e];
@@ -448,6 +451,8 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
   // Events that define the stop instant, found during the pass.
   std::vector<double> sync_times;
   std::vector<bool> sync_all_enabled;  ///< per SYNC: every drive reported operation enabled
+  std::vector<bool> sync_after_stop_cw;  ///< per SYNC: a controlword other than enable operation came before it
+  bool stop_cw_since_sync = false;
   enum class Kind : std::uint8_t { Sync, Pdo, Heartbeat, Other };
   struct FrameTime {
     double t, plain_s, worst_s, worst_bits;
@@ -511,6 +516,7 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
   std::uint64_t syncs_after_event = 0;
   // The hold count: each RPDO's last payload, SYNCs after hold_from_s.
   std::map<std::uint32_t, std::string> rpdo_last;
+  std::map<std::uint32_t, std::uint64_t> event_rpdo_sync;  // SYNCs seen at the last frame of each event-driven RPDO
   std::uint64_t syncs_after_hold = 0;
   // in whole microseconds from the first frame (exact against a time printed to 6 decimals)
   const std::int64_t hold_from_us = X.hold_from_s >= 0 ? std::llround(X.hold_from_s * 1e6) : -1;
@@ -624,6 +630,8 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
         if (!(d.sw_known && std::string(state_of(d.sw)) == "operation_enabled")) all_en = false;
       if (all_en) ++r.enabled_cycles;
       sync_all_enabled.push_back(all_en);
+      sync_after_stop_cw.push_back(stop_cw_since_sync);
+      stop_cw_since_sync = false;
       continue;
     }
     const std::uint32_t fn = id & 0x780U;
@@ -656,6 +664,18 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
       }
       ++r.rpdos;
       r.events["rpdo"].add(f.t);
+      if (p.event) {
+        ++r.event_rpdos;
+        if (auto last = event_rpdo_sync.find(id); last != event_rpdo_sync.end()) {
+          const auto gap = static_cast<long>(r.syncs - last->second);
+          if (r.event_rpdo_min_cycles < 0 || gap < r.event_rpdo_min_cycles) r.event_rpdo_min_cycles = gap;
+          if (gap < static_cast<long>(p.inhibit_cycles))
+            violation(drive_name(i) + ": event-driven RPDO " + hex(id, 3) + " at " + fixed(f.t - r.t0, 6) + " s, " +
+                      std::to_string(gap) + " SYNC cycles after the previous one (inhibit " +
+                      std::to_string(p.inhibit_cycles) + ")");
+        }
+        event_rpdo_sync[id] = r.syncs;
+      }
       if (hold_from_us >= 0 && (hold_end_us < 0 || f.t_us - r.t0_us < hold_end_us)) {
         std::string payload(reinterpret_cast<const char*>(f.data.data()), f.len);
         const auto last = rpdo_last.find(id);
@@ -692,6 +712,7 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
                 violation(where + ": controlword " + hex(cw, 4) + " enables operation after the stop");
               }
             } else if (d.enable_sent && ((cw & 0x04) == 0 || (cw & 0x02) == 0 || (cw & 0x0F) != 0x0F)) {
+              stop_cw_since_sync = true;
               r.events["quick_stop_or_disable"].add(f.t);
               if (ev != nullptr && !event_t && ev->kind == EventSpec::Kind::QuickStop) event_t = f.t;
             }
@@ -957,7 +978,9 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
     std::size_t ia = 0;
     while (ia < sync_all_enabled.size() && !sync_all_enabled[ia]) ++ia;
     std::size_t iz = ia;
-    while (iz + 1 < sync_all_enabled.size() && sync_all_enabled[iz + 1]) ++iz;
+    // ... up to the SYNC before the node's first controlword that leaves operation enabled
+    // (an event-driven controlword acts at once, before the drives' next TPDOs show it).
+    while (iz + 1 < sync_all_enabled.size() && sync_all_enabled[iz + 1] && !sync_after_stop_cw[iz + 1]) ++iz;
     ia += static_cast<std::size_t>(X.window_skip);
     auto& w = r.window;
     if (ia < iz && iz < sync_times.size()) {
@@ -974,6 +997,7 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
         w.bits_worst += ft.worst_bits * share;
         w.frames += share;
         w.per_id[ft.key] += share;
+        if (auto ep = rpdo_of.find(ft.key); ep != rpdo_of.end() && ep->second.second->event) w.event_pdo += share;
         switch (ft.kind) {
           case Kind::Sync: w.sync += share; break;
           case Kind::Pdo: w.pdo += share; break;
@@ -1164,6 +1188,9 @@ void print_summary(std::ostream& os, const Result& r, const Layout& L) {
       os << " " << ((id & 0x80000000U) ? hex(id & 0x1FFFFFFFU, 8) : hex(id, 3)) << "=" << fixed(n, 4);
     os << "\n";
   }
+  if (r.event_rpdos > 0)
+    os << "event-driven RPDOs: " << r.event_rpdos << " frames, at least " << r.event_rpdo_min_cycles
+       << " SYNC cycles apart\n";
   if (r.event_found)
     os << "stop event at " << fixed(r.event_t - r.t0, 6) << " s; safe state "
        << (r.safe_t >= 0 ? "at " + fixed(r.safe_t - r.t0, 6) + " s, " + std::to_string(r.safe_state_cycles) + " SYNC cycles later"
@@ -1177,6 +1204,8 @@ void print_machine(std::ostream& os, const Result& r) {
   kv("frames", std::to_string(r.frames));
   kv("duration_s", fixed(r.t1 - r.t0, 6));
   kv("syncs", std::to_string(r.syncs));
+  kv("event_rpdos", std::to_string(r.event_rpdos));
+  kv("event_rpdo_min_cycles", std::to_string(r.event_rpdo_min_cycles));
   kv("rpdos", std::to_string(r.rpdos));
   kv("tpdos", std::to_string(r.tpdos));
   kv("setpoints", std::to_string(r.setpoints));
@@ -1219,6 +1248,7 @@ void print_machine(std::ostream& os, const Result& r) {
     kv("window_pdo_per_cycle", num(w.pdo));
     kv("window_heartbeat_per_cycle", num(w.heartbeat));
     kv("window_other_per_cycle", num(w.other));
+    kv("window_event_pdo_per_cycle", num(w.event_pdo));
   }
   kv("violations", std::to_string(r.violations.size()));
 }

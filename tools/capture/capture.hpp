@@ -89,6 +89,8 @@ struct Field {
 struct Pdo {
   std::uint32_t cob_id = 0;
   unsigned length = 0;  ///< mapped bytes
+  bool event = false;           ///< event-driven (transmission 254/255)
+  unsigned inhibit_cycles = 0;  ///< RPDO: SYNC cycles the master keeps between two of its frames
   std::vector<Field> fields;
   [[nodiscard]] const Field* find(std::uint16_t index) const;
 };
@@ -171,7 +173,7 @@ struct Expect {
   double hold_tolerance_rad = -1.0;
   /// >= 0: the streaming window for the bus load: SYNCs while every drive reported
   /// operation enabled, from this many SYNCs after the first such SYNC to the last SYNC of
-  /// that run (-1: no window)
+  /// that run before the node sent a controlword other than enable operation (-1: no window)
   int window_skip = -1;
   /// >= 0 (s after the first frame, to the microsecond): the hold count starts here, a SYNC
   /// at this instant being its first cycle (Result::hold_cycles)
@@ -224,10 +226,15 @@ struct Result {
     double t_a = 0, t_z = 0;
     double busy_worst_s = 0, bits_worst = 0, frames = 0, load_worst = 0;
     double sync = 0, pdo = 0, heartbeat = 0, other = 0;
+    double event_pdo = 0;  ///< of `pdo`: event-driven RPDOs
     std::map<std::uint32_t, double> per_id;  ///< frames per cycle (heartbeats: per configured period)
   } window;
   std::uint64_t syncs = 0;
   std::uint64_t rpdos = 0, tpdos = 0, setpoints = 0;
+  /// Event-driven RPDOs: frames, and the fewest SYNCs between two frames of one PDO
+  /// (-1: no two frames of one PDO). Fewer than its inhibit cycles is a violation.
+  std::uint64_t event_rpdos = 0;
+  long event_rpdo_min_cycles = -1;
   std::uint64_t enabled_cycles = 0;  ///< SYNCs while every drive reported operation enabled
   // the stop
   bool event_found = false;
