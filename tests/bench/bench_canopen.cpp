@@ -1,11 +1,16 @@
-// CANopen encode/decode cost per control cycle (four drives, CSP with offsets):
-//   BM_CanPdoCodecCycle  SI -> device units -> 8 RPDO frames; 8 TPDO frames -> device units -> SI
+// CANopen encode/decode cost per control cycle (four drives; the argument is the PDO
+// preset: 0 csp_offsets, 2 csp_torque8, 3 csp_velocity8):
+//   BM_CanPdoCodecCycle  SI -> device units -> the RPDO frames; the TPDO frames -> device
+//                        units -> SI, with the per-call codecs encode_pdo / decode_pdo
+//   BM_CanPdoPlanCycle   the same with the compiled plan (encode_planned / decode_planned)
 //   BM_CanMasterCycle    the master's cyclic path: 4 set_setpoint(), poll() emitting SYNC and
-//                        8 RPDOs (CiA 402 driver included), 8 TPDOs through on_frame(), 4 feedback()
+//                        the RPDOs (CiA 402 driver included), the TPDOs through on_frame(),
+//                        4 feedback()
 #include <benchmark/benchmark.h>
 
 #include <array>
 #include <memory>
+#include <vector>
 
 #include "../canopen/fake_drive.hpp"
 #include "delta/canopen/master.hpp"
@@ -27,34 +32,60 @@ DriveScaling bench_scaling() {
   return s;
 }
 
-void BM_CanPdoCodecCycle(benchmark::State& state) {
+/// One cycle of four drives' PDOs with preset `state.range(0)` (PdoPreset: 0 csp_offsets,
+/// 2 csp_torque8, 3 csp_velocity8): SI -> device units -> the RPDO frames; the TPDO frames
+/// -> device units -> SI. `plan`: the compiled plan (encode_planned / decode_planned, what
+/// the master runs) or the per-call codecs of pdo.hpp (encode_pdo / decode_pdo, the path
+/// before the plan), on the same frames.
+void pdo_cycle(benchmark::State& state, bool plan) {
+  const auto preset = static_cast<PdoPreset>(state.range(0));
+  const PdoLayout l = pdo_preset_layout(preset, false, 2'000'000);
+  PdoPlan pl;
+  if (compile_pdo_plan(l, 1, pl) != PdoStatus::Ok) {
+    state.SkipWithError("plan");
+    return;
+  }
+  std::vector<PdoMapping> rmaps, tmaps;
+  for (const auto& sl : l.rpdo)
+    if (sl.enabled) rmaps.push_back(sl.map);
+  for (const auto& sl : l.tpdo)
+    if (sl.enabled) tmaps.push_back(sl.map);
   const Scaler sc(bench_scaling());
-  const PdoMapping r1 = default_rpdo1(8), r2 = default_rpdo2(), t1 = default_tpdo1(), t2 = default_tpdo2();
-  std::array<CanFrame, 8> rx{}, tx{};
+  std::array<CanFrame, 16> rx{}, tx{};
   ProcessValues fb;
   fb.statusword = 0x0637;
   fb.position_actual = 123456;
   fb.velocity_actual = -4321;
   fb.torque_actual = 250;
-  for (int d = 0; d < 4; ++d) {
-    encode_pdo(t1, fb, tx[2 * d]);
-    encode_pdo(t2, fb, tx[2 * d + 1]);
-  }
+  const std::size_t nr = rmaps.size(), nt = tmaps.size();
+  for (std::size_t d = 0; d < 4; ++d)
+    for (std::size_t k = 0; k < nt; ++k) encode_pdo(tmaps[k], fb, tx[nt * d + k]);
   double q = 0.1, acc = 0.0;
   for (auto _ : state) {
-    for (int d = 0; d < 4; ++d) {
+    for (std::size_t d = 0; d < 4; ++d) {
       ProcessValues pv;
       pv.controlword = 0x000F;
-      pv.target_position = sc.position_to_counts(q + 0.01 * d).value;
+      pv.target_position = sc.position_to_counts(q + 0.01 * static_cast<double>(d)).value;
       pv.velocity_offset = sc.velocity_to_device(0.5).value;
       pv.torque_offset = sc.torque_offset_to_permille(3.2).value;
-      encode_pdo(r1, pv, rx[2 * d]);
-      encode_pdo(r2, pv, rx[2 * d + 1]);
+      for (std::size_t k = 0; k < nr; ++k) {
+        CanFrame& f = rx[nr * d + k];
+        if (plan) {
+          encode_planned(pl.rx[k], pv, f);
+        } else {
+          f.id = pdo_cob_id(PdoDir::Rx, static_cast<unsigned>(k + 1), 1);
+          encode_pdo(rmaps[k], pv, f);
+        }
+      }
     }
-    for (int d = 0; d < 4; ++d) {
+    for (std::size_t d = 0; d < 4; ++d) {
       ProcessValues in;
-      decode_pdo(t1, tx[2 * d], in);
-      decode_pdo(t2, tx[2 * d + 1], in);
+      for (std::size_t k = 0; k < nt; ++k) {
+        if (plan)
+          decode_planned(pl.tx[k], tx[nt * d + k], in);
+        else
+          decode_pdo(tmaps[k], tx[nt * d + k], in);
+      }
       acc += sc.counts_to_position(in.position_actual) + sc.device_to_velocity(in.velocity_actual) +
              sc.permille_to_torque(in.torque_actual);
     }
@@ -62,17 +93,24 @@ void BM_CanPdoCodecCycle(benchmark::State& state) {
     benchmark::DoNotOptimize(rx);
     benchmark::DoNotOptimize(acc);
   }
-  state.SetItemsProcessed(state.iterations() * 16);  // frames per cycle
+  state.SetLabel(pdo_preset_name(preset));
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(4 * (nr + nt)));  // frames per cycle
 }
-BENCHMARK(BM_CanPdoCodecCycle);
+
+void BM_CanPdoCodecCycle(benchmark::State& state) { pdo_cycle(state, false); }
+void BM_CanPdoPlanCycle(benchmark::State& state) { pdo_cycle(state, true); }
+BENCHMARK(BM_CanPdoCodecCycle)->Arg(0)->Arg(2)->Arg(3);
+BENCHMARK(BM_CanPdoPlanCycle)->Arg(0)->Arg(2)->Arg(3);
 
 void BM_CanMasterCycle(benchmark::State& state) {
+  const auto preset = static_cast<PdoPreset>(state.range(0));
   MasterConfig c;
   c.cycle_period_ns = static_cast<std::int64_t>(kCycleNs);
   c.drive_count = 4;
   for (std::size_t i = 0; i < 4; ++i) {
     c.drives[i] = default_drive_config(static_cast<std::uint8_t>(i + 1), 8);
     c.drives[i].scaling = bench_scaling();
+    c.drives[i].set_pdo_layout(pdo_preset_layout(preset, false, c.cycle_period_ns));
   }
   auto m = std::make_unique<Master>();
   if (!m->configure(c)) {
@@ -123,8 +161,9 @@ void BM_CanMasterCycle(benchmark::State& state) {
     q += 1e-6;
     benchmark::DoNotOptimize(acc);
   }
+  state.SetLabel(pdo_preset_name(preset));
   state.counters["frames_out"] = static_cast<double>(out->size());
 }
-BENCHMARK(BM_CanMasterCycle);
+BENCHMARK(BM_CanMasterCycle)->Arg(0)->Arg(2)->Arg(3);
 
 }  // namespace
