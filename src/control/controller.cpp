@@ -49,6 +49,7 @@ model::CartesianSample advance(const model::CartesianSample& s, double dt, const
 
 const char* validate(const ControllerConfig& c) {
   if (!positive(c.period)) return "control period must be finite and > 0";
+  if (!std::isfinite(c.payload_rate) || c.payload_rate < 0.0) return "payload_rate must be finite and >= 0";
   if (!std::isfinite(c.payload) || c.payload < 0.0 || c.payload > c.max_payload)
     return "payload must be finite, >= 0 and <= max_payload";
   const auto& L = c.limits.joint;
@@ -87,7 +88,8 @@ Controller::Controller(const model::Params& P, const ControllerConfig& cfg) : P_
   cfg_.monitor.period = cfg_.period;
   cfg_.monitor.workspace = cfg_.limits.workspace;
   monitor_ = PoseMonitor(cfg_.monitor);
-  payload_.store(cfg_.payload, std::memory_order_relaxed);
+  payload_.reset(cfg_.payload);
+  payload_.set_rate(cfg_.payload_rate);
   derive_gains();
 }
 
@@ -127,7 +129,7 @@ void Controller::derive_gains() {
 
 bool Controller::set_payload(double kg) noexcept {
   if (!std::isfinite(kg) || kg < 0.0 || kg > cfg_.max_payload) return false;
-  payload_.store(kg, std::memory_order_relaxed);
+  payload_.set_target(kg);
   return true;
 }
 
@@ -280,7 +282,7 @@ model::Status Controller::predict(const JointState& a, double payload, double th
 bool Controller::follow(const model::CartesianSample& s, const JointState& a, CycleOutput& out,
                         LawOutput& law) {
   out.diag.desired = s;
-  const double payload = payload_.load(std::memory_order_relaxed);
+  const double payload = payload_.value();
   const bool comp = cfg_.delay_compensation;
   const double T = cfg_.period;
   // Shift from the pose's instant t(k+1) to the act time (see Timing in the header); CSP
@@ -357,6 +359,7 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
   out.events.clear();
   out.diag = CycleDiagnostics{};
   ++stats_.cycles;
+  payload_.step(cfg_.period);  // the belief this cycle uses, ramped toward its target
   ++state_cycles_;
 
   // Measured state; a drive without fresh, finite feedback keeps its last good value
@@ -410,23 +413,44 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
     fault(Reaction::QuickStop, out);
 
   // ---- state transitions on commands and progress --------------------------------
+  // Each command's outcome is decided here, in the state the cycle is in after the
+  // watchdogs (a fault found this cycle refuses a start): control/commands.hpp.
+  using O = CommandOutcome;
+  CommandOutcomes& oc = out.outcome;
+  oc = CommandOutcomes{};
+  const bool stop_cmd = in.cmd.stop || in.cmd.shutdown;
   bool fault_reset = false;
   switch (state_) {
     case SupervisorState::Idle:
-      if (in.cmd.start) enter(SupervisorState::Booting, out);
+      if (stop_cmd) oc.stop = O::NothingToStop;
+      if (in.cmd.start) {
+        if (stop_cmd) {
+          oc.start = O::StartOverridden;
+        } else {
+          oc.start = O::Starting;
+          enter(SupervisorState::Booting, out);
+        }
+      }
       break;
     case SupervisorState::Booting:
-      if (in.cmd.shutdown) {
+      if (stop_cmd) {
+        oc.stop = O::BootAbandoned;
         enter(SupervisorState::Idle, out);
+      } else if (in.boot_failed >= 0) {
+        emit(EventCode::BootFailed, out, in.boot_failed);
+        fault(Reaction::Disable, out);
       } else if (in.bus_ready) {
         enter(SupervisorState::Enabling, out);
       } else if (state_cycles_ >= cfg_.boot_timeout_cycles) {
         emit(EventCode::BootTimeout, out);
         fault(Reaction::Disable, out);
       }
+      if (in.cmd.start) oc.start = stop_cmd ? O::StartOverridden : O::AlreadyStarting;
       break;
     case SupervisorState::Enabling: {
-      if (in.cmd.shutdown) {
+      if (in.cmd.start) oc.start = stop_cmd ? O::StartOverridden : O::AlreadyStarting;
+      if (stop_cmd) {
+        oc.stop = O::EnableAbandoned;
         enter(SupervisorState::Idle, out);
         break;
       }
@@ -454,31 +478,55 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
       break;
     }
     case SupervisorState::Running:
+      if (in.cmd.start) oc.start = stop_cmd ? O::StartOverridden : O::AlreadyRunning;
       if (in.cmd.shutdown) shutdown_pending_ = true;
-      if (in.cmd.stop || in.cmd.shutdown) begin_stop(out);
+      if (stop_cmd) {
+        oc.stop = O::Stopping;
+        begin_stop(out);
+      }
       break;
     case SupervisorState::Stopping:
+      if (in.cmd.start) oc.start = stop_cmd ? O::StartOverridden : O::StartWhileStopping;
+      if (stop_cmd) oc.stop = O::AlreadyStopping;
       if (in.cmd.shutdown) shutdown_pending_ = true;
       break;
     case SupervisorState::Stopped:
+      if (stop_cmd) oc.stop = O::AlreadyStopped;
       if (in.cmd.shutdown || shutdown_pending_) {
         shutdown_pending_ = false;
         enter(SupervisorState::Idle, out);
+        if (in.cmd.start) oc.start = O::StartOverridden;
       } else if (in.cmd.start) {
-        have_first_pose_ = false;
-        source_index_ = 0;
-        pose_history_ = 0;
-        monitor_.reset();
-        enter(SupervisorState::Running, out);
+        if (in.cmd.stop) {
+          oc.start = O::StartOverridden;
+        } else {
+          oc.start = O::Resuming;
+          have_first_pose_ = false;
+          source_index_ = 0;
+          pose_history_ = 0;
+          monitor_.reset();
+          enter(SupervisorState::Running, out);
+        }
       }
       break;
     case SupervisorState::Fault:
-      if (in.cmd.reset && !disable && !quick) {
-        fault_reset = true;
-        enter(SupervisorState::Idle, out);
+      if (in.cmd.start) oc.start = O::StartInFault;
+      if (stop_cmd) oc.stop = O::StopInFault;
+      if (in.cmd.reset) {
+        // A drive that cannot be heard cannot be reset: its heartbeat must come back first.
+        bool unheard = false;
+        for (const auto& d : in.drives) unheard = unheard || !d.heartbeat_ok;
+        if (!disable && !quick && !unheard) {
+          oc.reset = O::ResetDone;
+          fault_reset = true;
+          enter(SupervisorState::Idle, out);
+        } else {
+          oc.reset = O::ResetRefused;
+        }
       }
       break;
   }
+  if (in.cmd.reset && oc.reset == O::None) oc.reset = O::NoFault;
 
   // ---- the target of this cycle --------------------------------------------------
   model::CartesianSample target = hold_;

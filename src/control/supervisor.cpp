@@ -61,6 +61,7 @@ const char* event_name(EventCode c) {
     case EventCode::StopFallback: return "stop path not feasible: quick stop";
     case EventCode::TrajectoryEnd: return "end of trajectory";
     case EventCode::BadPayload: return "payload value refused";
+    case EventCode::BootFailed: return "a drive failed its boot";
   }
   return "unknown";
 }

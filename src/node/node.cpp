@@ -48,6 +48,7 @@ const char* event_format(EventCode c) {
     case EventCode::StopFallback: return "stop path not feasible: quick stop (index {}, value {})";
     case EventCode::TrajectoryEnd: return "trajectory end (index {}, value {})";
     case EventCode::BadPayload: return "payload refused (index {}, value {} kg)";
+    case EventCode::BootFailed: return "boot failed (drive {}, value {}): no drive started, nothing enabled";
   }
   return "event (index {}, value {})";
 }
@@ -62,6 +63,7 @@ rt::LogLevel event_level(EventCode c) {
     case EventCode::FeedbackLost:
     case EventCode::EnableTimeout:
     case EventCode::BootTimeout:
+    case EventCode::BootFailed:
     case EventCode::StopFallback:
     case EventCode::NonFiniteOutput: return rt::LogLevel::Error;
     default: return rt::LogLevel::Warn;

@@ -91,6 +91,7 @@ TEST(Controller, PayloadAtRunTime) {
   Rig r;
   r.cfg.mode = ControlMode::CspTorque;
   r.cfg.delay_compensation = false;  // the offset at the pose's instant, as computed below
+  r.cfg.payload_rate = 0.0;          // taken at once (the ramp: test_commands.cpp)
   r.make();
   EXPECT_FALSE(r.c->set_payload(std::nan("")));
   EXPECT_FALSE(r.c->set_payload(-0.1));

@@ -50,12 +50,14 @@
 #include <cstdint>
 
 #include "delta/canopen/cia402.hpp"
+#include "delta/control/commands.hpp"
 #include "delta/control/control_law.hpp"
 #include "delta/control/events.hpp"
 #include "delta/control/limits.hpp"
 #include "delta/control/pose_frames.hpp"
 #include "delta/control/pose_monitor.hpp"
 #include "delta/control/pose_source.hpp"
+#include "delta/control/rate_limit.hpp"
 #include "delta/control/supervisor.hpp"
 #include "delta/model/dynamics.hpp"
 
@@ -91,6 +93,8 @@ struct ControllerConfig {
   ControlMode mode = ControlMode::CspTorque;
   model::Reduction reduction = model::Reduction::Full;
   double payload = 0.0;  ///< initial payload belief [kg]; set_payload() changes it
+  /// The belief moves to a new payload at this rate [kg/s] (no torque step); 0 = at once.
+  double payload_rate = 20.0;
   PdGains pd;
   CtGains ct;
   Limits limits;
@@ -118,17 +122,26 @@ struct DriveFeedback {
   bool heartbeat_ok = true;   ///< the master's heartbeat consumer sees the drive
 };
 
-/// Operator requests; each acts in the cycle it is set (the caller clears them).
+/// Operator requests; each acts in the cycle it is set (the caller clears them). What
+/// each does in each state: control/commands.hpp.
 struct Commands {
   bool start = false;     ///< Idle -> Booting -> Enabling -> Running; Stopped -> Running
-  bool stop = false;      ///< Running -> controlled stop
+  bool stop = false;      ///< Running -> controlled stop; Booting, Enabling -> Idle
   bool shutdown = false;  ///< stop if moving, then disable and go Idle
   bool reset = false;     ///< Fault -> fault reset -> Idle
+};
+
+/// What this cycle did with each command of CycleInput::cmd (None: not given).
+struct CommandOutcomes {
+  CommandOutcome start = CommandOutcome::None;
+  CommandOutcome stop = CommandOutcome::None;   ///< also for shutdown
+  CommandOutcome reset = CommandOutcome::None;
 };
 
 struct CycleInput {
   std::uint64_t sync_time_ns = 0;  ///< time of this cycle's SYNC (0 = unknown)
   bool bus_ready = false;          ///< the master has booted and configured all drives
+  int boot_failed = -1;            ///< >= 0: this drive failed its boot (the others are held)
   std::array<DriveFeedback, kDrives> drives{};
   bool has_pose = false;           ///< a complete pose set arrived (bus input)
   PoseMessage pose{};
@@ -161,6 +174,7 @@ struct CycleOutput {
   std::array<DriveSetpoint, kDrives> drives{};
   SupervisorState state = SupervisorState::Idle;
   bool setpoints_active = false;  ///< drives are meant to follow (enabled and not faulted)
+  CommandOutcomes outcome;        ///< what the commands of this cycle did
   EventList events;
   CycleDiagnostics diag;
 };
@@ -183,10 +197,14 @@ class Controller {
   /// One cycle. No allocation, no lock, no exception, no logging.
   void step(const CycleInput& in, CycleOutput& out) noexcept;
 
-  /// Payload belief used by the model [kg]; safe from any thread. Refuses
-  /// non-finite, negative or > max_payload values (returns false).
+  /// The payload the model is to believe [kg]; safe from any thread. Refuses non-finite,
+  /// negative or > max_payload values (returns false). The belief ramps to it at
+  /// cfg.payload_rate, one step per cycle.
   bool set_payload(double kg) noexcept;
-  [[nodiscard]] double payload() const noexcept { return payload_.load(std::memory_order_relaxed); }
+  /// The belief the model uses this cycle [kg] (any thread).
+  [[nodiscard]] double payload() const noexcept { return payload_.value(); }
+  /// Where the belief is going [kg] (any thread).
+  [[nodiscard]] double payload_target() const noexcept { return payload_.target(); }
 
   [[nodiscard]] SupervisorState state() const { return state_; }
   [[nodiscard]] const ControllerStats& stats() const { return stats_; }
@@ -216,7 +234,7 @@ class Controller {
 
   const model::Params& P_;
   ControllerConfig cfg_;
-  std::atomic<double> payload_{0.0};
+  RateLimitedValue payload_;
   const PoseSource* source_ = nullptr;
   PoseMonitor monitor_;
   ControllerStats stats_{};

@@ -36,6 +36,7 @@ enum class EventCode : std::uint8_t {
   StopFallback,        ///< stop path left the workspace: drives quick stop
   TrajectoryEnd,       ///< the trajectory source has no more samples
   BadPayload,          ///< rejected payload value (set from outside)
+  BootFailed,          ///< a drive failed its boot (the master names it); nothing was started
 };
 
 const char* event_name(EventCode c);
