@@ -13,6 +13,8 @@ void Driver::disable() { request_ = Request::Disabled; }
 
 void Driver::quick_stop() { request_ = Request::QuickStop; }
 
+void Driver::power_off() { request_ = Request::Off; }
+
 void Driver::fault_reset(std::uint64_t now_ns) {
   reset_phase_ = ResetPhase::Low;
   reset_deadline_ns_ = now_ns + static_cast<std::uint64_t>(fault_reset_timeout_ns_);
@@ -47,6 +49,7 @@ std::uint16_t Driver::command_for(State s) const {
         case State::QuickStopActive: return kCwQuickStop;
         default: return kCwDisableVoltage;
       }
+    case Request::Off: return kCwDisableVoltage;
   }
   return kCwDisableVoltage;
 }

@@ -12,6 +12,8 @@ namespace {
 constexpr std::uint16_t kIdentity = 0x1018;
 constexpr std::uint16_t kProducerHeartbeat = 0x1017;
 constexpr std::uint16_t kConsumerHeartbeat = 0x1016;
+constexpr std::uint32_t kQuietTag = 0xFFFFFFFFu;             ///< SDO tag of quiesce's 0x1016 write
+constexpr std::uint64_t kQuietDisableNs = 500'000'000ull;    ///< wait for the disable to show
 
 bool maps(const std::array<PdoSlot, 4>& slots, std::uint16_t index) { return pdo_maps(slots, index); }
 
@@ -117,6 +119,7 @@ const char* boot_step_name(BootStep s) {
     case BootStep::Idle: return "idle";
     case BootStep::WaitBootUp: return "waiting for boot-up";
     case BootStep::Sdo: return "SDO configuration";
+    case BootStep::Configured: return "configured, waiting for the other drives";
     case BootStep::WaitOperational: return "waiting for operational";
     case BootStep::Operational: return "operational";
     case BootStep::Failed: return "failed";
@@ -180,6 +183,8 @@ bool Master::set_error(const char* fmt, ...) {
 bool Master::configure(const MasterConfig& c) {
   configured_ = false;
   started_ = false;
+  quiesce_ = false;
+  boot_requested_ = !c.boot_on_request;
   error_[0] = '\0';
   if (c.drive_count == 0 || c.drive_count > kMaxDrives)
     return set_error("drive count %zu: expected 1..%zu", c.drive_count, kMaxDrives);
@@ -558,9 +563,7 @@ void Master::boot_poll(Drive& d, std::uint64_t now, FrameSink& out) {
         if (d.op_next < d.op_count) {
           if (d.sdo.submit(d.ops[d.op_next].req)) d.op_in_flight = true;
         } else {
-          out.push(make_nmt(NmtCommand::Start, d.cfg.node_id));
-          st.boot = BootStep::WaitOperational;
-          d.deadline_ns = now + ns(cfg_.boot_timeout_ns);
+          st.boot = BootStep::Configured;  // NMT start with the others: start_configured()
         }
       }
       return;
@@ -574,14 +577,152 @@ void Master::boot_poll(Drive& d, std::uint64_t now, FrameSink& out) {
         fail(d, e);
       }
       return;
+    case BootStep::Configured:
     case BootStep::Operational:
     case BootStep::Failed:
       return;  // results of transfers the caller submits with sdo(i) are taken there
   }
 }
 
+void Master::start_configured(std::uint64_t now, FrameSink& out) {
+  bool any = false;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    const BootStep b = d_[i].st.boot;
+    if (b == BootStep::Configured) any = true;
+    else if (b != BootStep::WaitOperational && b != BootStep::Operational) return;  // not all configured
+  }
+  if (!any) return;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    Drive& d = d_[i];
+    if (d.st.boot != BootStep::Configured) continue;
+    out.push(make_nmt(NmtCommand::Start, d.cfg.node_id));
+    d.st.boot = BootStep::WaitOperational;
+    d.deadline_ns = now + ns(cfg_.boot_timeout_ns);
+  }
+}
+
+void Master::begin_boot(std::uint64_t now_ns) {
+  (void)now_ns;
+  if (quiesce_) return;
+  boot_requested_ = true;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    Drive& d = d_[i];
+    if (d.st.boot != BootStep::Failed) continue;
+    d.sdo.clear();
+    d.op_next = 0;
+    d.op_in_flight = false;
+    d.booted = false;
+    d.st.boot = BootStep::Idle;  // boots again from the start (NMT reset communication)
+  }
+}
+
+void Master::abandon_boot() {
+  if (cfg_.boot_on_request) boot_requested_ = false;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    Drive& d = d_[i];
+    switch (d.st.boot) {
+      case BootStep::WaitOperational: nmt(NmtCommand::PreOperational, d.cfg.node_id); [[fallthrough]];
+      case BootStep::WaitBootUp:
+      case BootStep::Sdo:
+      case BootStep::Configured:
+        d.sdo.clear();
+        d.op_next = 0;
+        d.op_in_flight = false;
+        d.booted = false;
+        d.st.boot = BootStep::Idle;
+        break;
+      case BootStep::Idle:
+      case BootStep::Operational:
+      case BootStep::Failed: break;
+    }
+  }
+}
+
+bool Master::boot_failed() const {
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i)
+    if (d_[i].st.boot == BootStep::Failed) return true;
+  return false;
+}
+
+void Master::quiesce(std::uint64_t now_ns) {
+  if (!configured_ || quiesce_) return;
+  quiesce_ = true;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
+    Drive& d = d_[i];
+    QuietReport& q = d.st.quiet;
+    q = QuietReport{};
+    q.heard = d.st.heartbeat_seen;
+    d.sdo.clear();  // a boot transfer under way is dropped
+    d.op_in_flight = false;
+    if (d.enabled_here && d.st.boot == BootStep::Operational) {
+      d.driver.disable();
+      q.step = QuietStep::Disabling;
+      d.quiet_deadline_ns = now_ns + kQuietDisableNs;
+    } else {
+      q.disabled = true;  // never enabled by this master
+      q.step = QuietStep::Disarm;
+    }
+  }
+}
+
+bool Master::quiesce_done() const {
+  if (!quiesce_) return false;
+  for (std::size_t i = 0; i < cfg_.drive_count; ++i)
+    if (d_[i].st.quiet.step != QuietStep::Done) return false;
+  return true;
+}
+
+void Master::quiet_poll(Drive& d, std::uint64_t now, FrameSink& out) {
+  QuietReport& q = d.st.quiet;
+  switch (q.step) {
+    case QuietStep::None:
+    case QuietStep::Done: return;
+    case QuietStep::Disabling: {
+      const cia402::State s = d.st.state;
+      const bool off = s == cia402::State::SwitchOnDisabled || s == cia402::State::ReadyToSwitchOn ||
+                       s == cia402::State::NotReadyToSwitchOn || s == cia402::State::Fault;
+      if (off) {
+        q.disabled = true;
+      } else if (now < d.quiet_deadline_ns) {
+        // Half-way, a drive still holding (quick stop active with 0x605A 5..7, or not
+        // answering the shutdown) gets disable voltage.
+        if (now + kQuietDisableNs / 2 >= d.quiet_deadline_ns) d.driver.power_off();
+        return;
+      }
+      q.step = QuietStep::Disarm;
+      [[fallthrough]];
+    }
+    case QuietStep::Disarm:
+      if (!q.heard) {  // nothing on the bus to talk to: leave it alone
+        q.step = QuietStep::Done;
+        return;
+      }
+      if (d.cfg.consumer_heartbeat_ms == 0) {
+        q.consumer_off = true;
+      } else if (!d.op_in_flight) {
+        if (d.sdo.submit(SdoRequest{kConsumerHeartbeat, 1, true, 0, 4, kQuietTag})) d.op_in_flight = true;
+        return;
+      } else {
+        bool answered = false;
+        while (auto r = d.sdo.take_result()) {
+          if (r->tag != kQuietTag) continue;
+          answered = true;
+          q.consumer_off = r->status == SdoStatus::Ok;
+        }
+        if (!answered) return;
+        d.op_in_flight = false;
+      }
+      out.push(make_nmt(NmtCommand::PreOperational, d.cfg.node_id));
+      q.preoperational = true;
+      q.step = QuietStep::Done;
+      return;
+  }
+}
+
 bool Master::enable(std::size_t i, std::uint64_t now_ns) {
-  if (i >= cfg_.drive_count || d_[i].st.boot != BootStep::Operational || d_[i].st.heartbeat_lost) return false;
+  if (quiesce_ || i >= cfg_.drive_count || d_[i].st.boot != BootStep::Operational || d_[i].st.heartbeat_lost)
+    return false;
+  d_[i].enabled_here = true;
   d_[i].driver.enable(now_ns);
   d_[i].st.enable_timed_out = false;
   d_[i].st.dropped_out = false;
@@ -589,15 +730,15 @@ bool Master::enable(std::size_t i, std::uint64_t now_ns) {
 }
 
 void Master::disable(std::size_t i) {
-  if (i < cfg_.drive_count) d_[i].driver.disable();
+  if (i < cfg_.drive_count && !quiesce_) d_[i].driver.disable();
 }
 
 void Master::quick_stop(std::size_t i) {
-  if (i < cfg_.drive_count) d_[i].driver.quick_stop();
+  if (i < cfg_.drive_count && !quiesce_) d_[i].driver.quick_stop();
 }
 
 void Master::fault_reset(std::size_t i, std::uint64_t now_ns) {
-  if (i < cfg_.drive_count) d_[i].driver.fault_reset(now_ns);
+  if (i < cfg_.drive_count && !quiesce_) d_[i].driver.fault_reset(now_ns);
 }
 
 bool Master::enable_all(std::uint64_t now_ns) {
@@ -725,7 +866,7 @@ void Master::emit_cycle(std::uint64_t now, FrameSink& out) {
   ++sync_count_;
   for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
     Drive& d = d_[i];
-    if (d.st.boot != BootStep::Operational) continue;
+    if (d.st.boot != BootStep::Operational || d.st.quiet.step == QuietStep::Done) continue;
     d.pv.controlword = d.driver.update(d.pv.statusword, now);
     d.st.controlword = d.pv.controlword;
     if (d.driver.timed_out() && !d.st.enable_timed_out) {
@@ -804,10 +945,14 @@ PollResult Master::poll(std::uint64_t now, FrameSink& out) {
     if (next_hb_ns_ <= now) next_hb_ns_ = now + 1'000'000ull * cfg_.heartbeat_period_ms;
   }
 
-  // 4. per drive: boot, SDO, heartbeat consumer.
+  // 4. per drive: boot (or quiesce), SDO, heartbeat consumer; then the NMT start of the
+  // drives configured, once all are.
   for (std::size_t i = 0; i < cfg_.drive_count; ++i) {
     Drive& d = d_[i];
-    boot_poll(d, now, out);
+    if (quiesce_)
+      quiet_poll(d, now, out);
+    else if (boot_requested_)
+      boot_poll(d, now, out);
     if (auto f = d.sdo.poll(now)) out.push(*f);
     DriveStatus& st = d.st;
     if (st.heartbeat_monitored && !st.heartbeat_lost) {
@@ -824,6 +969,7 @@ PollResult Master::poll(std::uint64_t now, FrameSink& out) {
       }
     }
   }
+  if (boot_requested_ && !quiesce_) start_configured(now, out);
   return res;
 }
 

@@ -256,7 +256,7 @@ TEST(Master, UnsupportedModeIsRefusedAndNothingEnabled) {
   Rig r(2);
   r.drives[1].od_[{cia402::kSupportedModes, 0}] = cia402::supported_bit(cia402::kModeCsp);
   ASSERT_TRUE(r.m->configure(config(cia402::kModeCst, 2)));
-  r.run_until([&] { return r.m->status(1).boot == BootStep::Failed && r.m->status(0).boot == BootStep::Operational; },
+  r.run_until([&] { return r.m->status(1).boot == BootStep::Failed && r.m->status(0).boot == BootStep::Configured; },
               1000);
   ASSERT_EQ(r.m->status(1).boot, BootStep::Failed);
   EXPECT_EQ(r.m->status(1).error.kind, DriveErrorKind::ModeUnsupported);
@@ -268,8 +268,10 @@ TEST(Master, UnsupportedModeIsRefusedAndNothingEnabled) {
   for (int k = 0; k < 20; ++k) r.step();
   EXPECT_EQ(r.drives[1].nmt(), NmtState::PreOperational);
   EXPECT_EQ(r.drives[1].state(), cia402::State::SwitchOnDisabled);
-  // The other drive booted normally.
-  EXPECT_EQ(r.m->status(0).boot, BootStep::Operational);
+  // The other drive is configured but not started: a robot runs with all its drives or none.
+  EXPECT_EQ(r.m->status(0).boot, BootStep::Configured);
+  EXPECT_EQ(r.drives[0].nmt(), NmtState::PreOperational);
+  EXPECT_TRUE(r.m->boot_failed());
 }
 
 TEST(Master, SdoAbortDuringBootNamesNodeObjectAndCode) {
@@ -735,4 +737,105 @@ TEST(Master, BusLoadCountsTheMappingAndEventDrivenPdosAtTheirWorstCase) {
   c.drives[2].tpdo[0].inhibit_100us = 10;  // at most every 1 ms: two per 2 ms cycle
   ASSERT_TRUE(m.configure(c)) << m.error_text();
   EXPECT_NEAR(m.load().load, (55.0 + 9.0 * 135.0 + 4.0 * 75.0 + hb) / 2000.0, 1e-12);
+
+// ---- the boot on request, all drives or none, and the quiet state at the end --------------
+
+TEST(Master, BootOnRequestSendsNothingToTheDrivesBeforeBeginBoot) {
+  Rig r(2);
+  MasterConfig c = config(cia402::kModeCsp, 2);
+  c.boot_on_request = true;
+  ASSERT_TRUE(r.m->configure(c));
+  for (int k = 0; k < 200; ++k) r.step();
+  for (const CanFrame& f : r.sent) {
+    EXPECT_NE(f.id, 0x000u) << "NMT before begin_boot()";
+    EXPECT_NE(f.id & 0x780, 0x600u) << "SDO before begin_boot()";
+  }
+  EXPECT_EQ(r.drives[0].nmt(), NmtState::PreOperational);
+  r.m->begin_boot(r.t);
+  EXPECT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+}
+
+TEST(Master, NoDriveStartsUntilEveryDriveIsConfigured) {
+  Rig r(3);
+  r.drives[2].answer_nmt = false;  // node 3 is dead: its boot times out after 3 s
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 3)));
+  r.run_until([&] { return r.m->status(2).boot == BootStep::Failed; }, 5000);
+  ASSERT_EQ(r.m->status(2).boot, BootStep::Failed);
+  EXPECT_EQ(r.m->status(0).boot, BootStep::Configured);
+  EXPECT_EQ(r.m->status(1).boot, BootStep::Configured);
+  for (const CanFrame& f : r.sent)
+    if (auto n = parse_nmt(f)) {
+      EXPECT_NE(n->cmd, NmtCommand::Start) << "node " << unsigned(n->node) << " was started";
+    }
+  EXPECT_EQ(r.drives[0].nmt(), NmtState::PreOperational);
+  EXPECT_FALSE(r.m->enable(0, r.t));
+  // The drive comes back: a new boot starts all three together.
+  r.drives[2].answer_nmt = true;
+  r.m->begin_boot(r.t);
+  EXPECT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 5000)) << err(*r.m, 2);
+}
+
+TEST(Master, AbandonBootLeavesEveryDriveNotYetOperationalPreOperational) {
+  Rig r(2);
+  MasterConfig c = config(cia402::kModeCsp, 2);
+  c.boot_on_request = true;
+  ASSERT_TRUE(r.m->configure(c));
+  r.m->begin_boot(r.t);
+  for (int k = 0; k < 10; ++k) r.step();  // in the middle of the SDO configuration
+  ASSERT_EQ(r.m->status(0).boot, BootStep::Sdo);
+  r.m->abandon_boot();
+  for (int k = 0; k < 500; ++k) r.step();
+  EXPECT_EQ(r.m->status(0).boot, BootStep::Idle);
+  EXPECT_EQ(r.drives[0].nmt(), NmtState::PreOperational);
+  EXPECT_EQ(r.drives[1].nmt(), NmtState::PreOperational);
+  for (const CanFrame& f : r.sent)
+    if (auto n = parse_nmt(f)) {
+      EXPECT_NE(n->cmd, NmtCommand::Start);
+    }
+}
+
+TEST(Master, QuiesceDisablesDisarmsTheConsumerAndGoesPreOperational) {
+  Rig r(2);
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 2)));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000));
+  ASSERT_TRUE(r.m->enable_all(r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_enabled(); }, 200));
+  EXPECT_EQ(r.drives[0].od_.at({0x1016, 1}), (127u << 16) | 300u);  // armed by the boot
+  r.m->quiesce(r.t);
+  EXPECT_FALSE(r.m->enable(0, r.t));  // nothing enables once quiescing
+  ASSERT_TRUE(r.run_until([&] { return r.m->quiesce_done(); }, 1000));
+  for (int k = 0; k < 3; ++k) r.step();  // the last NMT frame reaches the drives
+  for (std::size_t i = 0; i < 2; ++i) {
+    const QuietReport& q = r.m->status(i).quiet;
+    EXPECT_TRUE(q.heard && q.disabled && q.consumer_off && q.preoperational) << i;
+    EXPECT_EQ(r.drives[i].od_.at({0x1016, 1}), 0u);
+    EXPECT_EQ(r.drives[i].nmt(), NmtState::PreOperational);
+    EXPECT_EQ(r.drives[i].state(), cia402::State::ReadyToSwitchOn);
+  }
+  // Order on the wire for node 1: the disable controlword, then 0x1016:1 = 0, then NMT pre-operational.
+  std::size_t disable_at = 0, sdo_at = 0, preop_at = 0;
+  for (std::size_t k = 0; k < r.sent.size(); ++k) {
+    const CanFrame& f = r.sent[k];
+    if (f.id == 0x201 && f.data[0] == 0x06 && disable_at == 0) disable_at = k;
+    if (f.id == 0x601 && f.data[0] == 0x23 && f.data[1] == 0x16 && f.data[2] == 0x10 && f.data[3] == 1 && f.data[4] == 0)
+      sdo_at = k;
+    if (auto n = parse_nmt(f); n && n->cmd == NmtCommand::PreOperational && n->node == 1) preop_at = k;
+  }
+  EXPECT_GT(disable_at, 0u);
+  EXPECT_GT(sdo_at, disable_at);
+  EXPECT_GT(preop_at, sdo_at);
+}
+
+TEST(Master, QuiesceLeavesADriveNeverHeardAlone) {
+  Rig r(2);
+  r.drives[1].answer_nmt = false;
+  r.drives[1].heartbeat_enabled = false;
+  MasterConfig c = config(cia402::kModeCsp, 2);
+  c.boot_on_request = true;
+  ASSERT_TRUE(r.m->configure(c));
+  r.m->quiesce(r.t);
+  ASSERT_TRUE(r.run_until([&] { return r.m->quiesce_done(); }, 1000));
+  EXPECT_FALSE(r.m->status(1).quiet.heard);
+  EXPECT_FALSE(r.m->status(1).quiet.preoperational);
+  for (const CanFrame& f : r.sent) EXPECT_NE(f.id, 0x602u) << "SDO to a drive never heard";
 }

@@ -6,6 +6,8 @@
 //                 switched on -(0x0F enable operation)-> operation enabled
 //   disable():    0x06 shutdown (power stage off, drive ends in ready to switch on)
 //   quick_stop(): 0x02 (operation enabled -> quick stop active -> switch on disabled)
+//   power_off():  0x00 disable voltage from every state (quick stop active included:
+//                 a drive that holds in quick stop, 0x605A 5..7, is switched off too)
 //   fault_reset(): in fault, bit 7 low for one cycle, then 0x80 (rising edge) until the
 //                 drive leaves the fault state.
 //
@@ -19,7 +21,7 @@
 
 namespace delta::canopen::cia402 {
 
-enum class Request : std::uint8_t { Disabled, Enabled, QuickStop };
+enum class Request : std::uint8_t { Disabled, Enabled, QuickStop, Off };
 
 class Driver {
  public:
@@ -29,6 +31,7 @@ class Driver {
   void enable(std::uint64_t now_ns);
   void disable();
   void quick_stop();
+  void power_off();
   /// Start a fault reset (only acts while the drive is in Fault).
   void fault_reset(std::uint64_t now_ns);
 

@@ -20,9 +20,21 @@
 //   -> write 0x6060 mode -> configured extra SDO writes -> PDO communication and mapping
 //      objects (RPDO1..4, TPDO1..4; unused ones disabled)
 //   -> write 0x1017 producer heartbeat, 0x1016:1 consumer heartbeat of the master
-//   -> read 0x6076 rated torque when not configured -> NMT start -> wait for operational.
+//   -> read 0x6076 rated torque when not configured -> configured: wait for the others
+//   -> NMT start (all together, once every drive is configured) -> wait for operational.
 // A failed step leaves the drive pre-operational and never enabled; the error names the
-// node, the object and the abort code.
+// node, the object and the abort code. No drive is NMT-started while another has failed
+// or not finished its configuration: a robot runs with all its drives or none (the
+// healthy ones stay pre-operational, PDOs off). A drive that reboots later is started
+// again as soon as it is configured (the others are operational then).
+// With MasterConfig::boot_on_request the boot begins at begin_boot() (the node: when
+// its supervisor leaves idle), abandon_boot() undoes what has not reached operational.
+//
+// quiesce() leaves the drives quiet for the master's going away (the daemon's exit):
+// every drive this master enabled is disabled (controlword shutdown, confirmed by its
+// statusword or 0.5 s), then every drive heard on the bus gets 0x1016:1 = 0 (its
+// consumer heartbeat of the master off, confirmed by SDO) and NMT enter pre-operational
+// (PDOs off). Drives never heard are left alone. quiesce_done() once all are through.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -124,6 +136,9 @@ struct MasterConfig {
   std::uint8_t interpolator_len = 8;
   std::array<DriveConfig, kMaxDrives> drives{};
   std::size_t drive_count = 0;
+  /// false: each drive boots from the first poll(); true: nothing but SYNC and the
+  /// master's heartbeat goes out until begin_boot().
+  bool boot_on_request = false;
   /// Heartbeat consumer times from the frames' receive timestamps (CanFrame::timestamp_ns,
   /// on the clock of now_ns, as CiA 301 counts them from the reception) instead of from the
   /// call that handed the frame in. Set only when the transport's stamps are on that clock
@@ -155,6 +170,7 @@ enum class BootStep : std::uint8_t {
   Idle,
   WaitBootUp,
   Sdo,             ///< identity, modes, mode, PDOs, heartbeats, rated torque
+  Configured,      ///< SDO configuration done; NMT start once every drive is here
   WaitOperational,
   Operational,
   Failed,
@@ -190,9 +206,26 @@ struct DriveError {
 /// PDO", "node 4: heartbeat lost (no heartbeat for 251 ms)". snprintf semantics.
 int format_drive_error(std::uint8_t node, const DriveError& e, char* buf, std::size_t size);
 
+/// How far quiesce() got with a drive.
+enum class QuietStep : std::uint8_t {
+  None,       ///< not quiescing
+  Disabling,  ///< disable controlword sent, waiting for the statusword
+  Disarm,     ///< SDO 0x1016:1 = 0 under way
+  Done,       ///< NMT pre-operational sent (or nothing to do: never heard)
+};
+
+struct QuietReport {
+  QuietStep step = QuietStep::None;
+  bool heard = false;           ///< the drive was heard on the bus (heartbeat or boot-up)
+  bool disabled = false;        ///< its statusword showed it disabled (or it was never enabled here)
+  bool consumer_off = false;    ///< 0x1016:1 = 0 confirmed (or no consumer configured)
+  bool preoperational = false;  ///< NMT enter pre-operational sent
+};
+
 struct DriveStatus {
   std::uint8_t node = 0;
   BootStep boot = BootStep::Idle;
+  QuietReport quiet{};
   DriveError error{};             ///< most recent error (kind None if none)
   std::uint32_t error_count = 0;
   bool nmt_known = false;
@@ -278,6 +311,18 @@ class Master {
   bool enable_all(std::uint64_t now_ns);
   void quick_stop_all();
 
+  /// Boot the drives (boot_on_request): those not booted yet and those whose boot failed.
+  void begin_boot(std::uint64_t now_ns);
+  /// Stop booting: drives not operational yet go back to idle (pre-operational; NMT
+  /// enter pre-operational for those already started). Operational ones stay.
+  void abandon_boot();
+  /// A drive's boot failed (the others are held pre-operational).
+  [[nodiscard]] bool boot_failed() const;
+  /// Leave the drives quiet (see the top of this file); enable() is refused from now on.
+  void quiesce(std::uint64_t now_ns);
+  [[nodiscard]] bool quiescing() const { return quiesce_; }
+  [[nodiscard]] bool quiesce_done() const;
+
   /// Setpoint in SI, encoded into the next cycle's RPDOs. While the drive is not in
   /// operation enabled, CSP sends the actual position and zero offsets instead, so
   /// enabling never jumps. Returns false if a value was clipped.
@@ -317,7 +362,9 @@ class Master {
     std::size_t op_count = 0, op_next = 0;
     bool op_in_flight = false;
     bool booted = false;  ///< boot-up / heartbeat seen in WaitBootUp
+    bool enabled_here = false;  ///< this master asked it to enable (quiesce disables it)
     std::uint64_t deadline_ns = 0;
+    std::uint64_t quiet_deadline_ns = 0;
     std::uint64_t tpdo_sync = 0;
     PdoPlan plan{};
     /// Event-driven RPDOs: the payload last sent and when (per plan.rx entry).
@@ -344,6 +391,8 @@ class Master {
   void emit_event_pdo(Drive& d, std::size_t k, const ProcessValues& pv, std::uint64_t now, FrameSink& out);
   [[nodiscard]] double estimated_velocity(const Drive& d) const;
   void restart_boot(Drive& d, bool send_reset);
+  void start_configured(std::uint64_t now, FrameSink& out);
+  void quiet_poll(Drive& d, std::uint64_t now, FrameSink& out);
   [[gnu::format(printf, 2, 3)]] bool set_error(const char* fmt, ...);
 
   MasterConfig cfg_{};
@@ -355,6 +404,8 @@ class Master {
   std::size_t nmt_n_ = 0;
   bool configured_ = false;
   bool started_ = false;
+  bool boot_requested_ = false;
+  bool quiesce_ = false;
   bool sync_pending_ = false;
   std::uint64_t next_sync_ns_ = 0;
   std::uint64_t next_hb_ns_ = 0;
