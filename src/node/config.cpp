@@ -296,7 +296,7 @@ void read_drives(const Node& root, NodeConfig& out) {
 }
 
 void read_control(const Node& c, NodeConfig& out) {
-  c.only_keys({"mode", "payload", "max_payload", "pd", "computed_torque", "stop", "start", "monitor",
+  c.only_keys({"mode", "payload", "payload_rate", "start_on_launch", "max_payload", "pd", "computed_torque", "stop", "start", "monitor",
                "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "csp_interpolation", "boot_timeout_ms", "enable_timeout_ms"});
   control::ControllerConfig& k = out.control;
   k.mode = c.get_enum_or<control::ControlMode>("mode", control::ControlMode::CspTorque,
@@ -307,6 +307,11 @@ void read_control(const Node& c, NodeConfig& out) {
                                                 {"cst_computed_torque", control::ControlMode::CstComputedTorque}});
   k.max_payload = c.get_or<double>("max_payload", 20.0, Range::non_negative());
   k.payload = c.get_or<double>("payload", out.robot.params.raw.inertia.payload, Range::between(0.0, k.max_payload));
+  k.payload_rate = c.get_or<double>("payload_rate", k.payload_rate, Range::non_negative());
+  out.start_on_launch = c.get_enum_or<StartPolicy>("start_on_launch", StartPolicy::AfterCleanExit,
+                                                   {{"always", StartPolicy::Always},
+                                                    {"after_clean_exit", StartPolicy::AfterCleanExit},
+                                                    {"never", StartPolicy::Never}});
   if (auto pd = c.find_map("pd")) {
     pd->only_keys({"kp", "kd"});
     k.pd.kp = get_vec4(*pd, "kp", k.pd.kp, Range::non_negative());
@@ -431,8 +436,9 @@ void read_telemetry(const Node& t, NodeConfig& out) {
 }
 
 void read_status(const Node& s, NodeConfig& out) {
-  s.only_keys({"socket"});
+  s.only_keys({"socket", "state_file"});
   out.status.socket = s.get_or<std::string>("socket", "");
+  out.status.state_file = s.get_or<std::string>("state_file", "");
   if (out.status.socket.size() >= 108) fail_at(s, "socket", "path longer than 107 characters");
 }
 
@@ -471,6 +477,15 @@ const char* pose_input_name(PoseInputKind k) {
     case PoseInputKind::Bus: return "bus";
     case PoseInputKind::File: return "file";
     case PoseInputKind::TestTrajectory: return "test_trajectory";
+  }
+  return "?";
+}
+
+const char* start_policy_name(StartPolicy p) {
+  switch (p) {
+    case StartPolicy::Always: return "always";
+    case StartPolicy::AfterCleanExit: return "after_clean_exit";
+    case StartPolicy::Never: return "never";
   }
   return "?";
 }

@@ -118,6 +118,8 @@ bool Node::configure(std::string& error) {
   // The heartbeat consumer times count from the frames' reception where the bus stamps
   // them on the cycle's clock (SocketCAN; not the in-process loopback of the simulations).
   cfg_.master.rx_timestamps = bus_.monotonic_rx_timestamps();
+  // The drives boot when the supervisor leaves idle (a start), not before.
+  cfg_.master.boot_on_request = true;
   if (!master_->configure(cfg_.master)) {
     error = std::string("bus: ") + master_->error_text();
     return false;
@@ -224,6 +226,9 @@ void Node::control_step(std::uint64_t now, std::int64_t latency_ns) noexcept {
   // Feedback of the last SYNC.
   in_.sync_time_ns = check_pose_delay_ ? (cfg_.master.sync_producer ? now : sync_rx_ns_) : 0;
   in_.bus_ready = master_->all_operational();
+  in_.boot_failed = -1;
+  for (std::size_t i = 0; i < kDriveCount && in_.boot_failed < 0; ++i)
+    if (master_->status(i).boot == canopen::BootStep::Failed) in_.boot_failed = static_cast<int>(i);
   for (std::size_t i = 0; i < kDriveCount; ++i) {
     const canopen::JointFeedback fb = master_->feedback(i);
     const canopen::DriveStatus& st = master_->status(i);
@@ -244,16 +249,41 @@ void Node::control_step(std::uint64_t now, std::int64_t latency_ns) noexcept {
       in_.pose_rx_time_ns = check_pose_delay_ ? rx : 0;
     }
   }
-  // Operator requests.
+  // The daemon's requests and the operator's command (one at a time, with a ticket).
   const std::uint32_t req = requests_.exchange(0, std::memory_order_relaxed);
-  in_.cmd.start = (req & kRequestStart) != 0;
-  in_.cmd.stop = (req & kRequestStop) != 0;
+  const std::uint64_t slot = command_slot_.exchange(0, std::memory_order_acq_rel);
+  const auto op = static_cast<OperatorCommand>(slot & 0xFFu);
+  const bool closing = shutting_down_.load(std::memory_order_relaxed);
+  in_.cmd.start = ((req & kRequestStart) != 0 || op == OperatorCommand::Start) && !closing;
+  in_.cmd.stop = (req & kRequestStop) != 0 || op == OperatorCommand::Stop;
   in_.cmd.shutdown = (req & kRequestShutdown) != 0;
-  in_.cmd.reset = (req & kRequestReset) != 0;
+  in_.cmd.reset = (req & kRequestReset) != 0 || op == OperatorCommand::Reset;
 
   const SupervisorState before = controller_->state();
   controller_->step(in_, out_);
+  if (slot != 0) {
+    control::CommandOutcome o = control::CommandOutcome::None;
+    switch (op) {
+      case OperatorCommand::Start:
+        o = closing ? control::CommandOutcome::StartShuttingDown : out_.outcome.start;
+        break;
+      case OperatorCommand::Stop: o = out_.outcome.stop; break;
+      case OperatorCommand::Reset: o = out_.outcome.reset; break;
+      case OperatorCommand::None: break;
+    }
+    command_result_.store(((slot >> 8) << 32) | (static_cast<std::uint64_t>(o) << 16) |
+                              (static_cast<std::uint64_t>(op) << 8) | static_cast<std::uint64_t>(out_.state),
+                          std::memory_order_release);
+  }
   if (out_.state == SupervisorState::Fault && before != SupervisorState::Fault) ++faults_;
+  // The master boots the drives while the supervisor is in booting, and gives up what is
+  // not operational yet when a stop takes the supervisor back to idle.
+  if (out_.state == SupervisorState::Booting && before != SupervisorState::Booting) master_->begin_boot(now);
+  if (before == SupervisorState::Booting && out_.state == SupervisorState::Idle) master_->abandon_boot();
+  if (out_.state == SupervisorState::Fault && before == SupervisorState::Booting) {
+    boot_failed_ = true;
+    boot_failed_drive_ = in_.boot_failed;
+  }
   state_.store(static_cast<std::uint8_t>(out_.state), std::memory_order_relaxed);
   apply_commands(now);
   log_events(now);
@@ -360,6 +390,7 @@ void Node::publish(std::uint64_t now) noexcept {
   b.state = controller_->state();
   b.mode = cfg_.control.mode;
   b.payload = controller_->payload();
+  b.payload_target = controller_->payload_target();
   b.all_operational = master_->all_operational();
   b.all_enabled = master_->all_enabled();
   for (std::size_t i = 0; i < kDriveCount; ++i) {
@@ -380,6 +411,7 @@ void Node::publish(std::uint64_t now) noexcept {
     d.error = st.error;
     d.error_count = st.error_count;
     d.saturations = st.saturations;
+    d.quiet = st.quiet;
     d.rated_torque_mNm = st.rated_torque_mNm;
     d.q = fb.q_rad;
     d.qd = fb.qd_rad_s;
@@ -401,8 +433,48 @@ void Node::publish(std::uint64_t now) noexcept {
   b.events_dropped = events_dropped_;
   b.telemetry_dropped = telemetry_ != nullptr ? telemetry_->dropped() : 0;
   b.faults = faults_;
+  b.boot_failed = boot_failed_;
+  b.boot_failed_drive = boot_failed_drive_;
+  b.quiescing = master_->quiescing();
+  b.quiet = master_->quiesce_done();
   std::atomic_thread_fence(std::memory_order_release);
   seq_.store(s + 2, std::memory_order_release);
+}
+
+std::uint32_t Node::post_command(OperatorCommand c) noexcept {
+  if (c == OperatorCommand::None) return 0;
+  std::uint32_t t = next_ticket_.fetch_add(1, std::memory_order_relaxed) + 1;
+  if (t == 0) t = next_ticket_.fetch_add(1, std::memory_order_relaxed) + 1;  // 0 means "none"
+  std::uint64_t empty = 0;
+  const std::uint64_t v = (static_cast<std::uint64_t>(t) << 8) | static_cast<std::uint64_t>(c);
+  return command_slot_.compare_exchange_strong(empty, v, std::memory_order_acq_rel) ? t : 0;
+}
+
+bool Node::withdraw_command(std::uint32_t ticket) noexcept {
+  std::uint64_t v = command_slot_.load(std::memory_order_acquire);
+  while (v != 0 && (v >> 8) == ticket)
+    if (command_slot_.compare_exchange_weak(v, 0, std::memory_order_acq_rel)) return true;
+  return false;
+}
+
+bool Node::command_result(std::uint32_t ticket, CommandResult& out) const noexcept {
+  const std::uint64_t v = command_result_.load(std::memory_order_acquire);
+  if (ticket == 0 || (v >> 32) != ticket) return false;
+  out.ticket = ticket;
+  out.outcome = static_cast<control::CommandOutcome>((v >> 16) & 0xFFu);
+  out.command = static_cast<OperatorCommand>((v >> 8) & 0xFFu);
+  out.state = static_cast<control::SupervisorState>(v & 0xFFu);
+  return true;
+}
+
+const char* operator_command_name(OperatorCommand c) {
+  switch (c) {
+    case OperatorCommand::None: return "none";
+    case OperatorCommand::Start: return "start";
+    case OperatorCommand::Stop: return "stop";
+    case OperatorCommand::Reset: return "reset";
+  }
+  return "?";
 }
 
 void Node::read_status(NodeStatus& out) const noexcept {
@@ -427,6 +499,7 @@ CycleReport Node::cycle(std::uint64_t now_ns, std::int64_t latency_ns) noexcept 
   if (run) control_step(now_ns, latency_ns);
   sync_seen_ = false;
   watch_drives(now_ns);
+  if (quiesce_requested_.load(std::memory_order_relaxed) && !master_->quiescing()) master_->quiesce(now_ns);
   sink_->clear();
   master_->poll(now_ns, *sink_);
   for (const canopen::CanFrame& f : *sink_)

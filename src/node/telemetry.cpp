@@ -1,5 +1,9 @@
 #include "delta/node/telemetry.hpp"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 
 namespace delta::node {
@@ -60,10 +64,16 @@ void write_telemetry_csv(std::FILE* f, const TelemetryRecord& r, std::int64_t t0
   std::fputc('\n', f);
 }
 
-TelemetryWriter::TelemetryWriter(TelemetryRing& ring, std::FILE* out, int poll_ms)
-    : ring_(ring), out_(out), poll_ms_(poll_ms) {}
+TelemetryWriter::TelemetryWriter(TelemetryRing& ring, int fd, int poll_ms, std::size_t max_pending)
+    : ring_(ring), fd_(fd), poll_ms_(poll_ms), max_pending_(max_pending) {
+  fmt_ = ::fmemopen(line_.data(), line_.size(), "w");
+  pending_.reserve(max_pending_ + line_.size());
+}
 
-TelemetryWriter::~TelemetryWriter() { stop(); }
+TelemetryWriter::~TelemetryWriter() {
+  stop();
+  if (fmt_ != nullptr) std::fclose(fmt_);
+}
 
 void TelemetryWriter::start() {
   if (run_.exchange(true)) return;
@@ -75,30 +85,79 @@ void TelemetryWriter::start() {
   });
 }
 
-void TelemetryWriter::stop() {
+void TelemetryWriter::stop(int flush_ms) {
   run_.store(false);
   if (thread_.joinable()) thread_.join();
-  drain_once();
-  if (out_ != nullptr) std::fflush(out_);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(flush_ms);
+  for (;;) {
+    drain_once();
+    const bool empty = pending_off_ >= pending_.size();
+    if ((empty && drain_once() == 0) || error_.load() != 0 || std::chrono::steady_clock::now() >= end) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  // What the output did not take in time is lost: counted, not waited for.
+  lost_.fetch_add(pending_records_, std::memory_order_relaxed);
+  pending_records_ = 0;
+  pending_.clear();
+  pending_off_ = 0;
+}
+
+bool TelemetryWriter::flush_pending() {
+  while (pending_off_ < pending_.size()) {
+    const ssize_t n = ::write(fd_, pending_.data() + pending_off_, pending_.size() - pending_off_);
+    if (n > 0) {
+      const auto b = pending_.begin() + static_cast<std::ptrdiff_t>(pending_off_);
+      const auto lines = static_cast<std::uint64_t>(std::count(b, b + n, '\n'));
+      written_.fetch_add(lines, std::memory_order_relaxed);
+      pending_records_ -= std::min(pending_records_, lines);
+      pending_off_ += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return false;  // the reader is behind
+    error_.store(n < 0 ? errno : EIO, std::memory_order_relaxed);
+    lost_.fetch_add(pending_records_, std::memory_order_relaxed);
+    pending_records_ = 0;
+    pending_.clear();
+    pending_off_ = 0;
+    return false;
+  }
+  pending_.clear();
+  pending_off_ = 0;
+  return true;
 }
 
 std::size_t TelemetryWriter::drain_once() {
-  if (out_ == nullptr) return 0;
+  if (fd_ < 0 || fmt_ == nullptr) return 0;
   if (!header_done_) {
-    std::fprintf(out_, "%s\n", telemetry_csv_header());
+    pending_ += telemetry_csv_header();
+    pending_ += '\n';
     header_done_ = true;
   }
   TelemetryRecord r;
   std::size_t n = 0;
-  while (ring_.pop(r)) {
+  flush_pending();
+  while (pending_.size() - pending_off_ < max_pending_ && ring_.pop(r)) {
+    ++n;
+    if (error_.load(std::memory_order_relaxed) != 0) {
+      lost_.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
     if (!have_t0_) {
       t0_ = r.t_ns;
       have_t0_ = true;
     }
-    write_telemetry_csv(out_, r, t0_);
-    ++n;
+    std::rewind(fmt_);
+    write_telemetry_csv(fmt_, r, t0_);
+    std::fflush(fmt_);
+    const long len = std::ftell(fmt_);
+    if (len > 0) {
+      pending_.append(line_.data(), static_cast<std::size_t>(len));
+      ++pending_records_;
+    }
+    if (pending_.size() - pending_off_ >= 65536) flush_pending();
   }
-  if (n) written_.fetch_add(n, std::memory_order_relaxed);
+  flush_pending();
   return n;
 }
 

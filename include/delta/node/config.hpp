@@ -48,8 +48,17 @@ struct TelemetryConfig {
 };
 
 struct StatusConfig {
-  std::string socket;  ///< unix socket path; empty = no status socket
+  std::string socket;      ///< unix socket path; empty = no status socket
+  std::string state_file;  ///< how the last run ended (start policy); empty = $STATE_DIRECTORY/deltactd.state or none
 };
+
+/// Whether the daemon starts the robot at launch (control.start_on_launch).
+enum class StartPolicy : std::uint8_t {
+  Always,          ///< at every launch, also after a crash
+  AfterCleanExit,  ///< unless the last run did not end cleanly (then wait for deltactl start)
+  Never,           ///< always wait for deltactl start
+};
+const char* start_policy_name(StartPolicy p);
 
 struct NodeConfig {
   std::string file;
@@ -62,6 +71,7 @@ struct NodeConfig {
   LogLevelName log_level = LogLevelName::Info;
   TelemetryConfig telemetry;
   StatusConfig status;
+  StartPolicy start_on_launch = StartPolicy::AfterCleanExit;
   rt::RtConfig rt;
 };
 

@@ -46,6 +46,19 @@ enum Request : std::uint32_t {
   kRequestReset = 1u << 3,     ///< fault reset -> Idle
 };
 
+/// An operator's command (deltactl start | stop | reset), taken by the next control cycle
+/// with a ticket so that the caller learns what it did (post_command, command_result).
+enum class OperatorCommand : std::uint8_t { None, Start, Stop, Reset };
+const char* operator_command_name(OperatorCommand c);
+
+/// What a control cycle did with a posted command.
+struct CommandResult {
+  std::uint32_t ticket = 0;
+  OperatorCommand command = OperatorCommand::None;
+  control::CommandOutcome outcome = control::CommandOutcome::None;
+  control::SupervisorState state = control::SupervisorState::Idle;  ///< after the cycle
+};
+
 /// One drive as readers see it.
 struct DriveSnapshot {
   std::uint8_t node = 0;
@@ -62,6 +75,7 @@ struct DriveSnapshot {
   canopen::DriveError error{};
   std::uint32_t error_count = 0;
   std::uint32_t saturations = 0;
+  canopen::QuietReport quiet{};  ///< how far the drive was left quiet (quiesce)
   double rated_torque_mNm = 0.0;
   double q = 0.0, qd = 0.0, tau = 0.0;  ///< last feedback [rad, rad/s, N m]
 };
@@ -73,7 +87,8 @@ struct NodeStatus {
   std::int64_t time_ns = 0;         ///< time of the last cycle
   control::SupervisorState state = control::SupervisorState::Idle;
   control::ControlMode mode = control::ControlMode::CspTorque;
-  double payload = 0.0;
+  double payload = 0.0;              ///< the model's belief this cycle [kg]
+  double payload_target = 0.0;       ///< where it ramps to [kg]
   bool all_operational = false;
   bool all_enabled = false;
   std::array<DriveSnapshot, kDriveCount> drives{};
@@ -88,6 +103,10 @@ struct NodeStatus {
   std::uint64_t events_dropped = 0;
   std::uint64_t telemetry_dropped = 0;
   std::uint64_t faults = 0;         ///< entries into Fault
+  bool boot_failed = false;         ///< the boot failed (a drive's, or not all booted in time): none was started
+  int boot_failed_drive = -1;       ///< the drive whose boot failed; -1 = the boot time-out
+  bool quiescing = false;           ///< quiesce() under way or done
+  bool quiet = false;               ///< every drive left quiet (see canopen/master.hpp)
 };
 
 /// What one cycle() did.
@@ -115,8 +134,24 @@ class Node {
   /// THE cycle (see the top of this file). No allocation, lock, logging or exception.
   CycleReport cycle(std::uint64_t now_ns, std::int64_t latency_ns = 0) noexcept;
 
-  /// Any thread.
+  /// Any thread. Requests of the daemon itself (start at launch, shutdown on a signal);
+  /// what they did is not reported.
   void request(std::uint32_t bits) noexcept { requests_.fetch_or(bits, std::memory_order_relaxed); }
+  /// Any thread: post an operator command for the next control cycle. Returns its ticket
+  /// (> 0), or 0 while another posted command has not been taken yet (one at a time).
+  std::uint32_t post_command(OperatorCommand c) noexcept;
+  /// Any thread: withdraw a posted command that no cycle has taken yet. True: withdrawn,
+  /// nothing was or will be done with it; false: a cycle has taken it (see command_result).
+  bool withdraw_command(std::uint32_t ticket) noexcept;
+  /// Any thread: the result of `ticket` once a cycle took it (false while pending).
+  bool command_result(std::uint32_t ticket, CommandResult& out) const noexcept;
+  /// Any thread: from now on a start (request or command) is refused; set by the daemon
+  /// when it begins its shutdown, never cleared.
+  void begin_shutdown() noexcept { shutting_down_.store(true, std::memory_order_relaxed); }
+  /// Any thread: leave the drives quiet for the daemon's exit (canopen::Master::quiesce:
+  /// disabled, consumer heartbeat off, pre-operational), from the next cycle() on. Ask
+  /// once the supervisor is idle or in fault; NodeStatus::quiet tells when it is done.
+  void quiesce() noexcept { quiesce_requested_.store(true, std::memory_order_relaxed); }
   bool set_payload(double kg) noexcept { return controller_->set_payload(kg); }
   /// Consistent copy of the status board (any thread; retries while the cycle writes).
   void read_status(NodeStatus& out) const noexcept;
@@ -164,6 +199,11 @@ class Node {
   std::array<std::uint32_t, kDriveCount> seen_errors_{};
   std::array<std::uint32_t, kDriveCount> seen_emcy_{};
   std::atomic<std::uint32_t> requests_{0};
+  std::atomic<std::uint64_t> command_slot_{0};    ///< ticket << 8 | OperatorCommand; 0 = empty
+  std::atomic<std::uint64_t> command_result_{0};  ///< ticket << 32 | outcome << 16 | command << 8 | state
+  std::atomic<std::uint32_t> next_ticket_{0};
+  std::atomic<bool> shutting_down_{false};
+  std::atomic<bool> quiesce_requested_{false};
   std::atomic<std::uint8_t> state_{0};
   bool check_pose_delay_ = true;
   bool sync_seen_ = false;
@@ -172,6 +212,8 @@ class Node {
   std::uint64_t control_cycles_ = 0;
   std::uint64_t polls_ = 0;
   std::uint64_t faults_ = 0;
+  bool boot_failed_ = false;
+  int boot_failed_drive_ = -1;
   std::uint64_t events_dropped_ = 0;
   std::uint64_t sink_dropped_ = 0;
   model::KinData kd_{};

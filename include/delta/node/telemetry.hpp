@@ -59,27 +59,50 @@ const char* telemetry_csv_header();
 /// Writes one record as a CSV line; `t0_ns` is subtracted from t_ns.
 void write_telemetry_csv(std::FILE* f, const TelemetryRecord& r, std::int64_t t0_ns);
 
-/// Drains a ring to a CSV file on its own thread (every `poll_ms`).
+/// Drains a ring to a CSV file or FIFO on its own thread (every `poll_ms`). The output
+/// never blocks the writer: `fd` is written without blocking (open it O_NONBLOCK; a FIFO
+/// best O_RDWR, so that a reader going away is no error), what the reader does not take
+/// waits in a buffer of at most `max_pending` bytes, and while that is full no record is
+/// taken from the ring (which then counts its drops). A write error (EPIPE, ENOSPC, ...)
+/// ends the output; the records after it are counted as lost.
 class TelemetryWriter {
  public:
-  TelemetryWriter(TelemetryRing& ring, std::FILE* out, int poll_ms = 20);
-  ~TelemetryWriter();  ///< stops and writes what is left
+  TelemetryWriter(TelemetryRing& ring, int fd, int poll_ms = 20, std::size_t max_pending = std::size_t{1} << 20);
+  ~TelemetryWriter();  ///< stop()
   TelemetryWriter(const TelemetryWriter&) = delete;
   TelemetryWriter& operator=(const TelemetryWriter&) = delete;
   void start();
-  void stop();
+  /// Stops the thread, then writes what is left for at most `flush_ms` (a stalled reader
+  /// cannot hold up the exit); what is still unwritten is counted in lost(). The fd is
+  /// not closed.
+  void stop(int flush_ms = 1000);
+  /// Takes records while the buffer has room and writes what the output takes; returns
+  /// the records taken.
   std::size_t drain_once();
+  /// Records taken from the ring and written in full.
   [[nodiscard]] std::uint64_t written() const noexcept { return written_.load(std::memory_order_relaxed); }
+  /// Records taken from the ring but not written (output error, or left at stop()).
+  [[nodiscard]] std::uint64_t lost() const noexcept { return lost_.load(std::memory_order_relaxed); }
+  /// errno of the write error that ended the output (0: none).
+  [[nodiscard]] int error() const noexcept { return error_.load(std::memory_order_relaxed); }
 
  private:
+  bool flush_pending();
   TelemetryRing& ring_;
-  std::FILE* out_;
+  int fd_;
   int poll_ms_;
+  std::size_t max_pending_;
+  std::FILE* fmt_ = nullptr;  ///< formats one line into line_ (write_telemetry_csv)
+  std::array<char, 16384> line_{};
+  std::string pending_;
+  std::size_t pending_off_ = 0;
+  std::uint64_t pending_records_ = 0;  ///< complete lines in pending_ after pending_off_
   bool header_done_ = false;
   bool have_t0_ = false;
   std::int64_t t0_ = 0;
   std::atomic<bool> run_{false};
-  std::atomic<std::uint64_t> written_{0};
+  std::atomic<std::uint64_t> written_{0}, lost_{0};
+  std::atomic<int> error_{0};
   std::thread thread_;
 };
 
