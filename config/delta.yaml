@@ -124,6 +124,12 @@ control:
   payload: 0.0               # [kg] the model's payload belief at start; default robot.inertia.payload;
                              #   deltactl payload KG changes it at run time
   max_payload: 20.0          # [kg] larger payload values are refused; default 20
+  payload_rate: 20.0         # [kg/s] a payload change (deltactl payload) ramps the model's belief at
+                             #   this rate instead of stepping the torque; >= 0, 0 = at once; default 20
+  start_on_launch: after_clean_exit  # after_clean_exit: start the robot at launch unless the last run
+                             #   did not end cleanly (crash, kill, exit status != 0: then wait for
+                             #   deltactl start); always: at every launch; never: always wait;
+                             #   default after_clean_exit (status.state_file tells the runs apart)
   # Gains: by default derived from the loop delay (bandwidth w = 1 / (6 tau_d), critically
   # damped; include/delta/control/control_law.hpp). Give them only to override:
   # pd:                      # cst_pd gains per joint (cranks 1..3, phi)
@@ -197,7 +203,10 @@ telemetry:
 
 status:
   socket: ""                 # unix socket for deltactl, e.g. /run/delta-ct/ROBOT/status.sock;
-                             #   "" = none; default ""
+                             #   "" = none; default "". An existing path is taken over only if it
+                             #   is a stale socket; anything else there is refused at start
+  state_file: ""             # how the last run ended (control.start_on_launch); "" = the default,
+                             #   $STATE_DIRECTORY/deltactd.state under systemd, none by hand
 
 rt:
   priority: 80               # SCHED_FIFO priority of the control thread, 1..99; 0 = SCHED_OTHER; default 80
