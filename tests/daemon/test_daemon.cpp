@@ -15,6 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -632,6 +633,63 @@ TEST(Daemon, APayloadChangeIsAcknowledgedWithItsRamp) {
   EXPECT_TRUE(contains(deltactl(dir, "status").second, "(ramping to 16 kg)"));
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   EXPECT_TRUE(contains(deltactl(dir, "status").second, "payload: 16 kg  cycles")) << deltactl(dir, "status").second;
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
+}
+
+// ---- what held up, kept so --------------------------------------------------------------
+
+TEST(Daemon, SigtermDuringTheBootAndSigintTwiceEndCleanly) {
+  const std::string dir = test_dir();
+  {
+    Daemon d(dir, "boot");
+    d.start(make_config(dir, DaemonOptions{}));
+    ASSERT_TRUE(d.wait_log("state 0 -> 1")) << d.log();  // booting
+    d.signal(SIGTERM);
+    EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
+    EXPECT_TRUE(contains(d.log(), "stopping (SIGTERM) in booting: nothing moves")) << d.log();
+    EXPECT_EQ(count_frames(d.bus(), "000#01"), 0) << "an NMT start went out after the stop";
+  }
+  {
+    Daemon d(dir, "twice");
+    d.start(make_config(dir, DaemonOptions{}));
+    up(d);
+    d.signal(SIGINT);
+    d.signal(SIGINT);
+    EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
+    EXPECT_TRUE(contains(d.log(), "controlled stop complete")) << d.log();
+  }
+}
+
+TEST(Daemon, AMissingConfigurationFileIsOneClearLine) {
+  const std::string dir = test_dir();
+  Daemon d(dir);
+  d.start(dir + "/nowhere.yaml");
+  EXPECT_EQ(d.wait_exit(), "exit 2") << d.log();
+  const std::string log = d.log();
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 1) << log;
+  EXPECT_TRUE(contains(log, "nowhere.yaml")) << log;
+}
+
+TEST(Daemon, OversizedAndBadRequestsAreRefused) {
+  const std::string dir = test_dir();
+  Daemon d(dir);
+  d.start(make_config(dir, DaemonOptions{}));
+  up(d);
+  const int fd = connect_to(dir + "/status.sock");
+  const std::string big(5000, 'x');
+  (void)::send(fd, big.data(), big.size(), MSG_NOSIGNAL);
+  std::string r;
+  char b[512];
+  for (ssize_t n; (n = ::read(fd, b, sizeof b)) > 0;) r.append(b, static_cast<std::size_t>(n));
+  ::close(fd);
+  EXPECT_EQ(r, "error: request longer than 1024 bytes\n");
+  for (const char* v : {"nan", "inf", "1e400", "abc", "-1", "21"}) {
+    const auto [rc, out] = deltactl(dir, std::string("payload ") + v);
+    EXPECT_EQ(rc, 1) << v << ": " << out;
+    EXPECT_EQ(out.rfind("error: payload", 0), 0u) << v << ": " << out;
+  }
+  EXPECT_TRUE(contains(deltactl(dir, "status").second, "payload: 0 kg  cycles")) << "the belief unchanged";
   d.signal(SIGTERM);
   EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
 }

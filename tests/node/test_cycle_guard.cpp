@@ -81,3 +81,55 @@ TEST(NodeCycleGuard, NoAllocationNoSystemCallOver1000Cycles) {
   EXPECT_EQ(g2.trapped, 0u) << g2.describe();
   EXPECT_EQ(g2.allocations, 0u);
 }
+
+// The operator's commands, the payload ramp and the daemon's shutdown inside the guarded
+// cycle: a payload change, a stop and a start taken through the command slot, then the
+// shutdown and the quiesce (disable, SDO 0x1016:1 = 0, NMT pre-operational) to its end.
+TEST(NodeCycleGuard, CommandsPayloadRampShutdownAndQuiesceAllocateNothing) {
+  ASSERT_TRUE(rt::alloc_hooks_installed());
+  Rig r(kYaml, model::test_trajectory(0.0));
+  rt::LogQueue log;
+  TelemetryRing ring(4096);
+  Node node(r.cfg, r.bus.port(0), &log, &ring);
+  std::string err;
+  ASSERT_TRUE(node.configure(err)) << err;
+  r.node.reset();
+  auto step = [&] {
+    node.cycle(r.t);
+    r.set->poll(static_cast<std::int64_t>(r.t));
+    r.t += r.period;
+  };
+  node.request(kRequestStart);
+  for (int k = 0; k < 1500 && node.state() != control::SupervisorState::Running; ++k) step();
+  ASSERT_EQ(node.state(), control::SupervisorState::Running);
+  r.plant->set_brake(false);
+  bool quiet = false;
+  CommandResult stop{}, start{};
+  const rt::GuardedRun g = rt::run_guarded(std::span<const int>{}, [&] {
+    (void)node.set_payload(2.0);
+    for (int k = 0; k < 50; ++k) step();
+    const std::uint32_t t1 = node.post_command(OperatorCommand::Stop);
+    step();
+    (void)node.command_result(t1, stop);
+    for (int k = 0; k < 100; ++k) step();
+    const std::uint32_t t2 = node.post_command(OperatorCommand::Start);
+    step();
+    (void)node.command_result(t2, start);
+    for (int k = 0; k < 50; ++k) step();
+    node.begin_shutdown();
+    node.request(kRequestShutdown);
+    for (int k = 0; k < 500 && node.state() != control::SupervisorState::Idle; ++k) step();
+    node.quiesce();
+    for (int k = 0; k < 500 && !quiet; ++k) {
+      step();
+      quiet = node.master().quiesce_done();
+    }
+  });
+  ASSERT_TRUE(g.installed) << g.error;
+  EXPECT_EQ(g.trapped, 0u) << g.describe();
+  EXPECT_EQ(g.allocations, 0u);
+  EXPECT_EQ(stop.outcome, control::CommandOutcome::Stopping);
+  EXPECT_EQ(start.outcome, control::CommandOutcome::Resuming);
+  EXPECT_TRUE(quiet);
+  EXPECT_EQ(node.controller().payload(), 2.0);
+}

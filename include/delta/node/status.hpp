@@ -76,7 +76,7 @@ StatusRequest parse_status_request(std::string_view line);
 /// The reply to a request that needs no control cycle (status, payload, errors,
 /// refusals), or nullopt for a command the caller posts (Node::post_command) and answers
 /// with format_command_reply() once a cycle took it.
-std::optional<std::string> immediate_reply(const StatusRequest& r, bool may_command, Node& node,
+std::optional<std::string> immediate_reply(const StatusRequest& r, bool allowed, Node& node,
                                            const rt::CycleStats* stats);
 /// "ok WORD: TEXT (state S)\n" or "refused: TEXT (state S)\n".
 std::string format_command_reply(const CommandResult& r);

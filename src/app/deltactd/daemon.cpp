@@ -233,6 +233,10 @@ int run_daemon(int argc, char** argv, const BusOpener& open_bus) {
   const std::string state_path = state_file_path(cfg);
   const LastRunInfo last = read_last_run(state_path);
   const bool start_now = start_at_launch(cfg.start_on_launch, last.kind);
+  if (state_path.empty())
+    logger->info("no state file (status.state_file, $STATE_DIRECTORY): every launch counts as a first one");
+  else
+    logger->info("state file {}: {}", state_path, last.kind == LastRun::None ? "none yet" : "last run '" + last.line + "'");
   if (!state_path.empty() &&
       !write_run_state(state_path, "running pid " + std::to_string(::getpid()) + " " + cfg.file, err))
     logger->warn("state file: {} (the start policy cannot tell the next launch how this run ended)", err);
