@@ -72,6 +72,36 @@ ready() {
   say "node ready $(fault_since "$NODE_T0") s after start"
 }
 tracked() { grep -q "controlled stop complete" node.log; }
+# node_exit TIMEOUT_S: wait for the node to end by itself; NODE_RC = its exit status (-1:
+# still running after the time-out, then stopped with SIGTERM).
+node_exit() {
+  _end=$(($(fault_now) + $1))
+  while [ "$(fault_now)" -lt "$_end" ]; do
+    _st=$(cut -d' ' -f3 "/proc/$NODE_PID/stat" 2>/dev/null)
+    if [ -z "$_st" ] || [ "$_st" = Z ]; then break; fi
+    sleep 0.1
+  done
+  _st=$(cut -d' ' -f3 "/proc/$NODE_PID/stat" 2>/dev/null)
+  if [ -n "$_st" ] && [ "$_st" != Z ]; then
+    fault_stop_node
+    NODE_RC=-1
+    return 1
+  fi
+  wait "$NODE_PID"
+  NODE_RC=$?
+}
+# quiet_check NODES: the node left each of these drives quiet at its exit (its SDO
+# 0x1016:1 = 0: the drive's consumer heartbeat of the node off, and NMT enter
+# pre-operational in the capture), and none of them raised EMCY 0x8130 (heartbeat
+# error) after it, the drives having run on past their consumer time (1 s here).
+quiet_check() {
+  for n in $1; do
+    grep -q " 60$n#2316100100000000" bus.log || fail "node $n: no SDO write 0x1016:1 = 0 (consumer heartbeat off) in the capture"
+    grep -q " 000#800$n" bus.log || fail "node $n: no NMT enter pre-operational in the capture"
+    grep -q "node $n: EMCY 0x8130" simdrive.log && fail "node $n raised EMCY 0x8130 (heartbeat error) after the node's exit"
+    grep -q "node $n: NMT pre-operational" simdrive.log || fail "node $n: not pre-operational by its own log"
+  done
+}
 faulted() { grep -q -- "-> 6 (0 idle" node.log; }
 
 # check_safe NAME FAULT BOUND EVENT [delta-capture options]: the node-side capture with
@@ -258,6 +288,9 @@ case "$NAME" in
     drive_case --signal-fault 2
     fault_stop_all
     faulted || fail "the node did not enter fault"
+    # stopped (SIGTERM) while in fault: exit status 3, and the log says so
+    [ "$NODE_RC" -eq 3 ] || fail "deltactd exited with $NODE_RC after SIGTERM in fault (expected 3)"
+    grep -q "exit status 3: stopped in fault" node.log || fail "no 'exit status 3: stopped in fault' in the node's log"
     check_safe "$NAME" "drive 2 fault (EMCY 0x2310) mid-trajectory" 3 emcy:2 --expect-emcy 2:0x2310
     ;;
   following_error)
@@ -292,14 +325,22 @@ case "$NAME" in
     fault_start_drives --sdo-abort 3:0x6060:0x06090030
     fault_start_node
     wait_end 15 || fail "the node neither enabled nor faulted"
+    # A failed boot: no drive is started (the healthy ones stay pre-operational), the node
+    # leaves them quiet and exits by itself with status 4; the drives run on past their
+    # consumer time of its heartbeat.
+    node_exit 10 || fail "the node still ran 10 s after its failed boot"
+    [ "$NODE_RC" -eq 4 ] || fail "deltactd exited with $NODE_RC after the failed boot (expected 4)"
+    sleep 1.5
     fault_stop_all
     faulted || fail "the node did not enter fault"
-    grep -q ": ready" node.log && fail "the node reported ready"
+    grep -q "all drives in operation enabled: ready" node.log && fail "the node reported ready"
     grep -i "0x6060\|sdo" node.log | head -3
     grep -q -i "6060" node.log || fail "the node's log does not name object 0x6060"
-    fault_capture bus.log --expect-no-enable --expect-sdo-abort 3:0x6060:0x06090030
+    grep -q " 000#01" bus.log && fail "an NMT start went out although drive 3 failed its boot"
+    quiet_check "1 2 3 4"
+    fault_capture bus.log --expect-no-enable --expect-no-emcy --expect-sdo-abort 3:0x6060:0x06090030
     ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
-    fault_result "$NAME" "drive 3 aborts the SDO write of 0x6060" "never enabled" "$CAP_UNSAFE" "$ok"
+    fault_result "$NAME" "drive 3 aborts the SDO write of 0x6060" "none started or enabled, left quiet, exit 4" "$CAP_UNSAFE" "$ok"
     ;;
   never_enabled)
     # Crank 2 has no mains: every switch on faults 0x3220; the node gives up enabling.
@@ -308,7 +349,8 @@ case "$NAME" in
     fault_start_node
     wait_end 15 || fail "the node neither enabled nor faulted"
     fault_stop_all
-    grep -q "ready" node.log && fail "the node reported ready"
+    [ "$NODE_RC" -eq 3 ] || fail "deltactd exited with $NODE_RC after SIGTERM in fault (expected 3)"
+    grep -q "all drives in operation enabled: ready" node.log && fail "the node reported ready"
     faulted || fail "the node did not enter fault"
     check_safe "$NAME" "drive 2 never reaches operation enabled (EMCY 0x3220)" 3 emcy:2 --expect-emcy 2:0x3220
     ;;
@@ -423,18 +465,25 @@ case "$NAME" in
     marker 01
     fault_stop_node
     [ "$NODE_RC" -eq 0 ] || fail "deltactd exited with $NODE_RC after SIGTERM"
+    # The drives run on past their consumer time of the node's heartbeat (1 s): left
+    # quiet, none of them reacts to the node's going (no EMCY 0x8130).
+    sleep 1.5
     fault_stop_all
     sleep 0.2
+    quiet_check "1 2 3 4"
+    grep -q "drives left quiet: crank1 (node 1): disabled, heartbeat consumer off, pre-operational" node.log ||
+      fail "no 'drives left quiet' line for every drive in the node's log"
     grep -q "controlled stop complete" node.log || fail "no controlled stop"
     # The stop from 0.1 m/s at 250 m/s^2 takes a cycle, then the disable controlwords.
     # The safe state is counted in the capture from the first quick-stop controlword
     # (check_safe); the node's side, from taking the signal to "stopped", comes from its
     # log. (A marker frame sent before the kill is no reference: on a slow guest the kill
     # itself spans many lock-step cycles.)
-    grep -q "stopping: controlled stop" node.log || fail "no 'stopping: controlled stop' in the node's log"
+    grep -q "stopping (SIGTERM): controlled stop" node.log || fail "no 'stopping (SIGTERM): controlled stop' in the node's log"
     grep -q "state 4 -> 5" node.log || fail "the node never reached 'stopped' after SIGTERM"
-    say "node: $(sed -n 's/^\[[^ ]* \([0-9:.]*\)\] \[deltactd\] \[info\] stopping: controlled stop.*/signal taken at \1/p' node.log | head -1), $(sed -n 's/^\[[^ ]* \([0-9:.]*\)\] .*state 4 -> 5.*/stopped at \1/p' node.log | head -1)"
-    check_safe "$NAME" "SIGTERM mid-trajectory (controlled stop, exit 0)" 2 quick-stop
+    say "node: $(sed -n 's/^\[[^ ]* \([0-9:.]*\)\] \[deltactd\] \[info\] stopping (SIGTERM): controlled stop.*/signal taken at \1/p' node.log | head -1), $(sed -n 's/^\[[^ ]* \([0-9:.]*\)\] .*state 4 -> 5.*/stopped at \1/p' node.log | head -1)"
+    check_safe "$NAME" "SIGTERM mid-trajectory (controlled stop, exit 0, drives left quiet)" 2 quick-stop --expect-no-emcy \
+      --expect-nmt preop:1 --expect-nmt preop:2 --expect-nmt preop:3 --expect-nmt preop:4
     ;;
   pose_nan)
     pose_case --nan-at 50
@@ -495,13 +544,19 @@ case "$NAME" in
     vcan_wait_receivers "$DIF" $((before + 1)) || fail "delta-simdrive does not listen"
     fault_start_node
     wait_end 15 || fail "the node neither enabled nor faulted"
+    # The failed boot: drives 1-3 configured but never started, left quiet, exit 4.
+    node_exit 10 || fail "the node still ran 10 s after its failed boot"
+    [ "$NODE_RC" -eq 4 ] || fail "deltactd exited with $NODE_RC after the failed boot (expected 4)"
+    sleep 1.5
     fault_stop_all
     grep -i "node 4\|boot" node.log | head -3
     faulted || fail "the node did not enter fault"
-    grep -q "ready" node.log && fail "the node reported ready"
-    fault_capture bus.log --expect-no-enable
+    grep -q "all drives in operation enabled: ready" node.log && fail "the node reported ready"
+    grep -q " 000#01" bus.log && fail "an NMT start went out although drive 4 is missing"
+    quiet_check "1 2 3"
+    fault_capture bus.log --expect-no-enable --expect-no-emcy
     ok=0; [ "$CAP_RC" -eq 0 ] && [ "$FAULT_RC" -eq 0 ] || ok=1
-    fault_result "$NAME" "drive 4 missing from the bus" "never enabled (boot time-out)" "$CAP_UNSAFE" "$ok"
+    fault_result "$NAME" "drive 4 missing from the bus" "none started or enabled (boot time-out), left quiet, exit 4" "$CAP_UNSAFE" "$ok"
     ;;
   unreachable|singular)
     # From home straight down (smoothstep, rest to rest, 2 s) past the reach (unreachable:

@@ -7,5 +7,5 @@
 if(TARGET deltactd AND TARGET delta-simdrive AND TARGET delta-sync
    AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
   include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
-  delta_add_vcan_test(NAME faults_systemd_restart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_restart.sh TIMEOUT 90)
+  delta_add_vcan_test(NAME faults_systemd_restart COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_restart.sh TIMEOUT 180)
 endif()

@@ -16,12 +16,15 @@
 #      enabled on the bus (systemd's ActiveEnterTimestamp against the capture);
 #   2. SIGKILL of the main PID mid-trajectory: the drives quick-stop on their own (EMCY
 #      0x8130, heartbeat consumer), systemd restarts the node after RestartSec
-#      (NRestarts=1), the node boots the drives again (NMT, re-enable) and is READY again;
+#      (NRestarts=1); the restarted node, its last run not having ended cleanly
+#      (control.start_on_launch: after_clean_exit, the default; its state file in the
+#      unit's StateDirectory=), is READY at once but idle and sends nothing to the drives
+#      until "deltactl start"; then it boots them again (NMT, re-enable);
 #   3. SIGSTOP of the main PID (a hung node): no WATCHDOG=1, WatchdogSec expires, systemd
 #      kills it (SIGABRT) and restarts it (NRestarts=2), the drives having quick-stopped
-#      on their own meanwhile; READY again;
-#   4. SIGTERM of the main PID: controlled stop, exit status 0, Result=success, not
-#      restarted (Restart=on-failure);
+#      on their own meanwhile; idle again until "deltactl start";
+#   4. SIGTERM of the main PID: controlled stop, the drives left quiet (no EMCY 0x8130
+#      after the exit), exit status 0, Result=success, not restarted (Restart=on-failure);
 #   5. the capture, cut into the three lives of the node (at the first NMT command after
 #      each fault), checked by delta-capture: nothing non-finite or out of limits, the
 #      quick stops and re-enables, and after the SIGTERM's stop nothing moves.
@@ -77,6 +80,26 @@ mkdir -p "$XDG_RUNTIME_DIR/systemd/user/deltactd@.service.d"
 chmod 700 "$XDG_RUNTIME_DIR"
 
 sctl() { systemctl --user "$@"; }
+# operator_start N: the restarted node waits for the operator: idle, nothing sent to the
+# drives since marker N (no NMT, no SDO); then deltactl start, and the drives enabled.
+operator_start() {
+  fault_wait_log node.log "waiting for deltactl start: the last run did not end cleanly" 20 ||
+    fail "restart $1: the node did not wait for the operator's start"
+  sleep 1
+  sent=$(awk -v m="1FFFFFF0#0$1" '$3 ~ "^" m { armed = 1; next } armed && $3 ~ /^(000|60[1-4])#/ { n++ } END { print n + 0 }' bus.log)
+  [ "$sent" -eq 0 ] || fail "restart $1: $sent NMT / SDO frames to the drives before the operator's start"
+  st=$("$DELTACTL" --socket "$SOCK" status | head -n1)
+  case "$st" in "state: idle"*) ;; *) fail "restart $1: deltactl status says '$st', expected idle" ;; esac
+  r=$("$DELTACTL" --socket "$SOCK" start)
+  case "$r" in "ok starting:"*) ;; *) fail "restart $1: deltactl start answered '$r'" ;; esac
+  _n=$(($1 + 1))
+  _end=$(($(fault_now) + 40))
+  until [ "$(grep -c "all drives in operation enabled: ready" node.log)" -ge "$_n" ]; do
+    [ "$(fault_now)" -lt "$_end" ] || { fail "restart $1: the drives not enabled 40 s after deltactl start"; return 1; }
+    sleep 0.2
+  done
+  say "restart $1: idle, nothing sent to the drives, until deltactl start ('$r'); enabled again"
+}
 # marker NN: an extended-id frame on the node's bus at a fault's moment (no CANopen node
 # uses 29-bit identifiers; the node's filters drop it), as tests/vcan_faults/scenario.sh.
 marker() { cansend "$NIF" "1FFFFFF0#$1"; }
@@ -123,6 +146,9 @@ cleanup() {
   [ -n "$DEVKMSG" ] && echo "$DEVKMSG" >/proc/sys/kernel/printk_devkmsg
   rm -f "/etc/delta-ct/$INST.yaml"
   rm -rf "$XDG_RUNTIME_DIR"
+  # the unit's StateDirectory= (the node names its state file in its log)
+  sf=$(sed -n 's/.*\[info\] state file \(.*\)\/deltactd.state: .*/\1/p' node.log 2>/dev/null | head -n1)
+  [ -n "$sf" ] && rm -rf "$sf"
   [ -n "$MOUNTED_INACC" ] && umount /run/systemd/inaccessible 2>/dev/null
   [ -n "$MOUNTED_CG" ] && umount /sys/fs/cgroup 2>/dev/null
   [ -n "$MOUNTED_RUN" ] && umount /run 2>/dev/null
@@ -150,7 +176,11 @@ give_up() {
 # trajectory: tools/faults/make-trajectory.sh 6 (that of the fault scenarios, 6 s long):
 # in lock-step a guest runs 400 cycles in 2.6-8 s, the kill comes about 2 s after READY.
 FAULT_TRAJ=$HERE/trajectory.csv
-fault_setup "$NAME"
+# The status socket in the unit's RuntimeDirectory= (a user manager's is under its
+# $XDG_RUNTIME_DIR; a system manager's, /run/delta-ct/%i).
+SOCK=$XDG_RUNTIME_DIR/delta-ct/$INST/status.sock
+DELTACTL=$FB/src/app/deltactl/deltactl
+fault_setup "$NAME" -e "s|^  socket: \"\" |  socket: \"$SOCK\" |"
 mkdir -p /etc/delta-ct
 cp "$CFG" "/etc/delta-ct/$INST.yaml"  # the unit's --config /etc/delta-ct/%i.yaml; $CFG (same text) stays for the checks
 : >node.log
@@ -204,6 +234,8 @@ sleep 0.5
 ST0=$(prop ActiveState)/$(prop SubState)
 say "start: $ST0 0.5 s after systemctl start"
 wait_active 0 40 || give_up "$UNIT not active 40 s after the start"
+grep -q "\[info\] state file .*/deltactd.state: none yet" node.log ||
+  fail "the first start did not find its state file empty (an earlier run of this robot?): $(grep "state file" node.log)"
 READY1=$(prop_us ActiveEnterTimestamp)
 PID1=$(prop MainPID)
 say "start: active (READY=1) $(fault_since "$T_START") s after systemctl start, main PID $PID1"
@@ -233,6 +265,7 @@ say "SIGKILL: systemd saw the exit $(awk -v a="$T_KILL" -v b="$(mtime "code=kill
 for n in 1 2 3 4; do
   grep -q "node $n: quick stop active" simdrive.log || fail "drive $n did not quick-stop after the SIGKILL"
 done
+operator_start 1
 
 # ---- 3. SIGSTOP (hung loop) -> watchdog -> kill and restart --------------------------
 marker 02
@@ -248,6 +281,7 @@ say "SIGSTOP: watchdog time-out $(awk -v a="$T_STOP" -v b="$(mtime "Watchdog tim
 grep -q "Failed with result 'watchdog'" manager.log || fail "the failure is not the watchdog's"
 grep -q "restart counter is at 2" manager.log || fail "no restart scheduled by systemd after the watchdog"
 [ "$(grep -c "quick stop active" simdrive.log)" -ge 8 ] || fail "the drives did not quick-stop again while the node hung"
+operator_start 2
 sleep 0.5
 
 # ---- 4. SIGTERM -> controlled stop, exit 0, not restarted ---------------------------
@@ -265,7 +299,9 @@ say "SIGTERM: 2.5 s later: $AFTER"
 [ "$END_ST" = "inactive/dead success code=1 status=0" ] || fail "after SIGTERM: $END_ST, expected inactive/dead success, exited with status 0"
 [ "$AFTER" = "inactive NRestarts=2" ] || fail "restarted after a clean exit: $AFTER"
 [ "$(grep -c "all drives in operation enabled: ready" node.log)" -eq 3 ] || fail "the node was not ready three times"
-grep -q "stopping: controlled stop" node.log || fail "no controlled stop after SIGTERM"
+grep -q "stopping (SIGTERM): controlled stop" node.log || fail "no controlled stop after SIGTERM"
+grep -q "drives left quiet: crank1 (node 1): disabled, heartbeat consumer off, pre-operational" node.log ||
+  fail "the node did not leave the drives quiet at its exit"
 show_unit
 cleanup
 
@@ -290,24 +326,33 @@ UNSAFE=0
 fault_capture life1.log --load-window 0 $(all4 --expect-emcy 0x8130) $(all4 --expect-state operation_enabled)
 UNSAFE=$((UNSAFE + CAP_UNSAFE)); [ "$CAP_RC" -eq 0 ] || fail "life 1: delta-capture failed"
 D1=$(ready_after life1.log "$READY1")
-# life 2: NMT, enabled again, READY, hung: EMCY 0x8130 again.
+# ready_waiting PART READY_EPOCH: the first NMT command of the part (the operator's start)
+# minus READY=1 (s): the restarted node was READY, waiting, before it sent anything.
+ready_waiting() {
+  t0=$(awk 'NR == 1 { print substr($1, 2, length($1) - 2); exit }' "$1")
+  [ -n "$t0" ] && [ -n "$2" ] || { echo "?"; return; }
+  awk -v r="$2" -v t0="$t0" 'BEGIN { printf "%.6f", t0 - r }'
+}
+# life 2: the operator's start: NMT, enabled again, hung: EMCY 0x8130 again.
 fault_capture life2.log --load-window 0 --expect-nmt start $(all4 --expect-emcy 0x8130) $(all4 --expect-state operation_enabled)
 UNSAFE=$((UNSAFE + CAP_UNSAFE)); [ "$CAP_RC" -eq 0 ] || fail "life 2: delta-capture failed"
-D2=$(ready_after life2.log "$READY2")
+D2=$(ready_waiting life2.log "$READY2")
 FR2=$(awk -F'\t' '$2 == "fault_reset_count" { print $3 }' life2.log.capture)
-# life 3: NMT, enabled again, READY, SIGTERM: controlled stop, safe within 2 cycles of
-# the first quick-stop / disable controlword, nothing enabling or moving after it.
+# life 3: the operator's start: NMT, enabled again, SIGTERM: controlled stop, safe within 2
+# cycles of the first quick-stop / disable controlword, nothing enabling or moving after
+# it; the drives left pre-operational and none raising an EMCY (0x8130 once its consumer
+# time had passed, had the node left it armed) in the 2.5 s after the exit.
 fault_capture life3.log --load-window 0 --expect-nmt start $(all4 --expect-state operation_enabled) \
-  --stopped-after quick-stop --expect-safe-within 2
+  --stopped-after quick-stop --expect-safe-within 2 --expect-no-emcy $(for n in 1 2 3 4; do printf ' --expect-nmt preop:%s' $n; done)
 UNSAFE=$((UNSAFE + CAP_UNSAFE)); [ "$CAP_RC" -eq 0 ] || fail "life 3: delta-capture failed"
-D3=$(ready_after life3.log "$READY3")
+D3=$(ready_waiting life3.log "$READY3")
 FR3=$(awk -F'\t' '$2 == "fault_reset_count" { print $3 }' life3.log.capture)
-say "READY=1 after the first SYNC with all four drives enabled: +$D1 s, +$D2 s, +$D3 s (lives 1-3)"
+say "READY=1 after the first SYNC with all four drives enabled: +$D1 s (life 1); waiting for the operator, before the first NMT of lives 2 and 3: $D2 s, $D3 s"
 say "fault resets in the capture at reboot: life 2 ${FR2:-?}, life 3 ${FR3:-?}"
 for d in "$D1" "$D2" "$D3"; do
   case "$d" in
-    "?") fail "no READY time or no enabled cycle to compare" ;;
-    -*) fail "READY=1 ($d s) before the drives were enabled" ;;
+    "?") fail "no READY time or no enabled cycle / NMT to compare" ;;
+    -*) fail "READY=1 ($d s) out of order: before the drives were enabled (life 1) or after the operator's start (lives 2, 3)" ;;
   esac
 done
 # The whole capture: no non-finite or out-of-limit setpoint anywhere.
@@ -319,5 +364,5 @@ UNSAFE=$((UNSAFE + CAP_UNSAFE))
 [ "$FAULT_RC" -eq 0 ] || show_logs
 ok=0; [ "$FAULT_RC" -eq 0 ] || ok=1
 fault_result "$NAME" "systemd (user manager): SIGKILL -> restart, SIGSTOP -> watchdog restart, SIGTERM -> exit 0" \
-  "READY=1 after enable in all 3 boots; restarted after SIGKILL and watchdog; SIGTERM: exit 0, not restarted" "$UNSAFE" "$ok"
+  "READY=1 after enable, then after each restart idle until deltactl start; SIGTERM: drives left quiet, exit 0, not restarted" "$UNSAFE" "$ok"
 exit $FAULT_RC
