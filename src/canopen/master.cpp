@@ -654,13 +654,13 @@ void Master::quiesce(std::uint64_t now_ns) {
     q.heard = d.st.heartbeat_seen;
     d.sdo.clear();  // a boot transfer under way is dropped
     d.op_in_flight = false;
-    if (d.enabled_here && d.st.boot == BootStep::Operational) {
+    q.enabled_here = d.enabled_here && d.st.boot == BootStep::Operational;
+    if (q.enabled_here) {
       d.driver.disable();
       q.step = QuietStep::Disabling;
       d.quiet_deadline_ns = now_ns + kQuietDisableNs;
     } else {
-      q.disabled = true;  // never enabled by this master
-      q.step = QuietStep::Disarm;
+      q.step = QuietStep::Disarm;  // never enabled by this master: nothing to disable
     }
   }
 }

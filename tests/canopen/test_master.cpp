@@ -807,7 +807,7 @@ TEST(Master, QuiesceDisablesDisarmsTheConsumerAndGoesPreOperational) {
   for (int k = 0; k < 3; ++k) r.step();  // the last NMT frame reaches the drives
   for (std::size_t i = 0; i < 2; ++i) {
     const QuietReport& q = r.m->status(i).quiet;
-    EXPECT_TRUE(q.heard && q.disabled && q.consumer_off && q.preoperational) << i;
+    EXPECT_TRUE(q.heard && q.enabled_here && q.disabled && q.consumer_off && q.preoperational) << i;
     EXPECT_EQ(r.drives[i].od_.at({0x1016, 1}), 0u);
     EXPECT_EQ(r.drives[i].nmt(), NmtState::PreOperational);
     EXPECT_EQ(r.drives[i].state(), cia402::State::ReadyToSwitchOn);

@@ -415,6 +415,9 @@ TEST(Daemon, AFailedBootStartsNoDriveExitsFourAndLeavesThemQuiet) {
   const std::string log = d.log();
   EXPECT_TRUE(contains(log, "node 4: no boot-up message within the boot time-out")) << log;
   EXPECT_TRUE(contains(log, "exit status 4: boot failed")) << log;
+  EXPECT_TRUE(contains(log, "drives left quiet: d1 (node 1): not enabled by this run, heartbeat consumer off, "
+                            "pre-operational")) << log;
+  EXPECT_TRUE(contains(log, "d4 (node 4): never heard, left alone")) << log;
   const std::string bus = d.bus();
   EXPECT_EQ(count_frames(bus, "000#01"), 0) << "an NMT start went out";
   EXPECT_GT(count_frames(bus, "601#2316100100000000"), 0) << "no 0x1016:1 = 0 to drive 1";

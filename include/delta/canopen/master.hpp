@@ -217,7 +217,8 @@ enum class QuietStep : std::uint8_t {
 struct QuietReport {
   QuietStep step = QuietStep::None;
   bool heard = false;           ///< the drive was heard on the bus (heartbeat or boot-up)
-  bool disabled = false;        ///< its statusword showed it disabled (or it was never enabled here)
+  bool enabled_here = false;    ///< this master had enabled it (and so disabled it)
+  bool disabled = false;        ///< its statusword showed it disabled after that
   bool consumer_off = false;    ///< 0x1016:1 = 0 confirmed (or no consumer configured)
   bool preoperational = false;  ///< NMT enter pre-operational sent
 };

@@ -95,7 +95,7 @@ std::string quiet_line(const node::NodeConfig& cfg, const node::NodeStatus& s) {
       o += "never heard, left alone";
       continue;
     }
-    o += q.disabled ? "disabled" : "NOT seen disabled";
+    o += !q.enabled_here ? "not enabled by this run" : q.disabled ? "disabled" : "NOT seen disabled";
     o += q.consumer_off ? ", heartbeat consumer off" : ", heartbeat consumer NOT confirmed off";
     o += q.preoperational ? ", pre-operational" : ", NMT pre-operational not sent";
   }
