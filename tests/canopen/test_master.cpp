@@ -737,6 +737,7 @@ TEST(Master, BusLoadCountsTheMappingAndEventDrivenPdosAtTheirWorstCase) {
   c.drives[2].tpdo[0].inhibit_100us = 10;  // at most every 1 ms: two per 2 ms cycle
   ASSERT_TRUE(m.configure(c)) << m.error_text();
   EXPECT_NEAR(m.load().load, (55.0 + 9.0 * 135.0 + 4.0 * 75.0 + hb) / 2000.0, 1e-12);
+}
 
 // ---- the boot on request, all drives or none, and the quiet state at the end --------------
 
