@@ -360,19 +360,23 @@ def pose_frames():
 
 
 def status_request():
-    """Byte 0 the peer (0 root, 1 the daemon's user, 2 its group, 3 a stranger), byte 1
-    statistics attached (bit 0), then the request as a client writes it."""
+    """Byte 0 the peer (0 root, 1 the daemon's user, 2 its group as primary group, 3 its
+    group as a supplementary one, 4 a stranger), byte 1 statistics attached (bit 0), then
+    the request as a client writes it."""
     reqs = {
         "status": b"status\n", "status_json": b"status json\n", "empty": b"\n",
         "start": b"start\n", "stop": b"stop\r\n", "reset": b"reset   \n",
         "payload": b"payload 0.5\n", "payload_bad": b"payload 1e999\n", "payload_neg": b"payload -1\n",
         "payload_none": b"payload\n", "unknown": b"move 1 2 3\n", "two_lines": b"status\nstart\n",
         "payload_no_blank": b"payload99\n",  # once read as 9 kg
+        "payload_hex": b"payload 0x10\n", "payload_hexfloat": b"payload 0x1p4\n",  # once read as 16 kg
+        "payload_nul": b"payload 5\x00junk\n",  # once read as 5 kg
     }
     for i, (name, r) in enumerate(sorted(reqs.items())):
-        write("status_request", name + ".bin", u8(i % 4) + u8(i % 2) + r)
-    write("status_request", "stranger_start.bin", u8(3) + u8(0) + b"start\n")
-    write("status_request", "stranger_payload.bin", u8(3) + u8(1) + b"payload 2\n")
+        write("status_request", name + ".bin", u8(i % 5) + u8(i % 2) + r)
+    write("status_request", "stranger_start.bin", u8(4) + u8(0) + b"start\n")
+    write("status_request", "stranger_payload.bin", u8(4) + u8(1) + b"payload 2\n")
+    write("status_request", "supplementary_payload.bin", u8(3) + u8(1) + b"payload 2\n")
 
 
 def main():
