@@ -696,3 +696,19 @@ TEST(Daemon, OversizedAndBadRequestsAreRefused) {
   d.signal(SIGTERM);
   EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
 }
+
+TEST(Daemon, WaitingWithoutAStatusSocketIsRefused) {
+  const std::string dir = test_dir();
+  DaemonOptions o;
+  o.start_on_launch = "never";
+  const std::string cfg = make_config(dir, o);
+  // the same configuration without its status socket
+  std::string y = read_text(cfg);
+  y = y.substr(0, y.find("status: {")) + "status: {socket: \"\"}\n" + y.substr(y.find("\n", y.find("status: {")) + 1);
+  write_text(cfg, y);
+  Daemon d(dir);
+  d.start(cfg);
+  EXPECT_EQ(d.wait_exit(), "exit 1") << d.log();
+  EXPECT_TRUE(contains(d.log(), "there is no status socket to take it")) << d.log();
+  EXPECT_EQ(count_frames(d.bus(), "000#"), 0);
+}

@@ -233,6 +233,13 @@ int run_daemon(int argc, char** argv, const BusOpener& open_bus) {
   const std::string state_path = state_file_path(cfg);
   const LastRunInfo last = read_last_run(state_path);
   const bool start_now = start_at_launch(cfg.start_on_launch, last.kind);
+  if (!start_now && !status) {
+    logger->error("the robot is to wait for deltactl start ({}), but there is no status socket to take it "
+                  "(status.socket): not starting. Configure status.socket, or set control.start_on_launch: always",
+                  cfg.start_on_launch == node::StartPolicy::Never ? "control.start_on_launch: never"
+                                                                  : "the last run did not end cleanly");
+    return kExitStartup;
+  }
   if (state_path.empty())
     logger->info("no state file (status.state_file, $STATE_DIRECTORY): every launch counts as a first one");
   else
