@@ -87,7 +87,7 @@ std::string make_config(const std::string& dir, const DaemonOptions& s) {
   y += "drives:\n";
   for (int i = 1; i <= 4; ++i)
     y += "  - {name: d" + std::to_string(i) + ", node_id: " + std::to_string(i) +
-         ", gear_ratio: 10, heartbeat_ms: 50, heartbeat_timeout_ms: 1000, consumer_heartbeat_ms: 500}\n";
+         ", gear_ratio: 10, heartbeat_ms: 50, heartbeat_timeout_ms: 2000, consumer_heartbeat_ms: 1000}\n";
   y += "control: {mode: csp_torque, feedback_timeout_cycles: 50, " + s.extra_control + "start_on_launch: " +
        s.start_on_launch + "}\n";
   y += "pose_input: {source: file, file: \"" + dir + "/traj.csv\"}\n";
@@ -148,6 +148,7 @@ class Daemon {
     const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
     while (Clock::now() < end) {
       if (contains(log(), text)) return true;
+      if (pid_ <= 0) return false;  // ended already
       int st = 0;
       if (::waitpid(pid_, &st, WNOHANG) == pid_) {
         status_ = st;
@@ -158,7 +159,11 @@ class Daemon {
     }
     return false;
   }
-  void signal(int s) { ASSERT_EQ(::kill(pid_, s), 0); }
+  /// To the daemon only: never with a pid <= 0 (kill(-1) would signal every process).
+  void signal(int s) {
+    ASSERT_GT(pid_, 0) << "the daemon has ended already: " << log();
+    ASSERT_EQ(::kill(pid_, s), 0);
+  }
   /// The exit: "exit N", "signal N", or "hung" (then killed) after `timeout_s`.
   std::string wait_exit(double timeout_s = 20.0) {
     if (pid_ > 0) {
@@ -218,8 +223,11 @@ int count_frames(const std::string& capture, const std::string& prefix) {
   return n;
 }
 
-/// Running, every drive enabled.
-void up(Daemon& d) { ASSERT_TRUE(d.wait_log("all drives in operation enabled: ready")) << d.log(); }
+/// Running, every drive enabled (the log says why not).
+::testing::AssertionResult up(Daemon& d) {
+  if (d.wait_log("all drives in operation enabled: ready")) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "not running with every drive enabled:\n" << d.log();
+}
 
 /// Each drive of the report as the daemon left it: nmt pre-operational, not enabled,
 /// consumer heartbeat off, no EMCY after the exit.
@@ -246,7 +254,7 @@ TEST(Daemon, StatusClientsThatHangUpEarlyDoNotEndIt) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
-  up(d);
+  ASSERT_TRUE(up(d));
   for (int k = 0; k < 20; ++k) {  // ask and go away before the reply; or connect and go
     const int fd = connect_to(dir + "/status.sock");
     ASSERT_GE(fd, 0);
@@ -270,7 +278,7 @@ TEST(Daemon, SighupIsAControlledStop) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
-  up(d);
+  ASSERT_TRUE(up(d));
   d.signal(SIGHUP);
   EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
   EXPECT_TRUE(contains(d.log(), "stopping (SIGHUP): controlled stop, then disable")) << d.log();
@@ -283,7 +291,7 @@ TEST(Daemon, SilentClientsDoNotHoldOffACommand) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
-  up(d);
+  ASSERT_TRUE(up(d));
   std::vector<int> idle;
   for (int k = 0; k < 12; ++k) idle.push_back(connect_to(dir + "/status.sock"));
   for (int fd : idle) ASSERT_GE(fd, 0);
@@ -309,7 +317,7 @@ TEST(Daemon, MoreClientsThanItServesAreToldBusy) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
-  up(d);
+  ASSERT_TRUE(up(d));
   std::vector<int> idle;
   for (int k = 0; k < 16; ++k) idle.push_back(connect_to(dir + "/status.sock"));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));  // all taken in
@@ -353,7 +361,7 @@ TEST(Daemon, RepliesSayWhatHappenedAndDeltactlExitsAccordingly) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
-  up(d);
+  ASSERT_TRUE(up(d));
   auto r = deltactl(dir, "start");
   EXPECT_EQ(r, (std::pair<int, std::string>{0, "ok running: following the poses already (state running)\n"}));
   r = deltactl(dir, "reset");
@@ -379,7 +387,7 @@ TEST(Daemon, StoppedInFaultExitsThreeAndSaysSo) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_FAULT", "2:3.0"}});
-  up(d);
+  ASSERT_TRUE(up(d));
   ASSERT_TRUE(d.wait_log("fault: drives quick-stopped or disabled")) << d.log();
   auto r = deltactl(dir, "start");
   EXPECT_EQ(r, (std::pair<int, std::string>{3, "refused: start: in fault; reset first (state fault)\n"}));
@@ -410,7 +418,7 @@ TEST(Daemon, ConfigurationErrorExitsTwo) {
 TEST(Daemon, AFailedBootStartsNoDriveExitsFourAndLeavesThemQuiet) {
   const std::string dir = test_dir();
   Daemon d(dir);
-  d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_NODES", "1,2,3"}, {"DELTA_SIM_LINGER_MS", "1200"}});
+  d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_NODES", "1,2,3"}, {"DELTA_SIM_LINGER_MS", "1600"}});
   EXPECT_EQ(d.wait_exit(30), "exit 4") << d.log();
   const std::string log = d.log();
   EXPECT_TRUE(contains(log, "node 4: no boot-up message within the boot time-out")) << log;
@@ -428,7 +436,7 @@ TEST(Daemon, AFailedBootStartsNoDriveExitsFourAndLeavesThemQuiet) {
 TEST(Daemon, AnSdoAbortAtBootExitsFour) {
   const std::string dir = test_dir();
   Daemon d(dir);
-  d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_SDO_ABORT", "3:6060:06090030"}, {"DELTA_SIM_LINGER_MS", "1200"}});
+  d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_SDO_ABORT", "3:6060:06090030"}, {"DELTA_SIM_LINGER_MS", "1600"}});
   EXPECT_EQ(d.wait_exit(30), "exit 4") << d.log();
   EXPECT_TRUE(contains(d.log(), "0x6060")) << d.log();
   EXPECT_EQ(count_frames(d.bus(), "000#01"), 0) << "an NMT start went out";
@@ -438,8 +446,8 @@ TEST(Daemon, AnSdoAbortAtBootExitsFour) {
 TEST(Daemon, ACleanExitLeavesTheDrivesQuiet) {
   const std::string dir = test_dir();
   Daemon d(dir);
-  d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_LINGER_MS", "1200"}});
-  up(d);
+  d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_LINGER_MS", "1600"}});
+  ASSERT_TRUE(up(d));
   d.signal(SIGTERM);
   EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
   EXPECT_TRUE(contains(d.log(), "drives left quiet: d1 (node 1): disabled, heartbeat consumer off, pre-operational"))
@@ -454,7 +462,7 @@ TEST(Daemon, ASecondInstanceOnTheSameBusIsRefusedBeforeItTouchesIt) {
   const std::string cfg = make_config(dir, DaemonOptions{});
   Daemon a(dir, "first");
   a.start(cfg);
-  up(a);
+  ASSERT_TRUE(up(a));
   Daemon b(dir, "second");
   b.start(cfg);
   EXPECT_EQ(b.wait_exit(), "exit 1") << b.log();
@@ -493,7 +501,7 @@ TEST(Daemon, AStaleSocketIsTakenOver) {
   }
   Daemon d(dir);
   d.start(cfg);
-  up(d);
+  ASSERT_TRUE(up(d));
   EXPECT_TRUE(contains(d.log(), "removed a stale socket")) << d.log();
   EXPECT_EQ(deltactl(dir, "status").first, 0);
   d.signal(SIGTERM);
@@ -514,7 +522,7 @@ TEST(Daemon, AStalledTelemetryReaderDoesNotHoldUpTheExit) {
   s.telemetry = fifo;
   Daemon d(dir);
   d.start(make_config(dir, s));
-  up(d);
+  ASSERT_TRUE(up(d));
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the pipe (64 KiB) and the buffer fill
   auto [rc, out] = deltactl(dir, "status");
   EXPECT_TRUE(contains(out, "counters: faults 0, guard interventions 0; dropped: telemetry records ")) << out;
@@ -535,7 +543,7 @@ TEST(Daemon, AReaderThatGoesAwayIsNoCrash) {
   s.telemetry = fifo;
   Daemon d(dir);
   d.start(make_config(dir, s));
-  up(d);
+  ASSERT_TRUE(up(d));
   char b[4096];
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_GT(::read(reader, b, sizeof b), 0);  // the CSV flows
@@ -569,7 +577,7 @@ TEST(Daemon, AfterACrashItWaitsForTheOperator) {
   {  // the first launch starts
     Daemon d(dir, "first");
     d.start(cfg);
-    up(d);
+    ASSERT_TRUE(up(d));
     d.signal(SIGKILL);  // a crash
     EXPECT_EQ(d.wait_exit(), "signal 9");
   }
@@ -584,7 +592,7 @@ TEST(Daemon, AfterACrashItWaitsForTheOperator) {
     EXPECT_EQ(count_frames(d.bus(), "601#"), 0) << "SDO before the operator's start";
     EXPECT_TRUE(contains(deltactl(dir, "status").second, "state: idle"));
     EXPECT_EQ(deltactl(dir, "start").first, 0);
-    up(d);
+    ASSERT_TRUE(up(d));
     d.signal(SIGTERM);
     EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
   }
@@ -592,7 +600,7 @@ TEST(Daemon, AfterACrashItWaitsForTheOperator) {
   {  // after a clean exit it starts again by itself
     Daemon d(dir, "third");
     d.start(cfg);
-    up(d);
+    ASSERT_TRUE(up(d));
     d.signal(SIGTERM);
     EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
   }
@@ -606,7 +614,7 @@ TEST(Daemon, StartPolicyAlwaysStartsAfterACrashAndNeverWaits) {
     s.start_on_launch = "always";
     Daemon d(dir, "always");
     d.start(make_config(dir, s));
-    up(d);
+    ASSERT_TRUE(up(d));
     d.signal(SIGTERM);
     EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
   }
@@ -628,7 +636,7 @@ TEST(Daemon, APayloadChangeIsAcknowledgedWithItsRamp) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
-  up(d);
+  ASSERT_TRUE(up(d));
   const auto [rc, out] = deltactl(dir, "payload 16");
   EXPECT_EQ(rc, 0) << out;
   EXPECT_EQ(out.rfind("ok payload: belief ramps from ", 0), 0u) << out;
@@ -656,7 +664,7 @@ TEST(Daemon, SigtermDuringTheBootAndSigintTwiceEndCleanly) {
   {
     Daemon d(dir, "twice");
     d.start(make_config(dir, DaemonOptions{}));
-    up(d);
+    ASSERT_TRUE(up(d));
     d.signal(SIGINT);
     d.signal(SIGINT);
     EXPECT_EQ(d.wait_exit(), "exit 0") << d.log();
@@ -678,7 +686,7 @@ TEST(Daemon, OversizedAndBadRequestsAreRefused) {
   const std::string dir = test_dir();
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
-  up(d);
+  ASSERT_TRUE(up(d));
   const int fd = connect_to(dir + "/status.sock");
   const std::string big(5000, 'x');
   (void)::send(fd, big.data(), big.size(), MSG_NOSIGNAL);
