@@ -83,7 +83,7 @@ std::string make_config(const std::string& dir, const DaemonOptions& s) {
   const std::string robot = all.substr(0, all.find("# ---- the controller node"));
   write_trajectory(dir + "/traj.csv", s.trajectory_s);
   std::string y = robot;
-  y += "bus: {interface: sim, period_us: 10000, heartbeat_ms: 50, boot_timeout_ms: 1000}\n";
+  y += "bus: {interface: sim, period_us: 10000, heartbeat_ms: 50, boot_timeout_ms: 1000, sdo_timeout_ms: 1000}\n";
   y += "drives:\n";
   for (int i = 1; i <= 4; ++i)
     y += "  - {name: d" + std::to_string(i) + ", node_id: " + std::to_string(i) +
