@@ -45,14 +45,24 @@ void write_text(const std::string& path, const std::string& text) {
 
 bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
 
-/// A directory of its own per test: the configuration, the socket, captures, logs.
-std::string test_dir() {
-  const auto* t = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string d = ::testing::TempDir() + "deltactd-" + t->name() + "-" + std::to_string(::getpid());
-  std::string cmd = "rm -rf '" + d + "' && mkdir -p '" + d + "'";
-  EXPECT_EQ(std::system(cmd.c_str()), 0);
-  return d;
-}
+/// A directory of its own per test: the configuration, the socket, captures, logs; kept
+/// only when the test failed (to look at), removed otherwise.
+struct TestDir {
+  std::string path;
+  TestDir() {
+    const auto* t = ::testing::UnitTest::GetInstance()->current_test_info();
+    path = ::testing::TempDir() + "deltactd-" + t->name() + "-" + std::to_string(::getpid());
+    const std::string cmd = "rm -rf '" + path + "' && mkdir -p '" + path + "'";
+    EXPECT_EQ(std::system(cmd.c_str()), 0);
+  }
+  ~TestDir() {
+    if (::testing::Test::HasFailure()) return;
+    const std::string cmd = "rm -rf '" + path + "'";
+    (void)std::system(cmd.c_str());
+  }
+  TestDir(const TestDir&) = delete;
+  TestDir& operator=(const TestDir&) = delete;
+};
 
 /// A slow, gentle trajectory around the home pose at the 10 ms period: `seconds` long.
 void write_trajectory(const std::string& path, double seconds) {
@@ -251,7 +261,8 @@ void expect_quiet(const Daemon& d, int drives = 4) {
 // ---- item 1: a status client that hangs up early ----------------------------------------
 
 TEST(Daemon, StatusClientsThatHangUpEarlyDoNotEndIt) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
   ASSERT_TRUE(up(d));
@@ -275,7 +286,8 @@ TEST(Daemon, StatusClientsThatHangUpEarlyDoNotEndIt) {
 // ---- item 6: SIGHUP ---------------------------------------------------------------------
 
 TEST(Daemon, SighupIsAControlledStop) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
   ASSERT_TRUE(up(d));
@@ -288,7 +300,8 @@ TEST(Daemon, SighupIsAControlledStop) {
 // ---- item 2: idle clients, too many clients, time-outs -----------------------------------
 
 TEST(Daemon, SilentClientsDoNotHoldOffACommand) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
   ASSERT_TRUE(up(d));
@@ -314,7 +327,8 @@ TEST(Daemon, SilentClientsDoNotHoldOffACommand) {
 }
 
 TEST(Daemon, MoreClientsThanItServesAreToldBusy) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
   ASSERT_TRUE(up(d));
@@ -334,7 +348,8 @@ TEST(Daemon, MoreClientsThanItServesAreToldBusy) {
 // ---- item 3: every reply says what happened; a stop during the boot stops --------------
 
 TEST(Daemon, StopDuringTheBootKeepsTheDrivesFromStarting) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   DaemonOptions s;
   s.start_on_launch = "never";
   Daemon d(dir);
@@ -358,7 +373,8 @@ TEST(Daemon, StopDuringTheBootKeepsTheDrivesFromStarting) {
 }
 
 TEST(Daemon, RepliesSayWhatHappenedAndDeltactlExitsAccordingly) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
   ASSERT_TRUE(up(d));
@@ -384,7 +400,8 @@ TEST(Daemon, RepliesSayWhatHappenedAndDeltactlExitsAccordingly) {
 // ---- item 7: exit statuses, and log lines that tell the truth -----------------------------
 
 TEST(Daemon, StoppedInFaultExitsThreeAndSaysSo) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_FAULT", "2:3.0"}});
   ASSERT_TRUE(up(d));
@@ -403,7 +420,8 @@ TEST(Daemon, StoppedInFaultExitsThreeAndSaysSo) {
 }
 
 TEST(Daemon, ConfigurationErrorExitsTwo) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   write_text(dir + "/bad.yaml", "bus: {period_us: 4000, colour: blue}\n");
   Daemon d(dir);
   d.start(dir + "/bad.yaml");
@@ -416,7 +434,8 @@ TEST(Daemon, ConfigurationErrorExitsTwo) {
 // ---- §5 of the CiA 402 drive's findings: the drives as a failed boot and an exit leave them
 
 TEST(Daemon, AFailedBootStartsNoDriveExitsFourAndLeavesThemQuiet) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_NODES", "1,2,3"}, {"DELTA_SIM_LINGER_MS", "1600"}});
   EXPECT_EQ(d.wait_exit(30), "exit 4") << d.log();
@@ -434,7 +453,8 @@ TEST(Daemon, AFailedBootStartsNoDriveExitsFourAndLeavesThemQuiet) {
 }
 
 TEST(Daemon, AnSdoAbortAtBootExitsFour) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_SDO_ABORT", "3:6060:06090030"}, {"DELTA_SIM_LINGER_MS", "1600"}});
   EXPECT_EQ(d.wait_exit(30), "exit 4") << d.log();
@@ -444,7 +464,8 @@ TEST(Daemon, AnSdoAbortAtBootExitsFour) {
 }
 
 TEST(Daemon, ACleanExitLeavesTheDrivesQuiet) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}), {}, {{"DELTA_SIM_LINGER_MS", "1600"}});
   ASSERT_TRUE(up(d));
@@ -458,7 +479,8 @@ TEST(Daemon, ACleanExitLeavesTheDrivesQuiet) {
 // ---- item 4: the socket path and a second instance ----------------------------------------
 
 TEST(Daemon, ASecondInstanceOnTheSameBusIsRefusedBeforeItTouchesIt) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   const std::string cfg = make_config(dir, DaemonOptions{});
   Daemon a(dir, "first");
   a.start(cfg);
@@ -476,7 +498,8 @@ TEST(Daemon, ASecondInstanceOnTheSameBusIsRefusedBeforeItTouchesIt) {
 }
 
 TEST(Daemon, ASocketPathThatIsAnotherFileIsRefusedAndKept) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   const std::string cfg = make_config(dir, DaemonOptions{});
   write_text(dir + "/status.sock", "precious\n");
   Daemon d(dir);
@@ -488,7 +511,8 @@ TEST(Daemon, ASocketPathThatIsAnotherFileIsRefusedAndKept) {
 }
 
 TEST(Daemon, AStaleSocketIsTakenOver) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   const std::string cfg = make_config(dir, DaemonOptions{});
   {  // a socket nobody listens on any more (its daemon was killed)
     sockaddr_un a{};
@@ -513,7 +537,8 @@ TEST(Daemon, AStaleSocketIsTakenOver) {
 // ---- item 8: drop counters; a stalled telemetry reader -----------------------------------
 
 TEST(Daemon, AStalledTelemetryReaderDoesNotHoldUpTheExit) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   const std::string fifo = dir + "/telemetry.fifo";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);  // opened, never read
@@ -535,7 +560,8 @@ TEST(Daemon, AStalledTelemetryReaderDoesNotHoldUpTheExit) {
 }
 
 TEST(Daemon, AReaderThatGoesAwayIsNoCrash) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   const std::string fifo = dir + "/telemetry.fifo";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
@@ -555,7 +581,8 @@ TEST(Daemon, AReaderThatGoesAwayIsNoCrash) {
 }
 
 TEST(Daemon, AnExistingTelemetryFileIsKeptWhenTheStartFails) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   DaemonOptions s;
   s.telemetry = dir + "/telemetry.csv";
   const std::string cfg = make_config(dir, s);
@@ -570,7 +597,8 @@ TEST(Daemon, AnExistingTelemetryFileIsKeptWhenTheStartFails) {
 // ---- item 10: the start at launch ---------------------------------------------------------
 
 TEST(Daemon, AfterACrashItWaitsForTheOperator) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   DaemonOptions s;
   s.start_on_launch = "after_clean_exit";
   const std::string cfg = make_config(dir, s);
@@ -607,7 +635,8 @@ TEST(Daemon, AfterACrashItWaitsForTheOperator) {
 }
 
 TEST(Daemon, StartPolicyAlwaysStartsAfterACrashAndNeverWaits) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   write_text(dir + "/state", "running pid 1 robot.yaml\n");  // as a crash leaves it
   {
     DaemonOptions s;
@@ -633,7 +662,8 @@ TEST(Daemon, StartPolicyAlwaysStartsAfterACrashAndNeverWaits) {
 // ---- item 9: the payload ramp, through the socket -----------------------------------------
 
 TEST(Daemon, APayloadChangeIsAcknowledgedWithItsRamp) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
   ASSERT_TRUE(up(d));
@@ -651,7 +681,8 @@ TEST(Daemon, APayloadChangeIsAcknowledgedWithItsRamp) {
 // ---- what held up, kept so --------------------------------------------------------------
 
 TEST(Daemon, SigtermDuringTheBootAndSigintTwiceEndCleanly) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   {
     Daemon d(dir, "boot");
     d.start(make_config(dir, DaemonOptions{}));
@@ -673,7 +704,8 @@ TEST(Daemon, SigtermDuringTheBootAndSigintTwiceEndCleanly) {
 }
 
 TEST(Daemon, AMissingConfigurationFileIsOneClearLine) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(dir + "/nowhere.yaml");
   EXPECT_EQ(d.wait_exit(), "exit 2") << d.log();
@@ -683,7 +715,8 @@ TEST(Daemon, AMissingConfigurationFileIsOneClearLine) {
 }
 
 TEST(Daemon, OversizedAndBadRequestsAreRefused) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   Daemon d(dir);
   d.start(make_config(dir, DaemonOptions{}));
   ASSERT_TRUE(up(d));
@@ -706,7 +739,8 @@ TEST(Daemon, OversizedAndBadRequestsAreRefused) {
 }
 
 TEST(Daemon, WaitingWithoutAStatusSocketIsRefused) {
-  const std::string dir = test_dir();
+  const TestDir td;
+  const std::string& dir = td.path;
   DaemonOptions o;
   o.start_on_launch = "never";
   const std::string cfg = make_config(dir, o);

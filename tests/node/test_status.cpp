@@ -102,7 +102,10 @@ TEST(NodeStatus, SocketServesTextAndJson) {
   EXPECT_EQ(ask(path, "fly\n").rfind("error: unknown request 'fly'", 0), 0u);
   // A command is answered once a cycle has taken it, with what it did.
   const std::string stop = ask_while_cycling(r, [&] { return ask(path, "stop\n"); });
-  EXPECT_EQ(stop, "ok stopping: controlled stop along the path, then holding (state stopping)\n");
+  // (a robot at rest is stopped within the cycle that began the stop)
+  EXPECT_TRUE(stop == "ok stopping: controlled stop along the path, then holding (state stopping)\n" ||
+              stop == "ok stopping: controlled stop along the path, then holding (state stopped)\n")
+      << stop;
   srv.stop();
   EXPECT_NE(::access(path.c_str(), F_OK), 0) << "the socket is removed";
 }
@@ -316,6 +319,7 @@ TEST(NodeStatus, RealUsersSupplementaryGroupMayCommand) {
     const bool bob_newgrp = as(61102, 61100).rfind("ok payload", 0) == 0;  // primary group dctd
     int st = 0;
     ::waitpid(srv_pid, &st, 0);
+    (void)std::system(("rm -rf '" + dir + "'").c_str());
     ::_exit(alice && bob && bob_newgrp ? 0 : 20 + (alice ? 0 : 1) + (bob ? 0 : 2) + (bob_newgrp ? 0 : 4));
   }
   int st = 0;
