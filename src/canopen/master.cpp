@@ -895,11 +895,13 @@ void Master::emit_cycle(std::uint64_t now, FrameSink& out) {
       pv.target_torque = 0;
       pv.target_velocity = 0;
     }
+    // Event-driven RPDOs before the synchronous ones: a cycle's frames then end with the
+    // frames every cycle has, and whoever waits for those (a lock-step SYNC clock, a drive
+    // that acts on its last RPDO) has seen the event frame of the same cycle too.
+    for (std::size_t k = 0; k < d.plan.rx_count; ++k)
+      if (d.plan.rx[k].event) emit_event_pdo(d, k, pv, now, out);
     for (std::size_t k = 0; k < d.plan.rx_count; ++k) {
-      if (d.plan.rx[k].event) {
-        emit_event_pdo(d, k, pv, now, out);
-        continue;
-      }
+      if (d.plan.rx[k].event) continue;
       CanFrame f;
       encode_planned(d.plan.rx[k], pv, f);
       out.push(f);

@@ -688,6 +688,15 @@ TEST(Master, Velocity8SendsTheControlwordOnlyWhenItChanges) {
     last = t;
   }
   EXPECT_GE(n, 3u);  // shutdown, switch on, enable operation
+  // In each cycle a drive's controlword frame comes before its setpoint frame: who waits
+  // for the setpoints of a cycle (a lock-step SYNC clock) has seen the controlword too.
+  for (std::size_t i = 0; i < r.sent.size(); ++i) {
+    if (r.sent[i].id != 0x302) continue;
+    bool setpoint_after = false;
+    for (std::size_t j = i + 1; j < r.sent.size() && r.sent[j].id != kSyncId; ++j)
+      setpoint_after = setpoint_after || r.sent[j].id == 0x202;
+    EXPECT_TRUE(setpoint_after) << "controlword frame " << i << " after the cycle's setpoint";
+  }
   r.m->quick_stop_all();
   const std::size_t stop = r.sent.size();
   for (int k = 0; k < 10; ++k) r.step();
