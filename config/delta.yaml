@@ -27,12 +27,24 @@ robot:
     m_AB: 0.9109892          # [kg] crank equivalent mass; required, >= 0
     l_AB: 0.1069968          # [m] crank centre of mass from the drive axis; required, >= 0
     Theta_motor: 0.0         # [kg m^2] reflected motor inertia added to the crank; default 0, >= 0
+  # friction:                # joint friction at the joint side, per joint (cranks 1..3, fourth
+  #                          #   axis): tau_f = viscous qd + coulomb tanh(qd / smoothing); in the
+  #                          #   feedforward, in delta-model's tau and in the simulated robot.
+  #                          #   Optional section; absent = no friction. delta-ident fit writes it
+  #   viscous: [0.3, 0.3, 0.3, 0.002]  # [N m s/rad] 4 values >= 0; default 0
+  #   coulomb: [1.0, 1.0, 1.0, 0.02]   # [N m] 4 values >= 0; default 0
+  #   smoothing: 0.05                  # [rad/s] width of the smoothed sign, > 0; default 0.05
   gravity: 9.81              # [m/s^2] acting along -z; default 9.81, >= 0
 
 model:
   reduction: 0               # inverse dynamic model level; default 0:
                              #   0 full, 1 without telescopic shaft, 2 without rod mass m_BC1,
                              #   3 both (1 and 2). delta-model --reduction overrides it.
+  shaft: equivalent          # the telescopic shaft in the model; default equivalent:
+                             #   equivalent  the report's point masses m_T1, m_T2 = 2 Theta_T / L^2
+                             #               (eqs. 29-30, m_T2 held constant in the derivatives)
+                             #   rigid       a rigid rod of mass m_T, inertia Theta_T about its
+                             #               midpoint (the simulated robot's shaft), exact
 
 # ---- the controller node (deltactd) -------------------------------------------------
 # Times in ms or us as the key says; torques at the joint (after the gear) in N m unless

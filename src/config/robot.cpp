@@ -7,7 +7,7 @@
 namespace delta::config {
 
 model::RawParams read_robot_section(const Node& robot) {
-  robot.only_keys({"geometry", "inertia", "gravity"});
+  robot.only_keys({"geometry", "inertia", "friction", "gravity"});
   model::RawParams raw;
 
   const Node g = robot.map("geometry");
@@ -37,22 +37,38 @@ model::RawParams read_robot_section(const Node& robot) {
   in.l_AB = m.get<double>("l_AB", nn);
   in.Theta_motor = m.get_or<double>("Theta_motor", 0.0, nn);
 
+  if (auto f = robot.find_map("friction")) {
+    f->only_keys({"viscous", "coulomb", "smoothing"});
+    model::Friction& fr = raw.friction;
+    if (f->has("viscous")) fr.viscous = f->get_array<double, 4>("viscous", nn);
+    if (f->has("coulomb")) fr.coulomb = f->get_array<double, 4>("coulomb", nn);
+    fr.smoothing = f->get_or<double>("smoothing", fr.smoothing, Range::positive());
+  }
+
   raw.gravity = robot.get_or<double>("gravity", 9.81, nn);
   return raw;
 }
 
-model::Reduction read_model_section(const Node& model) {
-  model.only_keys({"reduction"});
-  const int r = model.get_or<int>("reduction", 0, Range::between(0, 3));
-  return static_cast<model::Reduction>(r);
+ModelSection read_model_section(const Node& model) {
+  model.only_keys({"reduction", "shaft"});
+  ModelSection out;
+  out.reduction = static_cast<model::Reduction>(model.get_or<int>("reduction", 0, Range::between(0, 3)));
+  out.shaft = model.get_enum_or<model::ShaftModel>(
+      "shaft", model::ShaftModel::Equivalent,
+      {{"equivalent", model::ShaftModel::Equivalent}, {"rigid", model::ShaftModel::Rigid}});
+  return out;
 }
 
 RobotConfig read_robot_config(const Node& root) {
   root.only_keys(std::vector<std::string_view>(kTopLevelSections.begin(), kTopLevelSections.end()));
   RobotConfig out;
   out.file = root.file();
-  const model::RawParams raw = read_robot_section(root.map("robot"));
-  if (auto m = root.find_map("model")) out.reduction = read_model_section(*m);
+  model::RawParams raw = read_robot_section(root.map("robot"));
+  if (auto m = root.find_map("model")) {
+    const ModelSection ms = read_model_section(*m);
+    out.reduction = ms.reduction;
+    raw.shaft = ms.shaft;
+  }
   model::ParamError err;
   if (!model::make_params(raw, out.params, err)) {
     // make_params names the key; report it where that key is written.

@@ -27,7 +27,7 @@ model::Status joint_target(const model::Params& P, model::Reduction red, double 
   if (!st.ok()) return st;
   const model::MassModel mm = model::mass_model(P, red, payload, s.p);
   Vec4 tau;
-  st = model::inverse_dynamics(P, mm, kd, s.phidd, tau);
+  st = model::inverse_dynamics(P, mm, kd, s.phid, s.phidd, tau);
   if (!st.ok()) return st;
   out.q << kd.q, s.phi;
   out.qd << kd.qd, s.phid;
@@ -77,7 +77,7 @@ model::Status actual_joint_model(const model::Params& P, model::Reduction red, d
   return model::joint_space_model(P, mm, kd, M, h);
 }
 
-void computed_torque_law(const CtGains& g, const Mat3& M, const Vec3& h, double theta_phi,
+void computed_torque_law(const CtGains& g, const Mat3& M, const Vec3& h, double theta_phi, double h_phi,
                          const JointTarget& d, const JointState& a, LawOutput& out) {
   const Vec4 e = d.q - a.q;
   const Vec4 ed = d.qd - a.qd;
@@ -86,7 +86,7 @@ void computed_torque_law(const CtGains& g, const Mat3& M, const Vec3& h, double 
   out.velocity_offset.setZero();
   out.torque_offset.setZero();
   out.torque.head<3>() = M * v.head<3>() + h;
-  out.torque[3] = theta_phi * v[3];
+  out.torque[3] = theta_phi * v[3] + h_phi;
 }
 
 }  // namespace delta::control
@@ -130,7 +130,8 @@ model::Status model_acceleration(const model::Params& P, model::Reduction red, d
   const Eigen::LLT<Mat3> llt(M);
   if (llt.info() != Eigen::Success) return {model::Code::Singular, -1};
   qdd.head<3>() = llt.solve(tau.head<3>() - h);
-  qdd[3] = theta_phi > 0.0 ? tau[3] / theta_phi : 0.0;  // no fourth axis: nothing moves
+  const double f4 = model::friction_torque(P.raw.friction, 3, a.qd[3]);
+  qdd[3] = theta_phi > 0.0 ? (tau[3] - f4) / theta_phi : 0.0;  // no fourth axis: nothing moves
   return {};
 }
 

@@ -342,7 +342,8 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
       const model::Status sa = actual_joint_model(P_, cfg_.reduction, payload, x, kd_act_, M, h);
       if (!sa.ok()) bad = sa;
       if (sa.ok()) {
-        computed_torque_law(cfg_.ct, M, h, theta_phi, jh, x, law);
+        computed_torque_law(cfg_.ct, M, h, theta_phi, model::friction_torque(P_.raw.friction, 3, x.qd[3]), jh,
+                            x, law);
       } else {
         pd_law(cfg_.pd, jh, x, law);  // no valid model at the (predicted) state this cycle
       }

@@ -52,6 +52,8 @@ bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const
 
   Vec3 lambda_p = M_lin * pdd;
   lambda_p.z() += g_lin;
+  if (m.m_T_rod != 0.0 || m.Theta_T_rod != 0.0)
+    lambda_p += shaft_force(P, m.m_T_rod, m.Theta_T_rod, kd.p, kd.pd, pdd, bias);
   Vec3 lambda_q;
   const double qm = 0.25 * m.m_BC1;
   for (int i = 0; i < 3; ++i) {
@@ -78,6 +80,28 @@ bool crank_torques(const Params& P, const MassModel& m, const KinData& kd, const
 
 }  // namespace
 
+double friction_torque(const Friction& f, int j, double qd) {
+  const auto i = static_cast<std::size_t>(j);
+  const double c = f.coulomb[i];
+  return f.viscous[i] * qd + (c != 0.0 ? c * std::tanh(qd / f.smoothing) : 0.0);
+}
+
+Vec3 shaft_force(const Params& P, double m_T, double Theta_T, const Vec3& p, const Vec3& pd,
+                 const Vec3& pdd, bool bias) {
+  const Geometry& g = P.raw.geometry;
+  const Vec3 s(p.x(), p.y(), p.z() + g.l_TP - g.l_TO);
+  const double L2 = s.squaredNorm();
+  const double inv2 = L2 > 0.0 ? 1.0 / L2 : 0.0;
+  const double sa = s.dot(pdd);
+  Vec3 F = (0.25 * m_T) * pdd + (Theta_T * inv2) * (pdd - (sa * inv2) * s);
+  if (bias) {
+    const double sv = s.dot(pd);
+    F += (Theta_T * inv2 * inv2) * (2.0 * sv * sv * inv2 * s - 2.0 * sv * pd);
+    F.z() += 0.5 * m_T * P.raw.gravity;
+  }
+  return F;
+}
+
 ShaftMasses shaft_masses(const Params& P, const Vec3& p) {
   const Inertia& in = P.raw.inertia;
   if (in.Theta_T == 0.0 && in.m_T == 0.0) return {};
@@ -96,9 +120,14 @@ MassModel mass_model(const Params& P, Reduction red, double payload, const Vec3&
   m.m_BC2 = P.m_BC2;
   m.m_BC1 = (red == Reduction::NoRodMass || red == Reduction::NoShaftNoRod) ? 0.0 : P.m_BC1;
   if (red == Reduction::Full || red == Reduction::NoRodMass) {
-    const ShaftMasses s = shaft_masses(P, p);
-    m.m_T1 = s.m_T1;
-    m.m_T2 = s.m_T2;
+    if (P.raw.shaft == ShaftModel::Rigid) {
+      m.m_T_rod = in.m_T;
+      m.Theta_T_rod = in.Theta_T;
+    } else {
+      const ShaftMasses s = shaft_masses(P, p);
+      m.m_T1 = s.m_T1;
+      m.m_T2 = s.m_T2;
+    }
   }
   m.Theta_AB = P.Theta_AB;
   m.m_AB = in.m_AB;
@@ -107,13 +136,21 @@ MassModel mass_model(const Params& P, Reduction red, double payload, const Vec3&
   return m;
 }
 
-Status inverse_dynamics(const Params& P, const MassModel& m, const KinData& kd, double phidd,
-                        Vec4& tau) {
-  if (!std::isfinite(phidd)) return {Code::NonFinite, -1};
+Status inverse_dynamics(const Params& P, const MassModel& m, const KinData& kd, double phid,
+                        double phidd, Vec4& tau) {
+  if (!std::isfinite(phidd) || !std::isfinite(phid)) return {Code::NonFinite, -1};
   Vec3 t3;
   if (!crank_torques(P, m, kd, rod_frame(P, kd), kd.pdd, kd.qdd, t3)) return {Code::Singular, -1};
-  tau.head<3>() = t3;
-  tau[3] = m.Theta_Tphi * phidd;  // eq. (54)
+  const Friction& f = P.raw.friction;
+  for (int i = 0; i < 3; ++i) tau[i] = t3[i] + friction_torque(f, i, kd.qd[i]);
+  tau[3] = m.Theta_Tphi * phidd + friction_torque(f, 3, phid);  // eq. (54) and friction
+  return {};
+}
+
+Status payload_torques(const Params& P, const KinData& kd, Vec3& y) {
+  MassModel unit;
+  unit.m_plat = 1.0;
+  if (!crank_torques(P, unit, kd, rod_frame(P, kd), kd.pdd, kd.qdd, y)) return {Code::Singular, -1};
   return {};
 }
 
@@ -141,6 +178,7 @@ Status joint_space_model(const Params& P, const MassModel& m, const KinData& kd,
   // linear part alone at qdd = e_j (pdd = -D^-T (d_j . e_j) e_j), so that M is not the
   // difference of two large numbers.
   if (!crank_torques(P, m, kd, rf, solve_DT(-w), Vec3::Zero(), h)) return {Code::Singular, -1};
+  for (int i = 0; i < 3; ++i) h[i] += friction_torque(P.raw.friction, i, kd.qd[i]);
   for (int j = 0; j < 3; ++j) {
     const Vec3 unit = Vec3::Unit(j);
     Vec3 col;
@@ -159,7 +197,12 @@ double energy(const Params& P, const MassModel& m, const KinData& kd) {
   const double v2 = pd.squaredNorm();
   double K = 0.5 * (m.m_plat + 3.0 * m.m_BC2 + m.m_T2) * v2 + 0.125 * m.m_T1 * v2;  // (38), (39)
   double U = m.m_plat * p.z() + m.m_T2 * (p.z() + g.l_TP) +
-             0.5 * m.m_T1 * (p.z() + g.l_TP + g.l_TO);  // (33), (34)
+             0.5 * (m.m_T1 + m.m_T_rod) * (p.z() + g.l_TP + g.l_TO);  // (33), (34)
+  if (m.m_T_rod != 0.0 || m.Theta_T_rod != 0.0) {  // the rigid rod (shaft_force)
+    const Vec3 s(p.x(), p.y(), p.z() + g.l_TP - g.l_TO);
+    const double L2 = s.squaredNorm();
+    K += 0.125 * m.m_T_rod * v2 + (L2 > 0.0 ? 0.5 * m.Theta_T_rod * s.cross(pd).squaredNorm() / (L2 * L2) : 0.0);
+  }
   for (int i = 0; i < 3; ++i) {
     const double qd = kd.qd[i];
     const Vec3 vB = -qd * kd.E.col(i);

@@ -159,6 +159,28 @@ Status forward_kinematics(const Params& P, const Vec3& q, Vec3& p) {
   return {};
 }
 
+Status joint_motion_kinematics(const Params& P, const Vec3& q, const Vec3& qd, const Vec3& qdd,
+                               KinData& kd) {
+  if (!finite3(qd) || !finite3(qdd)) return {Code::NonFinite, -1};
+  Vec3 p;
+  Status st = forward_kinematics(P, q, p);
+  if (!st.ok()) return st;
+  st = inverse_kinematics(P, p, kd);
+  if (!st.ok()) return st;
+  const Vec3 pd = platform_velocity(kd, qd);
+  const double la = P.raw.geometry.l_a;
+  Vec3 b;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 d = kd.D.col(i);
+    const Vec3 e = kd.E.col(i);
+    const Vec3 e_q = la * (kd.cq[i] * axis_dir(P, i) - Vec3(0.0, 0.0, kd.sq[i]));
+    const Vec3 dd = pd + qd[i] * e;
+    b[i] = -qdd[i] * d.dot(e) - dd.dot(dd) - qd[i] * qd[i] * d.dot(e_q);
+  }
+  const Vec3 pdd = kd.D.transpose().partialPivLu().solve(b);
+  return differential_kinematics(P, pd, pdd, kd);
+}
+
 double condition_number(const Mat3& J) {
   // Singular values are the square roots of the eigenvalues of J^T J (ascending).
   Eigen::SelfAdjointEigenSolver<Mat3> es;

@@ -22,6 +22,12 @@ bool fail(ParamError& err, std::string key, std::string reason) {
 
 }  // namespace
 
+void derive_rod_masses(Params& p) {
+  const double lb = p.raw.geometry.l_b;
+  p.m_BC2 = 4.0 * p.raw.inertia.Theta_BC / (lb * lb);  // eq. (27)
+  p.m_BC1 = 2.0 * p.raw.inertia.m_BC - 2.0 * p.m_BC2;  // eq. (28), as corrected
+}
+
 bool make_params(const RawParams& raw, Params& out, ParamError& err) {
   const Geometry& g = raw.geometry;
   const Inertia& m = raw.inertia;
@@ -69,6 +75,18 @@ bool make_params(const RawParams& raw, Params& out, ParamError& err) {
     if (!std::isfinite(n.value)) return fail(err, I + n.key, "must be a finite number");
     if (n.value < 0.0) return fail(err, I + n.key, "must be >= 0");
   }
+  const std::string F = "robot.friction.";
+  for (int j = 0; j < 4; ++j) {
+    const std::string idx = "[" + std::to_string(j) + "]";
+    const double b = raw.friction.viscous[static_cast<std::size_t>(j)];
+    const double c = raw.friction.coulomb[static_cast<std::size_t>(j)];
+    if (!std::isfinite(b) || b < 0.0) return fail(err, F + "viscous" + idx, "must be a finite number >= 0 N m s/rad");
+    if (!std::isfinite(c) || c < 0.0) return fail(err, F + "coulomb" + idx, "must be a finite number >= 0 N m");
+  }
+  if (!std::isfinite(raw.friction.smoothing) || raw.friction.smoothing <= 0.0)
+    return fail(err, F + "smoothing", "must be a finite number > 0 rad/s");
+  if (raw.shaft != ShaftModel::Equivalent && raw.shaft != ShaftModel::Rigid)
+    return fail(err, "model.shaft", "must be equivalent or rigid");
   if (!std::isfinite(raw.gravity) || raw.gravity < 0.0)
     return fail(err, "robot.gravity", "must be a finite number >= 0 m/s^2");
 
@@ -80,8 +98,7 @@ bool make_params(const RawParams& raw, Params& out, ParamError& err) {
     p.cos_theta[i] = std::cos(th);
     p.sin_theta[i] = std::sin(th);
   }
-  p.m_BC2 = 4.0 * m.Theta_BC / (g.l_b * g.l_b);  // eq. (27)
-  p.m_BC1 = 2.0 * m.m_BC - 2.0 * p.m_BC2;        // eq. (28), as corrected
+  derive_rod_masses(p);
   if (p.m_BC1 < 0.0)
     return fail(err, I + "Theta_BC",
                 "inconsistent with m_BC: 4 Theta_BC / l_b^2 = " + std::to_string(p.m_BC2) +
@@ -89,6 +106,12 @@ bool make_params(const RawParams& raw, Params& out, ParamError& err) {
   p.Theta_AB = m.m_AB * m.l_AB * m.l_AB + m.Theta_motor;
   out = p;
   return true;
+}
+
+bool has_friction(const Friction& f) {
+  for (std::size_t j = 0; j < 4; ++j)
+    if (f.viscous[j] != 0.0 || f.coulomb[j] != 0.0) return true;
+  return false;
 }
 
 Params default_params() {

@@ -57,7 +57,7 @@ void BM_ModelDynamics(benchmark::State& state) {
   std::size_t k = 0;
   for (auto _ : state) {
     const dm::MassModel m = dm::mass_model(P, red, 0.0, kds[k].p);
-    dm::Status st = dm::inverse_dynamics(P, m, kds[k], s[k].phidd, tau);
+    dm::Status st = dm::inverse_dynamics(P, m, kds[k], s[k].phid, s[k].phidd, tau);
     benchmark::DoNotOptimize(st);
     benchmark::DoNotOptimize(tau);
     k = (k + 1) % s.size();
@@ -75,7 +75,7 @@ void BM_ModelCycle(benchmark::State& state) {
     dm::Status st = cycle_kinematics(P, s[k], kd);
     if (st.ok()) {
       const dm::MassModel m = dm::mass_model(P, dm::Reduction::Full, 0.0, s[k].p);
-      st = dm::inverse_dynamics(P, m, kd, s[k].phidd, tau);
+      st = dm::inverse_dynamics(P, m, kd, s[k].phid, s[k].phidd, tau);
     }
     benchmark::DoNotOptimize(st);
     benchmark::DoNotOptimize(tau);

@@ -147,7 +147,7 @@ TEST_F(DeltaModelCli, ExactDerivativesMatchTheLibraryToTheLastBit) {
     ASSERT_TRUE(delta::model::differential_kinematics(rc.params, s.pd, s.pdd, kd).ok());
     const auto m = delta::model::mass_model(rc.params, delta::model::Reduction::NoRodMass, 0.0, s.p);
     delta::model::Vec4 tau;
-    ASSERT_TRUE(delta::model::inverse_dynamics(rc.params, m, kd, s.phidd, tau).ok());
+    ASSERT_TRUE(delta::model::inverse_dynamics(rc.params, m, kd, s.phid, s.phidd, tau).ok());
     EXPECT_EQ(rows[i][0], s.t);
     for (int j = 0; j < 3; ++j) {
       EXPECT_EQ(rows[i][1 + j], kd.q[j]);  // %.17g round-trips exactly

@@ -93,9 +93,9 @@ TEST(ConfigRobot, UnknownKeysRefusedAtEveryLevel) {
   EXPECT_EQ(error_of(flow_config("", "robto: {}\n")).rfind("r.yaml:10: robto: unknown key", 0), 0u)
       << error_of(flow_config("", "robto: {}\n"));
   EXPECT_EQ(error_of(replace(flow_config(), "  gravity: 9.81\n", "  gravity: 9.81\n  g2: 1\n")),
-            "r.yaml:8: robot.g2: unknown key (expected one of: geometry inertia gravity)");
+            "r.yaml:8: robot.g2: unknown key (expected one of: geometry inertia friction gravity)");
   EXPECT_EQ(error_of(flow_config("", "  lvl: 1\n")),
-            "r.yaml:10: model.lvl: unknown key (expected one of: reduction)");
+            "r.yaml:10: model.lvl: unknown key (expected one of: reduction shaft)");
   // other known sections are left to their own readers
   EXPECT_EQ(error_of(flow_config("", "bus: {interface: vcan0}\n")), "(no error)");
 }
@@ -143,4 +143,34 @@ TEST(ConfigRobot, ParseReduction) {
   EXPECT_FALSE(delta::config::parse_reduction("4", r));
   EXPECT_FALSE(delta::config::parse_reduction("01", r));
   EXPECT_FALSE(delta::config::parse_reduction("", r));
+}
+
+// robot.friction (optional; absent = none) and model.shaft: read, defaults, and refusals
+// with FILE:LINE: KEY as every other key.
+TEST(ConfigRobot, FrictionAndShaft) {
+  const auto none = read_robot_config(parse_string(flow_config(), "r.yaml"));
+  EXPECT_FALSE(delta::model::has_friction(none.params.raw.friction));
+  EXPECT_EQ(none.params.raw.friction.smoothing, 0.05);
+  EXPECT_EQ(none.params.raw.shaft, delta::model::ShaftModel::Equivalent);
+  const std::string with = replace(flow_config("", "  shaft: rigid\n"), "  gravity: 9.81\n",
+                                   "  friction:\n"                                      // 7
+                                   "    viscous: [0.3, 0.3, 0.3, 0.002]\n"              // 8
+                                   "    coulomb: [1.0, 1.1, 1.2, 0.02]\n"               // 9
+                                   "    smoothing: 0.04\n"                              // 10
+                                   "  gravity: 9.81\n");
+  const auto rc = read_robot_config(parse_string(with, "r.yaml"));
+  EXPECT_EQ(rc.params.raw.friction.viscous[3], 0.002);
+  EXPECT_EQ(rc.params.raw.friction.coulomb[2], 1.2);
+  EXPECT_EQ(rc.params.raw.friction.smoothing, 0.04);
+  EXPECT_EQ(rc.params.raw.shaft, delta::model::ShaftModel::Rigid);
+  EXPECT_EQ(error_of(replace(with, "coulomb: [1.0, 1.1", "coulomb: [1.0, -1.1")),
+            "r.yaml:9: robot.friction.coulomb[1]: -1.1 out of range (expected >= 0)");
+  EXPECT_EQ(error_of(replace(with, "viscous: [0.3, 0.3, 0.3, 0.002]", "viscous: [0.3, 0.3, -0.3, 0.002]")),
+            "r.yaml:8: robot.friction.viscous[2]: -0.3 out of range (expected >= 0)");
+  EXPECT_EQ(error_of(replace(with, "smoothing: 0.04", "smoothing: 0")),
+            "r.yaml:10: robot.friction.smoothing: 0 out of range (expected > 0)");
+  EXPECT_EQ(error_of(replace(with, "    smoothing: 0.04\n", "    smoothing: 0.04\n    stiction: 2\n")),
+            "r.yaml:11: robot.friction.stiction: unknown key (expected one of: viscous coulomb smoothing)");
+  EXPECT_EQ(error_of(replace(with, "shaft: rigid", "shaft: telescopic")),
+            "r.yaml:14: model.shaft: unknown value 'telescopic' (expected one of: equivalent rigid)");
 }

@@ -75,7 +75,7 @@ TEST(ControlLaw, ComputedTorqueByHand) {
   M << 2, 0.5, 0.1, 0.5, 3, 0.2, 0.1, 0.2, 4;
   const Vec3 h(1, -2, 3);
   LawOutput o;
-  computed_torque_law(g, M, h, 0.002, d, a, o);
+  computed_torque_law(g, M, h, 0.002, 0.0, d, a, o);
   // v = qdd + Kd e_dot + Kp e = (10 + 0 + 1, 20 + 10 + 0, -30 + 0 - 2, 40 - 40 + 40)
   const Vec3 v(11, 30, -32);
   const Vec3 expect = M * v + h;
@@ -94,7 +94,7 @@ TEST(ControlLaw, JointTargetMatchesTheModel) {
   ASSERT_TRUE(delta::model::differential_kinematics(P, s.pd, s.pdd, ref).ok());
   Vec4 tau;
   ASSERT_TRUE(delta::model::inverse_dynamics(P, delta::model::mass_model(P, Reduction::Full, 0.5, s.p),
-                                             ref, s.phidd, tau).ok());
+                                             ref, s.phid, s.phidd, tau).ok());
   EXPECT_EQ(jt.q.head<3>(), ref.q);
   EXPECT_EQ(jt.qd.head<3>(), ref.qd);
   EXPECT_EQ(jt.qdd.head<3>(), ref.qdd);
@@ -123,7 +123,7 @@ TEST(ControlLaw, ComputedTorqueAtTheDesiredStateEqualsFeedforward) {
       Vec3 h;
       ASSERT_TRUE(actual_joint_model(P, red, 0.5, a, kd2, M, h).ok());
       LawOutput o;
-      computed_torque_law(CtGains{}, M, h, P.raw.inertia.Theta_Tphi, jt, a, o);
+      computed_torque_law(CtGains{}, M, h, P.raw.inertia.Theta_Tphi, 0.0, jt, a, o);
       const double scale = jt.tau_ff.head<3>().cwiseAbs().maxCoeff();
       for (int i = 0; i < 4; ++i) EXPECT_NEAR(o.torque[i], jt.tau_ff[i], 1e-9 * scale) << t << " " << i;
     }

@@ -26,7 +26,7 @@ int main() {
     dm::Vec4 tau = dm::Vec4::Zero();
     dm::Mat3 M = dm::Mat3::Zero();
     dm::Vec3 h = dm::Vec3::Zero();
-    if (st.ok()) st = dm::inverse_dynamics(P, m, kd, 0.0, tau);
+    if (st.ok()) st = dm::inverse_dynamics(P, m, kd, 0.0, 0.0, tau);
     if (st.ok()) st = dm::joint_space_model(P, m, kd, M, h);
     if (!st.ok()) {
       std::printf("%d\n", static_cast<int>(st.code));

@@ -56,7 +56,7 @@ KinData kin(const dm::Params& P, const dm::CartesianSample& s) {
 
 Vec3 tau3(const dm::Params& P, Reduction red, double payload, const KinData& kd) {
   Vec4 tau;
-  EXPECT_TRUE(dm::inverse_dynamics(P, dm::mass_model(P, red, payload, kd.p), kd, 0.0, tau).ok());
+  EXPECT_TRUE(dm::inverse_dynamics(P, dm::mass_model(P, red, payload, kd.p), kd, 0.0, 0.0, tau).ok());
   return tau.head<3>();
 }
 
@@ -416,8 +416,8 @@ TEST(ModelDynamics, FourthAxisAndNonFiniteInput) {
   const KinData kd = kin(P, dm::test_trajectory(1.234));
   const dm::MassModel m = dm::mass_model(P, Reduction::Full, 0.0, kd.p);
   Vec4 tau;
-  ASSERT_TRUE(dm::inverse_dynamics(P, m, kd, 12.5, tau).ok());
+  ASSERT_TRUE(dm::inverse_dynamics(P, m, kd, 0.0, 12.5, tau).ok());
   EXPECT_DOUBLE_EQ(tau[3], P.raw.inertia.Theta_Tphi * 12.5);  // (54)
-  EXPECT_EQ(dm::inverse_dynamics(P, m, kd, std::numeric_limits<double>::quiet_NaN(), tau).code,
+  EXPECT_EQ(dm::inverse_dynamics(P, m, kd, 0.0, std::numeric_limits<double>::quiet_NaN(), tau).code,
             dm::Code::NonFinite);
 }

@@ -38,7 +38,7 @@ Figures figures(double dt, double payload) {
     EXPECT_TRUE(dm::differential_kinematics(P, s.pd, s.pdd, kd).ok());
     dm::Vec4 tau;
     EXPECT_TRUE(
-        dm::inverse_dynamics(P, dm::mass_model(P, dm::Reduction::Full, payload, s.p), kd, 0.0, tau).ok());
+        dm::inverse_dynamics(P, dm::mass_model(P, dm::Reduction::Full, payload, s.p), kd, 0.0, 0.0, tau).ok());
     const Vec3 t3 = tau.head<3>();
     f.q_min = std::min(f.q_min, kd.q.minCoeff());
     f.q_max = std::max(f.q_max, kd.q.maxCoeff());

@@ -47,7 +47,7 @@ dm::Vec3 static_torques(const dm::Params& P, double payload, const dm::Vec3& p) 
   EXPECT_TRUE(dm::inverse_kinematics(P, p, kd).ok());
   EXPECT_TRUE(dm::differential_kinematics(P, dm::Vec3::Zero(), dm::Vec3::Zero(), kd).ok());
   dm::Vec4 tau;
-  EXPECT_TRUE(dm::inverse_dynamics(P, dm::mass_model(P, dm::Reduction::Full, payload, p), kd, 0.0, tau).ok());
+  EXPECT_TRUE(dm::inverse_dynamics(P, dm::mass_model(P, dm::Reduction::Full, payload, p), kd, 0.0, 0.0, tau).ok());
   return tau.head<3>();
 }
 

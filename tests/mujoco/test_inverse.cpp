@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -209,4 +210,26 @@ TEST(MujocoRigid, LevelZeroIsCloserThanLevelOne) {
   RecordProperty("E_max_rigid_L1", std::to_string(e1));
   EXPECT_GT(e0, 1e-3);
   EXPECT_LT(e0, e1);
+}
+
+// model.shaft: rigid is that rod in the model: level 0 then agrees with the rigid robot
+// (the report's trajectory, with and without payload) as the point-mass model agrees with
+// its own MJCF; level 2 (rods without m_BC1) keeps only the rods' difference.
+TEST(MujocoRigid, RigidShaftModelMatchesTheRigidRobot) {
+  dm::Params P = dm::default_params();
+  P.raw.shaft = dm::ShaftModel::Rigid;
+  const auto t = mj::sample_times(dm::kTestTrajectoryDuration, 200.0);
+  for (const double payload : {0.0, 0.5}) {
+    auto rigid = make(P, mj::BodyModel::Rigid, 0, payload);
+    ASSERT_TRUE(rigid);
+    const auto ref = mujoco(*rigid, t);
+    const double e0 = e_max(model(P, 0, payload, t), ref, t);
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3e", e0);
+    RecordProperty("E_max_rigid_shaft_L0_m" + std::to_string(int(payload * 1000)), buf);
+    EXPECT_LE(e0, 1e-6) << payload;
+    dm::Params Pe = P;
+    Pe.raw.shaft = dm::ShaftModel::Equivalent;
+    EXPECT_GT(e_max(model(Pe, 0, payload, t), ref, t), 1e-2) << payload;  // the 3.6 % it replaces
+  }
 }

@@ -32,7 +32,7 @@ bool torque(const Params& P, const CartesianSample& s, Vec4& tau) {
   if (!inverse_kinematics(P, s.p, kd).ok()) return false;
   if (!differential_kinematics(P, s.pd, s.pdd, kd).ok()) return false;
   const MassModel m = mass_model(P, Reduction::Full, P.raw.inertia.payload, s.p);
-  return inverse_dynamics(P, m, kd, s.phidd, tau).ok();
+  return inverse_dynamics(P, m, kd, s.phid, s.phidd, tau).ok();
 }
 
 struct Result {

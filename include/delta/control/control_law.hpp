@@ -11,7 +11,8 @@
 //   CstPd              tau = tau_ff + Kp (q_d - q) + Kd (qd_d - qd)
 //   CstComputedTorque  tau = M(q) (qdd_d + Kd (qd_d - qd) + Kp (q_d - q)) + h(q, qd),
 //                      M and h of model::joint_space_model at the ACTUAL state;
-//                      tau_4 = Theta_Tphi (phidd_d + Kd4 e4_dot + Kp4 e4).
+//                      tau_4 = Theta_Tphi (phidd_d + Kd4 e4_dot + Kp4 e4) + h_4, h_4 the
+//                      fourth axis' friction at its measured speed.
 // The laws themselves are instantaneous; the controller (controller.hpp) decides at which
 // instants the desired and the measured state are taken, predicts the measured state
 // across the loop delay with predict_state(), and derives default gains from that delay
@@ -113,12 +114,13 @@ void pd_law(const PdGains& g, const JointTarget& d, const JointState& a, LawOutp
 model::Status actual_joint_model(const model::Params& P, model::Reduction red, double payload,
                                  const JointState& a, model::KinData& kd, Mat3& M, Vec3& h);
 
-/// True computed torque with M, h from actual_joint_model(); `theta_phi` = Theta_Tphi.
-void computed_torque_law(const CtGains& g, const Mat3& M, const Vec3& h, double theta_phi,
+/// True computed torque with M, h from actual_joint_model(); `theta_phi` = Theta_Tphi,
+/// `h_phi` the fourth axis' friction at the measured state (model::friction_torque).
+void computed_torque_law(const CtGains& g, const Mat3& M, const Vec3& h, double theta_phi, double h_phi,
                          const JointTarget& d, const JointState& a, LawOutput& out);
 
 /// The model's joint accelerations under torque `tau` at state `a`:
-/// qdd_1..3 = M(q)^-1 (tau_1..3 - h(q, qd)), qdd_4 = tau_4 / Theta_Tphi [rad/s^2].
+/// qdd_1..3 = M(q)^-1 (tau_1..3 - h(q, qd)), qdd_4 = (tau_4 - friction_4) / Theta_Tphi [rad/s^2].
 /// `kd` is scratch.
 model::Status model_acceleration(const model::Params& P, model::Reduction red, double payload,
                                  double theta_phi, const JointState& a, const Vec4& tau,

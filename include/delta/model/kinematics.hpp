@@ -60,6 +60,15 @@ Status inverse_kinematics(const Params& P, const Vec3& p, KinData& kd);
 /// acceleration; requires kd from inverse_kinematics() at the same pose.
 Status differential_kinematics(const Params& P, const Vec3& pd, const Vec3& pdd, KinData& kd);
 
+/// The platform motion of a joint motion (q, qd, qdd of the cranks): forward kinematics of
+/// q, then kd as inverse_kinematics() and differential_kinematics() leave it for the
+/// platform velocity pd = J^-1 qd and the acceleration pdd for which eq. (16) gives qdd
+/// (d_i . pdd = -(d_i . e_i) qdd_i - |dd_i/dt|^2 - qd_i^2 d_i . de_i/dq_i). kd.qd and kd.qdd
+/// are recomputed from pd and pdd (equal to qd, qdd to rounding). For data measured in
+/// joint space (identification).
+Status joint_motion_kinematics(const Params& P, const Vec3& q, const Vec3& qd, const Vec3& qdd,
+                               KinData& kd);
+
 /// Closed-form forward position kinematics (intersection of three spheres, lower
 /// solution: the platform hangs below the base).
 Status forward_kinematics(const Params& P, const Vec3& q, Vec3& p);

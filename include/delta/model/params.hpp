@@ -33,6 +33,26 @@ struct Inertia {
   double Theta_motor = 0.0;      ///< reflected motor inertia added to the crank [kg m^2]
 };
 
+/// Joint friction at the joint side (robot.friction; absent = none), per joint j (cranks
+/// 1..3, fourth axis): tau_f,j = viscous_j qd_j + coulomb_j tanh(qd_j / smoothing). The
+/// same law acts in the model (feedforward, delta-model) and in the simulated robot.
+struct Friction {
+  std::array<double, 4> viscous{};  ///< b_j [N m s/rad], >= 0
+  std::array<double, 4> coulomb{};  ///< c_j [N m], >= 0
+  double smoothing = 0.05;          ///< v_s [rad/s], > 0: width of the smoothed sign
+};
+
+/// How the model represents the telescopic shaft (model.shaft).
+enum class ShaftModel : int {
+  /// The report's equivalent point masses m_T1, m_T2 (eqs. 29-30), m_T2 = 2 Theta_T / L(p)^2
+  /// evaluated at the pose and held constant in the Lagrange derivatives.
+  Equivalent = 0,
+  /// A rigid rod of mass m_T with transverse inertia Theta_T about its midpoint, from the
+  /// ball at (0, 0, l_TO) to the platform joint p + (0, 0, l_TP) (the MuJoCo robot's shaft):
+  /// its exact Lagrangian, still linear in m_T and Theta_T.
+  Rigid = 1,
+};
+
 /// Reduction levels of the inverse dynamic model (Part III of the report).
 enum class Reduction : int {
   Full = 0,          ///< everything
@@ -44,7 +64,9 @@ enum class Reduction : int {
 struct RawParams {
   Geometry geometry;
   Inertia inertia;
+  Friction friction;      ///< robot.friction (default: none)
   double gravity = 9.81;  ///< [m/s^2], acting along -z
+  ShaftModel shaft = ShaftModel::Equivalent;  ///< model.shaft: the model's structure, not the robot's
 };
 
 /// Validated parameters with the derived quantities. Build with make_params().
@@ -70,8 +92,15 @@ struct ParamError {
 /// `err` on invalid input (negative lengths or masses, rods too short to reach, ...).
 bool make_params(const RawParams& raw, Params& out, ParamError& err);
 
+/// The rods' equivalent masses m_BC2 (27) and m_BC1 (28, corrected) from p.raw (linear in
+/// m_BC and Theta_BC); make_params() uses it, so does the regressor (regressor.hpp).
+void derive_rod_masses(Params& p);
+
 /// Parameters of the report (Annex D) with the default geometry. Always valid.
 Params default_params();
+
+/// True if any friction coefficient is not zero.
+bool has_friction(const Friction& f);
 
 /// Pose-dependent telescopic-shaft masses of eqs. (29)-(30) at platform position p.
 struct ShaftMasses {

@@ -117,7 +117,7 @@ int run_model(const std::string& cfg_path, const std::string& in_path, const std
     model::Vec4 tau = model::Vec4::Zero();
     if (st.ok()) {
       const model::MassModel m = model::mass_model(P, rc.reduction, P.raw.inertia.payload, s.p);
-      st = model::inverse_dynamics(P, m, kd, s.phidd, tau);
+      st = model::inverse_dynamics(P, m, kd, s.phid, s.phidd, tau);
     }
     if (!st.ok()) die(chain_message(tf, i, st));
     const double r[17] = {s.t,      kd.q[0],  kd.q[1],  kd.q[2],  s.phi,   kd.qd[0],

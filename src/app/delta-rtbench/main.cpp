@@ -106,7 +106,7 @@ NodeResult run_node(double rate, double duration, const rt::RtConfig& cfg, const
             if (st.ok()) st = model::differential_kinematics(P, s.pd, s.pdd, kd);
             if (st.ok()) {
               const model::MassModel m = model::mass_model(P, model::Reduction::Full, 0.5, s.p);
-              st = model::inverse_dynamics(P, m, kd, s.phidd, tau);
+              st = model::inverse_dynamics(P, m, kd, s.phid, s.phidd, tau);
             }
             if (st.ok()) {
               acc += tau[0];

@@ -70,13 +70,22 @@ bool has_shaft(const ModelSpec& spec) {
          spec.reduction == model::Reduction::NoRodMass;
 }
 
+namespace {
+// The point-mass MJCF is the report's equivalent masses, whatever model.shaft says.
+model::MassModel equivalent_masses(const model::Params& P, const ModelSpec& spec, const model::Vec3& p) {
+  model::Params Q = P;
+  Q.raw.shaft = model::ShaftModel::Equivalent;
+  return model::mass_model(Q, spec.reduction, spec.payload, p);
+}
+}  // namespace
+
 double point_platform_mass(const model::Params& P, const ModelSpec& spec, const model::Vec3& p) {
-  const model::MassModel m = model::mass_model(P, spec.reduction, spec.payload, p);
+  const model::MassModel m = equivalent_masses(P, spec, p);
   return m.m_plat + 3.0 * m.m_BC2 + m.m_T2;
 }
 
 double point_shaft_mass(const model::Params& P, const ModelSpec& spec, const model::Vec3& p) {
-  return model::mass_model(P, spec.reduction, spec.payload, p).m_T1;
+  return equivalent_masses(P, spec, p).m_T1;
 }
 
 bool make_mjcf(const model::Params& P, const ModelSpec& spec, std::string& xml, std::string& err) {

@@ -26,7 +26,7 @@ bool model_torques(const model::Params& P, model::Reduction reduction, double pa
     model::Vec4 t4;
     if (st.ok()) {
       const model::MassModel m = model::mass_model(P, reduction, payload, s.p);
-      st = model::inverse_dynamics(P, m, kd, s.phidd, t4);
+      st = model::inverse_dynamics(P, m, kd, s.phid, s.phidd, t4);
     }
     if (!st.ok()) {
       err = "model at t = " + std::to_string(times[k]) + " s: " + model::describe(st.code);
