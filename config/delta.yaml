@@ -142,6 +142,21 @@ control:
                              #   did not end cleanly (crash, kill, exit status != 0: then wait for
                              #   deltactl start); always: at every launch; never: always wait;
                              #   default after_clean_exit (status.state_file tells the runs apart)
+  payload_estimation: off    # the payload online, from the drives' measured torque (0x6077) against
+                             #   the model, in the control cycle; default off:
+                             #   off     no estimate
+                             #   report  estimate (telemetry payload_est, deltactl status); the
+                             #           belief stays
+                             #   adapt   estimate, and the belief follows it at payload_rate (the
+                             #           ramp of a deltactl payload change, which adapt starts from)
+                             #   Needs the robot identified (delta-ident fit) and 0x6077 in the
+                             #   feedback; the estimate is bounded to [0, max_payload]
+  # payload_estimator:       # tuning of the estimate (optional)
+  #   time_constant: 0.1     # [s] memory of the recursive least squares, > 0; default 0.1
+  #   min_information: 1.0   # [(N m/kg)^2] a cycle counts only above this sum of squared
+  #                          #   torques per kg over the cranks taken; >= 0; default 1
+  #   min_speed: 0.15        # [rad/s] a crank with Coulomb friction counts only above this
+  #                          #   speed (not at standstill); default 3 x robot.friction.smoothing
   # Gains: by default derived from the loop delay (bandwidth w = 1 / (6 tau_d), critically
   # damped; include/delta/control/control_law.hpp). Give them only to override:
   # pd:                      # cst_pd gains per joint (cranks 1..3, phi)

@@ -1,6 +1,7 @@
 #include "delta/control/controller.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace delta::control {
 namespace {
@@ -70,6 +71,11 @@ const char* validate(const ControllerConfig& c) {
       return "workspace box: min < max, both finite";
   if (!positive(W.radius)) return "workspace radius must be finite and > 0";
   if (!(W.phi_min < W.phi_max)) return "workspace phi_min < phi_max";
+  const auto& E = c.payload_estimation;
+  if (!positive(E.time_constant)) return "payload estimation time constant must be finite and > 0";
+  if (!(std::isfinite(E.min_information) && E.min_information >= 0.0))
+    return "payload estimation min_information must be finite and >= 0";
+  if (!std::isfinite(E.min_speed)) return "payload estimation min_speed must be finite";
   if (!positive(c.stop.decel) || !positive(c.stop.phi_decel)) return "stop decelerations must be > 0";
   if (c.stop.stale_cycles < 1) return "stale_cycles must be >= 1";
   if (c.feedback_timeout_cycles < 1) return "feedback_timeout_cycles must be >= 1";
@@ -91,6 +97,47 @@ Controller::Controller(const model::Params& P, const ControllerConfig& cfg) : P_
   payload_.reset(cfg_.payload);
   payload_.set_rate(cfg_.payload_rate);
   derive_gains();
+  estimator_.configure(cfg_.payload_estimation, cfg_.period, cfg_.max_payload, P_.raw.friction);
+  estimator_.reset(cfg_.payload);
+  adapt_target_ = cfg_.payload;
+  payload_est_.store(cfg_.payload_estimation.mode == PayloadEstimation::Off ? std::numeric_limits<double>::quiet_NaN()
+                                                                            : estimator_.estimate(),
+                     std::memory_order_relaxed);
+  const bool knots = cfg_.csp_interpolation == CspInterpolation::Cubic && !is_cst(cfg_.mode);
+  instant_lead_ = cfg_.delay_compensation ? cfg_.setpoint_lead_cycles + (knots ? 1u : 0u) : kPoseLeadCycles;
+}
+
+void Controller::estimate_payload(const CycleInput& in, const JointState& a) {
+  if (cfg_.payload_estimation.mode == PayloadEstimation::Off) return;
+  const bool adapt = cfg_.payload_estimation.mode == PayloadEstimation::Adapt;
+  // adapt: a payload the operator set (deltactl payload KG) is where the estimate starts.
+  const double target = payload_.target();
+  if (adapt && target != adapt_target_) {
+    estimator_.reset(target);
+    adapt_target_ = target;
+    payload_est_.store(estimator_.estimate(), std::memory_order_relaxed);
+  }
+  // The feedback of this cycle was sampled at t(k - age): the target computed for that
+  // instant came from cycle k - age - instant_lead_.
+  const std::uint64_t back = cfg_.feedback_age_cycles + instant_lead_;
+  const std::uint64_t k = stats_.cycles;
+  if (k <= back) return;
+  const ModelInstant& e = instants_[(k - back) % kInstants];
+  if (!e.valid || e.cycle != k - back) return;
+  Vec3 tau;
+  for (int i = 0; i < 3; ++i) {
+    const DriveFeedback& d = in.drives[static_cast<std::size_t>(i)];
+    if (!d.fresh) return;
+    tau[i] = d.torque;
+  }
+  const bool updated = estimator_.update(e.y, tau - e.tau0, a.qd.head<3>());
+  payload_est_.store(estimator_.estimate(), std::memory_order_relaxed);
+  // adapt: the belief follows the estimate at control.payload_rate, the ramp an operator's
+  // payload change takes (unless the operator set one in the meantime).
+  if (updated && adapt && payload_.target() == target) {
+    adapt_target_ = estimator_.estimate();
+    payload_.set_target(adapt_target_);
+  }
 }
 
 void Controller::derive_gains() {
@@ -301,6 +348,10 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
     emit(c, out, st.chain, 0.0);
     return false;
   }
+  // The model at the target's instant without payload and per kg of it (linear in the
+  // payload), for the estimate once the feedback of that instant comes in.
+  Vec3 y_payload;
+  const bool have_y = model::payload_torques(P_, kd_des_, y_payload).ok();
   if (!in_workspace(cfg_.limits.workspace, s.p, s.phi)) {
     emit(EventCode::PoseOutOfWorkspace, out, -1, 0.0);
     return false;
@@ -353,6 +404,13 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
   if (is_cst(cfg_.mode))
     emit_edge(EventCode::ActualStateInvalid, limit_active_, kActualBit, !bad.ok(), out, bad.chain, 0.0);
   law.position = jt.q;  // the target position (CSP) acts at the act time
+  if (have_y) {
+    ModelInstant& e = instants_[stats_.cycles % kInstants];
+    e.cycle = stats_.cycles;
+    e.valid = true;
+    e.y = y_payload;
+    e.tau0 = jt.tau_ff.head<3>() - payload * y_payload;
+  }
   return true;
 }
 
@@ -377,6 +435,8 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
     a.qd[i] = last_actual_.qd[i];
   }
   out.diag.actual = a;
+  instants_[stats_.cycles % kInstants].valid = false;  // set again if this cycle follows a target
+  estimate_payload(in, a);
 
   // ---- watchdogs on the drives ---------------------------------------------------
   const bool drives_on = state_ == SupervisorState::Enabling || state_ == SupervisorState::Running ||
@@ -689,6 +749,8 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
   out.state = state_;
   out.setpoints_active = state_ == SupervisorState::Running || state_ == SupervisorState::Stopping ||
                          state_ == SupervisorState::Stopped;
+  out.diag.payload_est = payload_est_.load(std::memory_order_relaxed);
+  out.diag.payload_belief = payload_.value();
 }
 
 }  // namespace delta::control

@@ -297,7 +297,8 @@ void read_drives(const Node& root, NodeConfig& out) {
 
 void read_control(const Node& c, NodeConfig& out) {
   c.only_keys({"mode", "payload", "payload_rate", "start_on_launch", "max_payload", "pd", "computed_torque", "stop", "start", "monitor",
-               "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "csp_interpolation", "boot_timeout_ms", "enable_timeout_ms"});
+               "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "csp_interpolation", "boot_timeout_ms", "enable_timeout_ms",
+               "payload_estimation", "payload_estimator"});
   control::ControllerConfig& k = out.control;
   k.mode = c.get_enum_or<control::ControlMode>("mode", control::ControlMode::CspTorque,
                                                {{"csp_none", control::ControlMode::CspPosition},
@@ -312,6 +313,17 @@ void read_control(const Node& c, NodeConfig& out) {
                                                    {{"always", StartPolicy::Always},
                                                     {"after_clean_exit", StartPolicy::AfterCleanExit},
                                                     {"never", StartPolicy::Never}});
+  control::PayloadEstimatorConfig& pe = k.payload_estimation;
+  pe.mode = c.get_enum_or<control::PayloadEstimation>("payload_estimation", control::PayloadEstimation::Off,
+                                                      {{"off", control::PayloadEstimation::Off},
+                                                       {"report", control::PayloadEstimation::Report},
+                                                       {"adapt", control::PayloadEstimation::Adapt}});
+  if (auto e = c.find_map("payload_estimator")) {
+    e->only_keys({"time_constant", "min_information", "min_speed"});
+    pe.time_constant = e->get_or<double>("time_constant", pe.time_constant, Range::positive());
+    pe.min_information = e->get_or<double>("min_information", pe.min_information, Range::non_negative());
+    pe.min_speed = e->get_or<double>("min_speed", pe.min_speed, Range::non_negative());
+  }
   if (auto pd = c.find_map("pd")) {
     pd->only_keys({"kp", "kd"});
     k.pd.kp = get_vec4(*pd, "kp", k.pd.kp, Range::non_negative());

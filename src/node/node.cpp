@@ -376,6 +376,8 @@ void Node::record_telemetry(std::uint64_t now, std::int64_t latency_ns) noexcept
   copy4<4>(r.tau_ff, g.target.tau_ff);
   copy4<4>(r.tau_cmd, g.tau_command);
   for (std::size_t i = 0; i < kDriveCount; ++i) r.tau[i] = in_.drives[i].torque;
+  r.payload_est = g.payload_est;
+  r.payload_belief = g.payload_belief;
   telemetry_->push(r);
 }
 

@@ -41,7 +41,8 @@ bool TelemetryRing::pop(TelemetryRecord& r) noexcept {
 const char* telemetry_csv_header() {
   return "cycle,t_s,state,latency_us,pose_flags,guard,x_d,y_d,z_d,phi_d,x,y,z,"
          "q_d1,q_d2,q_d3,q_d4,qd_d1,qd_d2,qd_d3,qd_d4,q1,q2,q3,q4,qd1,qd2,qd3,qd4,"
-         "tau_ff1,tau_ff2,tau_ff3,tau_ff4,tau_cmd1,tau_cmd2,tau_cmd3,tau_cmd4,tau1,tau2,tau3,tau4";
+         "tau_ff1,tau_ff2,tau_ff3,tau_ff4,tau_cmd1,tau_cmd2,tau_cmd3,tau_cmd4,tau1,tau2,tau3,tau4,"
+         "payload_est,payload_belief";
 }
 
 void write_telemetry_csv(std::FILE* f, const TelemetryRecord& r, std::int64_t t0_ns) {
@@ -61,7 +62,7 @@ void write_telemetry_csv(std::FILE* f, const TelemetryRecord& r, std::int64_t t0
   put(r.tau_ff);
   put(r.tau_cmd);
   put(r.tau);
-  std::fputc('\n', f);
+  std::fprintf(f, ",%.17g,%.17g\n", r.payload_est, r.payload_belief);
 }
 
 TelemetryWriter::TelemetryWriter(TelemetryRing& ring, int fd, int poll_ms, std::size_t max_pending)

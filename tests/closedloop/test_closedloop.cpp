@@ -165,6 +165,147 @@ TEST(ClosedLoopBench, SyncConsumerBehindALockStepClockGivesTheProducersRun) {
   }
 }
 
+// --trajectory-in: the built-in trajectory written to a file and run from it is the
+// built-in run, digit for digit; a trajectory without derivatives that ends at rest runs
+// to the end (stop, disable) and passes; one sampled at another period is refused.
+TEST(ClosedLoopBench, TrajectoryInRunsAnyTrajectoryFile) {
+  const std::string dir = ::testing::TempDir();
+  const std::string file = dir + "cl-in-builtin.csv";
+  ASSERT_EQ(std::system((std::string(DELTA_CLOSEDLOOP) + " trajectory --out " + file +
+                         " --period 0.004 --ramp 1 --duration 1.3 >/dev/null").c_str()), 0);
+  auto one = [&](const std::string& name, const std::string& extra, int* rc, const char* ramp = "1") {
+    const std::string res = dir + "cl-" + name + ".txt";
+    std::remove(res.c_str());
+    const std::string cmd = std::string(DELTA_CLOSEDLOOP) + " sim --config " + DELTA_CLOSEDLOOP_YAML + " --name " + name +
+                            " --duration 1.3 --ramp " + ramp + " --drive-rate 2000 --trajectory " + dir + "cl-" + name +
+                            "-traj.csv --telemetry " + dir + "cl-" + name + "-tel.csv --result " + res + " " + extra +
+                            " >" + dir + "cl-" + name + ".out 2>&1";
+    *rc = std::system(cmd.c_str());
+    return cl::parse_result(slurp(res));
+  };
+  int rc = -1;
+  const cl::Result builtin = one("builtin", "", &rc);
+  ASSERT_EQ(rc, 0);
+  const cl::Result from_file = one("fromfile", "--trajectory-in " + file, &rc);
+  ASSERT_EQ(rc, 0);
+  EXPECT_EQ(from_file.at("rms_m"), builtin.at("rms_m"));
+  EXPECT_EQ(from_file.at("peak_tau"), builtin.at("peak_tau"));
+  EXPECT_EQ(from_file.at("trajectory_in"), file);
+
+  // A move of 0.1 m in x and 0.05 m down, rest to rest (quintic), then 0.2 s at rest:
+  // poses only, the node differentiates them.
+  const std::string rest = dir + "cl-in-rest.csv";
+  {
+    std::ofstream f(rest);
+    f << "t,x,y,z,phi\n";
+    for (int k = 0; k <= 200; ++k) {
+      const double t = 0.004 * k, s = std::min(t / 0.6, 1.0), w = s * s * s * (10 - 15 * s + 6 * s * s);
+      char line[160];
+      std::snprintf(line, sizeof line, "%.17g,%.17g,0,%.17g,0\n", t, 0.1 * w, -0.7556 - 0.05 * w);
+      f << line;
+    }
+  }
+  const cl::Result r = one("rest", "--trajectory-in " + rest, &rc, "0.1");
+  ASSERT_EQ(rc, 0) << slurp(dir + "cl-rest.out");
+  EXPECT_EQ(r.at("states"), "idle>booting>enabling>running>stopped>idle");  // at rest: stopped at once
+  EXPECT_GT(num(r, "samples"), 150.0);
+  EXPECT_LT(num(r, "rms_m"), 1e-4);
+  EXPECT_GT(num(r, "rms_m"), 0.0);
+  // the copy the node ran keeps the file's columns (no derivatives invented)
+  EXPECT_EQ(slurp(dir + "cl-rest-traj.csv").substr(0, 12), "t,x,y,z,phi\n");
+
+  const std::string wrong = dir + "cl-in-wrong.csv";
+  {
+    std::ofstream f(wrong);
+    f << "t,x,y,z,phi\n0,0,0,-0.7556,0\n0.002,0,0,-0.7556,0\n";
+  }
+  one("wrong", "--trajectory-in " + wrong, &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(slurp(dir + "cl-wrong.out").find("cl-in-wrong.csv:3: t: step"), std::string::npos)
+      << slurp(dir + "cl-wrong.out");
+}
+
+// --payload-schedule and --plant-config change the simulated robot, not the controller:
+// a payload picked up at 0.2 s of trajectory time that the controller does not believe
+// raises the path error and the torque; a robot with friction the controller does not
+// know raises the path error; bad schedules and bad plant files are refused.
+TEST(ClosedLoopBench, PayloadScheduleAndPlantConfigChangeTheRobot) {
+  const std::string dir = ::testing::TempDir();
+  auto one = [&](const std::string& name, const std::string& extra, int* rc) {
+    const std::string res = dir + "cl-" + name + ".txt";
+    std::remove(res.c_str());
+    const std::string cmd = std::string(DELTA_CLOSEDLOOP) + " sim --config " + DELTA_CLOSEDLOOP_YAML + " --name " + name +
+                            " --duration 1.3 --ramp 1 --drive-rate 2000 --belief 0 --payload 0 --trajectory " + dir +
+                            "cl-" + name + "-traj.csv --telemetry " + dir + "cl-" + name + "-tel.csv --result " + res +
+                            " " + extra + " >" + dir + "cl-" + name + ".out 2>&1";
+    *rc = std::system(cmd.c_str());
+    return cl::parse_result(slurp(res));
+  };
+  int rc = -1;
+  const cl::Result base = one("nopick", "", &rc);
+  ASSERT_EQ(rc, 0);
+  const cl::Result pick = one("pick", "--payload-schedule 0.2:0.5", &rc);
+  ASSERT_EQ(rc, 0) << slurp(dir + "cl-pick.out");
+  EXPECT_EQ(pick.at("payload_changes_applied"), "1");
+  EXPECT_GT(num(pick, "rms_m"), 3.0 * num(base, "rms_m"));
+  EXPECT_GT(num(pick, "peak_tau"), num(base, "peak_tau") + 5.0);
+  // picked at 0.2 s and released at 0.4 s: only the ramp sees it (the window starts at 1 s)
+  const cl::Result back = one("release", "--payload-schedule 0.2:0.5,0.4:0", &rc);
+  ASSERT_EQ(rc, 0);
+  EXPECT_EQ(back.at("payload_changes_applied"), "2");
+  EXPECT_LT(num(back, "rms_m"), 1.5 * num(base, "rms_m"));
+
+  const std::string truth = dir + "cl-truth.yaml";
+  {
+    std::ifstream in(DELTA_CLOSEDLOOP_YAML);
+    std::ofstream out(truth);
+    std::string line;
+    while (std::getline(in, line)) {
+      out << line << "\n";
+      if (line.rfind("  gravity:", 0) == 0) continue;
+      if (line.rfind("    Theta_motor:", 0) == 0)
+        out << "  friction: {viscous: [0.5, 0.5, 0.5, 0.002], coulomb: [2.0, 2.0, 2.0, 0.02], smoothing: 0.05}\n";
+    }
+  }
+  const cl::Result fr = one("friction", "--plant-config " + truth, &rc);
+  ASSERT_EQ(rc, 0) << slurp(dir + "cl-friction.out");
+  EXPECT_EQ(fr.at("plant_config"), truth);
+  EXPECT_GT(num(fr, "rms_m"), 2.0 * num(base, "rms_m"));
+
+  for (const char* bad : {"0.2:-1", "0.5:1,0.2:0", "abc", "1:", "0.1:nan"}) {
+    one("badsched", std::string("--payload-schedule '") + bad + "'", &rc);
+    EXPECT_NE(rc, 0) << bad;
+    EXPECT_NE(slurp(dir + "cl-badsched.out").find("--payload-schedule"), std::string::npos) << bad;
+  }
+  const std::string neg = dir + "cl-neg.yaml";
+  {
+    std::ifstream in(truth);
+    std::ofstream out(neg);
+    std::string line;
+    while (std::getline(in, line)) {
+      const auto at = line.find("coulomb: [2.0, 2.0, 2.0");
+      if (at != std::string::npos) line.replace(at, 23, "coulomb: [2.0, -2.0, 2.0");
+      out << line << "\n";
+    }
+  }
+  one("negfric", "--plant-config " + neg, &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(slurp(dir + "cl-negfric.out").find("robot.friction.coulomb"), std::string::npos)
+      << slurp(dir + "cl-negfric.out");
+}
+
+TEST(ClosedLoopBench, ParsePayloadSchedule) {
+  const auto v = cl::parse_payload_schedule("0.5:0.5,2:0,3.25:1.5");
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[0].t, 0.5);
+  EXPECT_EQ(v[0].kg, 0.5);
+  EXPECT_EQ(v[2].t, 3.25);
+  EXPECT_EQ(v[2].kg, 1.5);
+  EXPECT_TRUE(cl::parse_payload_schedule("").empty());
+  for (const char* bad : {"1", "1:2:3", "-1:0", "1:-0.5", "1:inf", "2:1,1:1", "1:1,1:2", "1:1,", "x:1"})
+    EXPECT_THROW(cl::parse_payload_schedule(bad), std::runtime_error) << bad;
+}
+
 namespace {
 
 /// The numbers after `key` on the first line that contains it.

@@ -56,10 +56,12 @@ TEST(StepAllocation, CountingWorks) {
 TEST(StepAllocation, NoneInAnyModeOrPath) {
   for (ControlMode mode : {ControlMode::CspPosition, ControlMode::CspVelocity, ControlMode::CspTorque,
                            ControlMode::CstPd, ControlMode::CstComputedTorque}) {
+   for (PayloadEstimation est : {PayloadEstimation::Off, PayloadEstimation::Report, PayloadEstimation::Adapt}) {
     for (int fed = 0; fed < 2; ++fed) {  // 0: file source, 1: bus input
       Rig r;
       r.cfg.mode = mode;
       r.cfg.period = kDt;
+      r.cfg.payload_estimation.mode = est;
       r.make();
       const TestTrajectorySource src(kDt, 0.0, 3.0);
       if (fed == 0) r.c->set_pose_source(&src);
@@ -75,6 +77,8 @@ TEST(StepAllocation, NoneInAnyModeOrPath) {
           if (j > 1600) r.in.has_pose = false;
           r.step();
           r.plant_follows();
+          // a measured torque for the payload estimate (the model's own)
+          for (std::size_t d = 0; d < kDrives; ++d) r.in.drives[d].torque = r.out.diag.target.tau_ff[static_cast<Eigen::Index>(d)];
           if (j == 1200) r.c->set_payload(0.5);
         }
         // faults and recovery
@@ -85,8 +89,13 @@ TEST(StepAllocation, NoneInAnyModeOrPath) {
         r.step();
         n = allocations;
       }
-      EXPECT_EQ(n, 0u) << mode_name(mode) << (fed ? " bus" : " file");
+      EXPECT_EQ(n, 0u) << mode_name(mode) << (fed ? " bus" : " file") << " payload estimation "
+                       << payload_estimation_name(est);
       EXPECT_EQ(r.out.state, SupervisorState::Idle);
+      if (est != PayloadEstimation::Off) {
+        EXPECT_GT(r.c->payload_estimator().updates(), 1000u);  // the estimate ran
+      }
     }
+   }
   }
 }

@@ -211,6 +211,77 @@ TEST(DeltaPlant, FollowsTheTrajectoryWithTheRigidInverseDynamicsTorques) {
   EXPECT_GT(r.max_err, 1e-3);
 }
 
+// Friction acts in the plant with the model's law: open loop with the model's torques
+// (model.shaft: rigid, the plant's own structure) including friction tau_f = b qd + c
+// tanh(qd / v_s) on every axis, the plant follows as without friction; the same torques
+// without the friction term do not. A payload picked up half way (set_payload) is
+// followed once the torques carry it.
+TEST(DeltaPlant, FrictionAndPayloadChangeAsTheModelHasThem) {
+  dm::RawParams raw;
+  raw.shaft = dm::ShaftModel::Rigid;
+  raw.friction.viscous = {0.3, 0.2, 0.4, 0.002};
+  raw.friction.coulomb = {1.0, 1.5, 0.8, 0.02};
+  dm::Params P;
+  dm::ParamError e;
+  ASSERT_TRUE(dm::make_params(raw, P, e)) << e.reason;
+  mj::DeltaPlantOptions o;
+  o.initial_pose = dm::test_trajectory(0.0).p;
+  o.viscous = raw.friction.viscous;
+  o.coulomb = raw.friction.coulomb;
+  o.smoothing = raw.friction.smoothing;
+  auto run = [&](bool with_friction) {
+    auto pl = make_plant(o, P);
+    EXPECT_TRUE(pl);
+    dm::CartesianSample s0 = dm::test_trajectory(0.0);
+    s0.phid = 11.0;  // the fourth axis below at t = 0
+    EXPECT_TRUE(pl->set_state(s0).ok());
+    double worst = 0.0, worst_phi = 0.0;
+    const int n = static_cast<int>(std::lround(0.3 / kDt));
+    for (int k = 0; k < n; ++k) {
+      const double tm = (k + 0.5) * kDt;
+      const double payload = tm < 0.15 ? 0.0 : 0.5;
+      if (k == static_cast<int>(std::lround(0.15 / kDt))) {
+        EXPECT_TRUE(pl->set_payload(0.5));
+      }
+      dm::CartesianSample s = dm::test_trajectory(tm);
+      s.phi = 3.0 * tm + 0.2 * std::sin(40.0 * tm);  // the fourth axis reverses (Coulomb switches)
+      s.phid = 3.0 + 8.0 * std::cos(40.0 * tm);
+      s.phidd = -320.0 * std::sin(40.0 * tm);
+      dm::KinData kd;
+      EXPECT_TRUE(dm::inverse_kinematics(P, s.p, kd).ok());
+      EXPECT_TRUE(dm::differential_kinematics(P, s.pd, s.pdd, kd).ok());
+      dm::Params Q = P;
+      if (!with_friction) Q.raw.friction = dm::Friction{};
+      dm::Vec4 tau;
+      EXPECT_TRUE(dm::inverse_dynamics(Q, dm::mass_model(Q, dm::Reduction::Full, payload, s.p), kd, s.phid, s.phidd, tau).ok());
+      const double t4[4] = {tau[0], tau[1], tau[2], tau[3]};
+      pl->step(kDt, t4);
+      const double t1 = (k + 1) * kDt;
+      worst = std::fmax(worst, (pl->platform_position() - dm::test_trajectory(t1).p).norm());
+      worst_phi = std::fmax(worst_phi, std::fabs(pl->joint(3).q - (3.0 * t1 + 0.2 * std::sin(40.0 * t1))));
+    }
+    EXPECT_EQ(pl->payload(), 0.5);
+    return std::array<double, 2>{worst, worst_phi};
+  };
+  const auto with = run(true);
+  const auto without = run(false);
+  std::printf("open loop 0.3 s with friction, pick at 0.15 s: max |e_p| %.3g m, |e_phi| %.3g rad (friction left "
+              "out of the torques: %.3g m, %.3g rad)\n", with[0], with[1], without[0], without[1]);
+  EXPECT_LT(with[0], 3e-5);
+  EXPECT_LT(with[1], 1e-4);
+  EXPECT_GT(without[0], 30.0 * with[0]);
+  EXPECT_GT(without[1], 30.0 * with[1]);
+  auto pl = make_plant(o, P);
+  EXPECT_FALSE(pl->set_payload(-1.0));
+  EXPECT_FALSE(pl->set_payload(NAN));
+  EXPECT_EQ(pl->payload(), 0.0);
+  mj::DeltaPlantOptions bad = o;
+  bad.coulomb[2] = -0.1;
+  std::string err;
+  EXPECT_FALSE(mj::DeltaPlant::create(P, bad, err));
+  EXPECT_NE(err.find("Coulomb"), std::string::npos);
+}
+
 // Halving the substep shrinks the open-loop error (a convergent integration, not a
 // coincidence of one step size); `substeps` gives the same finer step inside one call.
 TEST(DeltaPlant, OpenLoopErrorShrinksWithTheStep) {

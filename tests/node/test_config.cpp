@@ -165,3 +165,25 @@ TEST(NodeConfig, DelayCompensationKeys) {
   EXPECT_NE(error_of(std::string(kDrives) + "control: {setpoint_lead_cycles: 0}\n").find("control.setpoint_lead_cycles"),
             std::string::npos);
 }
+
+TEST(NodeConfig, PayloadEstimationKeys) {
+  const NodeConfig d = parse(kDrives);
+  EXPECT_EQ(d.control.payload_estimation.mode, control::PayloadEstimation::Off);
+  EXPECT_EQ(d.control.payload_estimation.time_constant, 0.1);
+  const NodeConfig c = parse(std::string(kDrives) +
+                             "control: {payload_estimation: adapt, max_payload: 2,\n"
+                             "          payload_estimator: {time_constant: 0.05, min_information: 4, min_speed: 0.2}}\n");
+  EXPECT_EQ(c.control.payload_estimation.mode, control::PayloadEstimation::Adapt);
+  EXPECT_EQ(c.control.payload_estimation.time_constant, 0.05);
+  EXPECT_EQ(c.control.payload_estimation.min_information, 4.0);
+  EXPECT_EQ(c.control.payload_estimation.min_speed, 0.2);
+  EXPECT_EQ(parse(std::string(kDrives) + "control: {payload_estimation: report}\n").control.payload_estimation.mode,
+            control::PayloadEstimation::Report);
+  const std::string part = std::string(kDrives) + "control:\n  mode: csp_torque\n  payload_estimation: sometimes\n";
+  const std::string e = error_of(part);
+  EXPECT_EQ(e.rfind("test.yaml:" + std::to_string(line_of(robot_part() + part, "payload_estimation:")) +
+                        ": control.payload_estimation: unknown value 'sometimes'", 0), 0u) << e;
+  EXPECT_NE(error_of(std::string(kDrives) + "control: {payload_estimator: {time_constant: 0}}\n")
+                .find("control.payload_estimator.time_constant"),
+            std::string::npos);
+}

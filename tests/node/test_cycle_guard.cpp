@@ -28,9 +28,17 @@ const char* kYaml =
     "telemetry: {decimation: 1, capacity: 4096}\n";
 }  // namespace
 
-TEST(NodeCycleGuard, NoAllocationNoSystemCallOver1000Cycles) {
+class NodeCycleGuard : public ::testing::TestWithParam<const char*> {};
+
+// With control.payload_estimation off, report and adapt (the estimate runs in the cycle).
+INSTANTIATE_TEST_SUITE_P(PayloadEstimation, NodeCycleGuard, ::testing::Values("off", "report", "adapt"));
+
+TEST_P(NodeCycleGuard, NoAllocationNoSystemCallOver1000Cycles) {
   ASSERT_TRUE(rt::alloc_hooks_installed());
-  Rig r(kYaml, model::test_trajectory(0.0));
+  std::string yaml = kYaml;
+  yaml.replace(yaml.find("control: {mode: csp_torque,"), 27,
+               std::string("control: {payload_estimation: ") + GetParam() + ", mode: csp_torque,");
+  Rig r(yaml.c_str(), model::test_trajectory(0.0));
   rt::LogQueue log;
   TelemetryRing ring(4096);
   Node node(r.cfg, r.bus.port(0), &log, &ring);
@@ -65,6 +73,9 @@ TEST(NodeCycleGuard, NoAllocationNoSystemCallOver1000Cycles) {
   node.read_status(st);
   EXPECT_EQ(st.events_dropped, 0u);
   EXPECT_GT(st.pose.usable, 1000u);
+  if (std::string(GetParam()) != "off") {
+    EXPECT_GT(node.controller().payload_estimator().updates(), 500u);
+  }
 
   // The daemon's loop shape: the periodic clock (clock_nanosleep) around the cycle,
   // with the SocketCAN allow-list.

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "delta/config/robot.hpp"
 #include "delta/config/trajectory_csv.hpp"
 #include "delta/control/ramp_in.hpp"
 
@@ -63,6 +64,52 @@ std::vector<CartesianSample> ramped_lissajous(double period, double ramp, double
   return sampled(period, ramp, duration, lissajous);
 }
 
+config::TrajectoryFile read_run_trajectory(const std::string& path, double period) {
+  config::TrajectoryFile f;
+  try {
+    f = config::read_trajectory_csv(path);
+  } catch (const config::ConfigError& e) {
+    throw std::runtime_error(e.what());
+  }
+  if (f.samples.empty()) throw std::runtime_error(path + ": no samples");
+  for (std::size_t j = 1; j < f.samples.size(); ++j) {
+    const double dt = f.samples[j].t - f.samples[j - 1].t;
+    if (std::abs(dt - period) > 1e-6 * period + 1e-9)
+      throw std::runtime_error(path + ":" + std::to_string(f.lines[j]) + ": t: step " + std::to_string(dt) +
+                               " s, expected the control period " + std::to_string(period) + " s");
+  }
+  return f;
+}
+
+std::vector<PayloadChange> parse_payload_schedule(const std::string& text) {
+  std::vector<PayloadChange> out;
+  if (text.empty()) return out;
+  for (const std::string& item : config::split_fields(text, ',')) {
+    const std::vector<std::string> tk = config::split_fields(item, ':');
+    auto number = [&](const std::string& f, const char* what) {
+      char* end = nullptr;
+      const double v = std::strtod(f.c_str(), &end);
+      if (f.empty() || end != f.c_str() + f.size() || !std::isfinite(v) || v < 0.0)
+        throw std::runtime_error("--payload-schedule: '" + item + "': " + what + " must be a finite number >= 0");
+      return v;
+    };
+    if (tk.size() != 2) throw std::runtime_error("--payload-schedule: '" + item + "': expected T:KG");
+    PayloadChange c{number(tk[0], "the time T [s]"), number(tk[1], "the payload KG [kg]")};
+    if (!out.empty() && !(c.t > out.back().t))
+      throw std::runtime_error("--payload-schedule: '" + item + "': times must increase");
+    out.push_back(c);
+  }
+  return out;
+}
+
+model::Params load_plant_params(const std::string& path) {
+  try {
+    return config::load_robot_config(path).params;
+  } catch (const config::ConfigError& e) {
+    throw std::runtime_error(std::string("--plant-config: ") + e.what());
+  }
+}
+
 // ---------------------------------------------------------------- telemetry
 
 std::vector<Row> read_telemetry(const std::string& path) {
@@ -80,6 +127,10 @@ std::vector<Row> read_telemetry(const std::string& path) {
   const std::size_t c_cycle = col("cycle"), c_t = col("t_s"), c_state = col("state");
   const std::array<std::size_t, 4> c_pd{col("x_d"), col("y_d"), col("z_d"), col("phi_d")};
   const std::array<std::size_t, 3> c_p{col("x"), col("y"), col("z")};
+  const auto it_est = std::find(head.begin(), head.end(), "payload_est");
+  const auto it_bel = std::find(head.begin(), head.end(), "payload_belief");
+  const bool has_est = it_est != head.end() && it_bel != head.end();
+  const auto c_est = static_cast<std::size_t>(it_est - head.begin()), c_bel = static_cast<std::size_t>(it_bel - head.begin());
   std::array<std::size_t, 4> c_qd{}, c_q{}, c_ff{}, c_cmd{}, c_tau{};
   for (std::size_t i = 0; i < 4; ++i) {
     const std::string k = std::to_string(i + 1);
@@ -111,15 +162,16 @@ std::vector<Row> read_telemetry(const std::string& path) {
       r.tau[i] = to_double(v[c_tau[i]], where);
     }
     for (std::size_t i = 0; i < 3; ++i) r.p[i] = to_double(v[c_p[i]], where);
+    r.payload_est = has_est ? to_double(v[c_est], where) : std::numeric_limits<double>::quiet_NaN();
+    r.payload_belief = has_est ? to_double(v[c_bel], where) : std::numeric_limits<double>::quiet_NaN();
     rows.push_back(r);
   }
   return rows;
 }
 
-Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample>& traj, double t_from, int lag, int q_lead) {
+std::vector<double> row_times(const std::vector<Row>& rows, const std::vector<CartesianSample>& traj) {
   constexpr int kRunning = 3;  // control::SupervisorState::Running
   constexpr double kMatch = 1e-9;
-  // Trajectory time of each row: its desired pose matched, in order, to the samples.
   std::vector<double> t_row(rows.size(), std::numeric_limits<double>::quiet_NaN());
   std::size_t j = 0;
   std::size_t matched = 0;
@@ -137,6 +189,50 @@ Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample
     }
   }
   if (matched == 0) throw std::runtime_error("evaluate: no telemetry row follows the trajectory");
+  return t_row;
+}
+
+std::vector<PayloadFollow> payload_follow(const std::vector<Row>& rows, const std::vector<double>& t_row,
+                                          const std::vector<CartesianSample>& traj,
+                                          const std::vector<PayloadChange>& schedule) {
+  std::vector<PayloadFollow> out;
+  for (std::size_t i = 0; i < schedule.size(); ++i) {
+    PayloadFollow f;
+    f.t = schedule[i].t;
+    f.kg = schedule[i].kg;
+    f.tol = f.kg > 0.0 ? 0.05 * f.kg : 0.025;
+    const double t_end = i + 1 < schedule.size() ? schedule[i + 1].t : std::numeric_limits<double>::infinity();
+    f.motion_s = std::numeric_limits<double>::quiet_NaN();
+    for (const CartesianSample& s : traj)
+      if (s.t >= f.t && s.t < t_end && s.pd.norm() > 0.01) {
+        f.motion_s = s.t;
+        break;
+      }
+    // The last row of the interval outside the tolerance: the estimate settles after it.
+    double last_out = -std::numeric_limits<double>::infinity(), first_in = std::numeric_limits<double>::quiet_NaN();
+    bool any = false;
+    for (std::size_t n = 0; n < rows.size(); ++n) {
+      if (!(t_row[n] >= f.t && t_row[n] < t_end)) continue;
+      any = true;
+      const double e = std::abs(rows[n].payload_est - f.kg);
+      f.end_err_kg = e;
+      if (!(e <= f.tol)) {
+        last_out = t_row[n];
+        first_in = std::numeric_limits<double>::quiet_NaN();
+      } else if (std::isnan(first_in)) {
+        first_in = t_row[n];
+      }
+    }
+    if (!any || std::isnan(first_in)) f.settle_s = std::numeric_limits<double>::quiet_NaN();
+    else if (std::isnan(f.motion_s)) f.settle_s = last_out < f.t ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+    else f.settle_s = std::max(0.0, first_in - f.motion_s);
+    out.push_back(f);
+  }
+  return out;
+}
+
+Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample>& traj, double t_from, int lag, int q_lead) {
+  const std::vector<double> t_row = row_times(rows, traj);
   Metrics m;
   m.t_first = std::numeric_limits<double>::infinity();
   m.t_last = -m.t_first;

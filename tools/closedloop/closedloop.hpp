@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "delta/config/trajectory_csv.hpp"
 #include "delta/model/params.hpp"
 #include "delta/model/trajectory.hpp"
 
@@ -31,6 +32,26 @@ std::vector<model::CartesianSample> ramped_test_trajectory(double period, double
 /// entered from rest with the same blend over `ramp`.
 std::vector<model::CartesianSample> ramped_lissajous(double period, double ramp, double duration);
 
+/// A trajectory CSV for `sim --trajectory-in` (config/trajectory_csv.hpp format, with or
+/// without derivatives): refused unless sampled at the control period `period` (the node's
+/// pose file contract) and non-empty. Throws std::runtime_error naming file and line.
+config::TrajectoryFile read_run_trajectory(const std::string& path, double period);
+
+/// One step of `sim --payload-schedule`: the simulated robot's payload is `kg` from
+/// trajectory time `t` (seconds since the first running cycle) on.
+struct PayloadChange {
+  double t = 0.0;
+  double kg = 0.0;
+};
+/// Parses "T:KG,T:KG,..." (empty text: no change). Times finite, >= 0 and increasing;
+/// masses finite and >= 0. Throws std::runtime_error naming the entry.
+std::vector<PayloadChange> parse_payload_schedule(const std::string& text);
+
+/// The validated robot parameters of a YAML file's `robot` section (and `model`, which
+/// does not matter to a plant); any delta-ct configuration file will do. Throws
+/// std::runtime_error with the file:line: key: reason of the configuration error.
+model::Params load_plant_params(const std::string& path);
+
 // ---------------------------------------------------------------- telemetry
 
 /// One telemetry row of the node (node/telemetry.hpp columns), the values the bench uses.
@@ -41,6 +62,7 @@ struct Row {
   std::array<double, 4> p_d{};  ///< desired x, y, z, phi
   std::array<double, 3> p{};    ///< FK of the measured crank angles (NaN if it failed)
   std::array<double, 4> q_d{}, q{}, tau_ff{}, tau_cmd{}, tau{};
+  double payload_est = 0.0, payload_belief = 0.0;  ///< NaN when the columns are absent
 };
 
 /// Reads the node's telemetry CSV by column name (throws on a missing column or a bad number).
@@ -70,6 +92,24 @@ struct Metrics {
 /// target one period further on, the pose of the next row).
 Metrics evaluate(const std::vector<Row>& rows, const std::vector<model::CartesianSample>& traj,
                  double t_from, int lag = 2, int q_lead = 0);
+
+/// Trajectory time of each row: its desired pose matched, in order, to the samples (NaN
+/// for rows that follow none: not running, hold, stop). Throws if no row matched.
+std::vector<double> row_times(const std::vector<Row>& rows, const std::vector<model::CartesianSample>& traj);
+
+/// How the online payload estimate followed a payload schedule (telemetry payload_est).
+/// For change i (to kg_i at trajectory time t_i, until the next change or the end):
+/// motion_s the first time from t_i on that the desired speed exceeds 0.01 m/s; settle_s
+/// the time from then until the estimate stays within tol_i of kg_i (5 % of kg_i, or
+/// 0.025 kg when kg_i is 0) to the end of the interval, 0 if it already was, NaN if
+/// never; end_err_kg |estimate - kg_i| at the interval's last row.
+struct PayloadFollow {
+  double t = 0.0, kg = 0.0, tol = 0.0;
+  double motion_s = 0.0, settle_s = 0.0, end_err_kg = 0.0;
+};
+std::vector<PayloadFollow> payload_follow(const std::vector<Row>& rows, const std::vector<double>& t_row,
+                                          const std::vector<model::CartesianSample>& traj,
+                                          const std::vector<PayloadChange>& schedule);
 
 // ---------------------------------------------------------------- capture
 

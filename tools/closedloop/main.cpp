@@ -101,6 +101,10 @@ struct RunSpec {
   std::string interpolation = "extrapolate";  ///< diagnostic: the drives' initial CSP interpolation
   std::string csp_interpolation;      ///< diagnostic: control.csp_interpolation (empty: the file's)
   std::string trajectory;
+  std::string trajectory_in;  ///< sim: run this trajectory CSV instead of the built-in one
+  std::string plant_config;   ///< sim: the simulated robot's `robot` section (default: --config)
+  std::string payload_schedule;  ///< sim: "T:KG,T:KG,...", the true payload from trajectory time T on
+  std::string payload_estimation;  ///< sim: control.payload_estimation (empty: the file's)
   std::string telemetry;
   std::string result;
   int lag = 2;
@@ -123,11 +127,13 @@ std::string states_text(const std::vector<SupervisorState>& v) {
   return s;
 }
 
-/// The state sequence every run must show: boot, enable, run, stop, disable.
+/// The state sequence every run must show: boot, enable, run, stop, disable. A trajectory
+/// that ends at rest is stopped within the cycle its end is seen (no Stopping cycle).
 bool states_ok(const std::vector<SupervisorState>& v) {
   using S = SupervisorState;
   const std::vector<S> want{S::Idle, S::Booting, S::Enabling, S::Running, S::Stopping, S::Stopped, S::Idle};
-  return v == want;
+  const std::vector<S> at_rest{S::Idle, S::Booting, S::Enabling, S::Running, S::Stopped, S::Idle};
+  return v == want || v == at_rest;
 }
 
 int cmd_trajectory(const std::string& out, double period, double ramp, double duration, bool liss) {
@@ -172,10 +178,32 @@ int cmd_sim(RunSpec s) {
   const node::NodeConfig probe = load_run_config(s, "unused.csv");
   const double T = probe.control.period;
   if (s.trajectory.empty()) s.trajectory = "closedloop-" + s.name + "-trajectory.csv";
-  auto traj = cl::ramped_test_trajectory(T, s.ramp, s.duration + s.lead * T);
+  std::vector<model::CartesianSample> traj;
+  bool derivatives = true;
+  if (s.trajectory_in.empty()) {
+    traj = cl::ramped_test_trajectory(T, s.ramp, s.duration + s.lead * T);
+  } else {
+    config::TrajectoryFile f = cl::read_run_trajectory(s.trajectory_in, T);
+    traj = std::move(f.samples);
+    derivatives = f.has_derivatives;
+  }
+  if (traj.size() <= static_cast<std::size_t>(std::max(s.lead, 0)))
+    throw std::runtime_error("--lead: the trajectory has only " + std::to_string(traj.size()) + " samples");
   traj.erase(traj.begin(), traj.begin() + s.lead);
-  if (!config::write_trajectory_csv(s.trajectory, traj, true)) throw std::runtime_error(s.trajectory + ": cannot write");
+  if (!config::write_trajectory_csv(s.trajectory, traj, derivatives))
+    throw std::runtime_error(s.trajectory + ": cannot write");
   node::NodeConfig cfg = load_run_config(s, s.trajectory);
+  if (!s.payload_estimation.empty()) {
+    if (s.payload_estimation == "off") cfg.control.payload_estimation.mode = control::PayloadEstimation::Off;
+    else if (s.payload_estimation == "report") cfg.control.payload_estimation.mode = control::PayloadEstimation::Report;
+    else if (s.payload_estimation == "adapt") cfg.control.payload_estimation.mode = control::PayloadEstimation::Adapt;
+    else throw std::runtime_error("--payload-estimation: off, report or adapt");
+  }
+  const std::vector<cl::PayloadChange> schedule = cl::parse_payload_schedule(s.payload_schedule);
+  // The simulated robot: --plant-config's robot section (friction included), else the
+  // controller's own.
+  const model::Params truth =
+      s.plant_config.empty() ? cfg.robot.params : cl::load_plant_params(s.plant_config);
   // Producer (default): the node sends SYNC on the in-process bus. Consumer: a third port
   // sends SYNC, the drives answer it at once (their TPDOs queue behind the SYNC before the
   // node drains), then the node runs its cycle: the order delta-sync gives on vcan, with
@@ -183,16 +211,16 @@ int cmd_sim(RunSpec s) {
   cfg.master.sync_producer = !s.consumer;
 
   std::string err;
-  sim::mujoco::DeltaPlantOptions po;
+  sim::mujoco::DeltaPlantOptions po = cl::plant_options(truth);
   po.payload = s.payload;
   po.initial_pose = traj.front().p;
   po.initial_phi = traj.front().phi;
-  auto robot = sim::mujoco::DeltaPlant::create(cfg.robot.params, po, err);
+  auto robot = sim::mujoco::DeltaPlant::create(truth, po, err);
   if (!robot) throw std::runtime_error("plant: " + err);
   BrakedPlant plant(*robot);
 
   io::LoopbackBus bus(3, 1024);
-  auto params = bench_drives(cfg, s.drive_rate, s.payload, traj.front().p, robot->phi_inertia(), s.bandwidth);
+  auto params = bench_drives(cfg, truth, s.drive_rate, s.payload, traj.front().p, robot->phi_inertia(), s.bandwidth);
   for (auto& p : params) {
     if (s.interpolation == "hold") p.interpolation = sim::drives::CspInterpolation::Hold;
     else if (s.interpolation == "linear") p.interpolation = sim::drives::CspInterpolation::Linear;
@@ -215,8 +243,18 @@ int cmd_sim(RunSpec s) {
   std::uint64_t missed_cycles = 0;  // consumer: SYNCs the node did not run a cycle on
   const std::size_t max_cycles = traj.size() + 20000;
   std::size_t k = 0;
+  std::size_t next_change = 0;      // schedule entries applied so far
+  std::int64_t first_running = -1;  // cycle of the first Running state
   for (; k < max_cycles; ++k) {
     plant.set_brake(!drives_powered(set));
+    // The payload schedule on trajectory time: seconds since the first running cycle.
+    if (first_running >= 0) {
+      const double t_traj = static_cast<double>(static_cast<std::int64_t>(k) - first_running) * T;
+      while (next_change < schedule.size() && t_traj >= schedule[next_change].t - 1e-9 * T) {
+        robot->set_payload(schedule[next_change].kg);
+        ++next_change;
+      }
+    }
     node::CycleReport r;
     if (s.consumer) {
       bus.port(2).send(canopen::make_sync());
@@ -233,6 +271,7 @@ int cmd_sim(RunSpec s) {
     node::TelemetryRecord x;
     while (ring.pop(x)) rec.push_back(x);
     if (r.state != states.back()) states.push_back(r.state);
+    if (first_running < 0 && r.state == SupervisorState::Running) first_running = static_cast<std::int64_t>(k);
     t += period;
     if (r.state == SupervisorState::Fault) break;
     if (r.state == SupervisorState::Stopped && !shutdown_sent) {
@@ -252,8 +291,20 @@ int cmd_sim(RunSpec s) {
     std::fclose(f);
   }
   const bool knots = cfg.control.csp_interpolation == control::CspInterpolation::Cubic && !control::is_cst(cfg.control.mode);
-  const cl::Metrics m = cl::evaluate(cl::read_telemetry(s.telemetry), traj, s.ramp, s.lag, knots ? 1 : 0);
+  const std::vector<cl::Row> rows = cl::read_telemetry(s.telemetry);
+  const cl::Metrics m = cl::evaluate(rows, traj, s.ramp, s.lag, knots ? 1 : 0);
   cl::Result res = result_of(s, m);
+  res["payload_estimation"] = control::payload_estimation_name(cfg.control.payload_estimation.mode);
+  if (!schedule.empty() && cfg.control.payload_estimation.mode != control::PayloadEstimation::Off) {
+    const auto follow = cl::payload_follow(rows, cl::row_times(rows, traj), traj, schedule);
+    for (std::size_t i = 0; i < follow.size(); ++i) {
+      const std::string n = std::to_string(i + 1);
+      res["payload_change" + n] = fmt::format("{}:{}", follow[i].t, follow[i].kg);
+      res["payload_motion" + n + "_s"] = fmt::format("{:.6g}", follow[i].motion_s);
+      res["payload_settle" + n + "_s"] = fmt::format("{:.6g}", follow[i].settle_s);
+      res["payload_end_err" + n + "_kg"] = fmt::format("{:.6g}", follow[i].end_err_kg);
+    }
+  }
   res["states"] = states_text(states);
   res["cycles"] = std::to_string(k);
   res["constraint_drift_m"] = fmt::format("{:.3g}", robot->constraint_drift());
@@ -264,6 +315,12 @@ int cmd_sim(RunSpec s) {
   if (s.consumer) res["syncs_without_cycle"] = std::to_string(missed_cycles);
   res["lead"] = std::to_string(s.lead);
   res["velocity_bandwidth"] = fmt::format("{:g}", s.bandwidth);
+  if (!s.trajectory_in.empty()) res["trajectory_in"] = s.trajectory_in;
+  if (!s.plant_config.empty()) res["plant_config"] = s.plant_config;
+  if (!schedule.empty()) {
+    res["payload_schedule"] = s.payload_schedule;
+    res["payload_changes_applied"] = std::to_string(next_change);
+  }
   write_result(res, s.result);
   if (!states_ok(states)) {
     std::fprintf(stderr, "delta-closedloop: %s: state sequence %s\n", s.name.c_str(), states_text(states).c_str());
@@ -645,6 +702,17 @@ int main(int argc, char** argv) {
   sim->add_option("--velocity-bandwidth", run.bandwidth, "diagnostic: drives' velocity loop kv = bandwidth J / G^2 [rad/s]")
       ->capture_default_str();
   sim->add_option("--lead", run.lead, "diagnostic: the node's targets this many periods later")->capture_default_str();
+  sim->add_option("--trajectory-in", run.trajectory_in,
+                  "run this trajectory CSV (pose-input format, with or without derivatives, sampled at the "
+                  "control period) instead of the built-in one; the path-error window starts at --ramp");
+  sim->add_option("--plant-config", run.plant_config,
+                  "the simulated robot (MuJoCo plant and the drives' loads) takes the robot section of this "
+                  "YAML file, friction included; the controller keeps --config's (default: --config)");
+  sim->add_option("--payload-estimation", run.payload_estimation,
+                  "control.payload_estimation for this run: off, report or adapt (default: the configuration's)");
+  sim->add_option("--payload-schedule", run.payload_schedule,
+                  "\"T:KG,T:KG,...\": the simulated robot's payload becomes KG at trajectory time T [s since the "
+                  "first running cycle]; --payload is the payload before the first change");
   auto* an = app.add_subcommand("analyze", "figures of a run from its telemetry and candump log");
   add_run(an);
   std::string capture, states;

@@ -11,7 +11,20 @@ namespace delta::closedloop {
 
 std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz, double payload,
                                                     const model::Vec3& p0, double J_phi, double bandwidth) {
-  const model::Params& P = cfg.robot.params;
+  return bench_drives(cfg, cfg.robot.params, rate_hz, payload, p0, J_phi, bandwidth);
+}
+
+sim::mujoco::DeltaPlantOptions plant_options(const model::Params& robot) {
+  sim::mujoco::DeltaPlantOptions o;
+  o.viscous = robot.raw.friction.viscous;
+  o.coulomb = robot.raw.friction.coulomb;
+  o.smoothing = robot.raw.friction.smoothing;
+  return o;
+}
+
+std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, const model::Params& P,
+                                                    double rate_hz, double payload, const model::Vec3& p0, double J_phi,
+                                                    double bandwidth) {
   model::KinData kd;
   model::Mat3 M;
   model::Vec3 h;

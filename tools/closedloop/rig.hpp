@@ -9,6 +9,7 @@
 #include "delta/sim/drives/drive_params.hpp"
 #include "delta/sim/drives/drive_set.hpp"
 #include "delta/sim/drives/plant.hpp"
+#include "delta/sim/mujoco/delta_plant.hpp"
 
 namespace delta::closedloop {
 
@@ -20,6 +21,15 @@ namespace delta::closedloop {
 /// the rest the defaults. Throws std::runtime_error when p0 has no joint-space model.
 std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz, double payload,
                                                     const model::Vec3& p0, double J_phi, double bandwidth = 1000.0);
+/// The same with the inertia the drives' loops are set for taken from `robot` (the
+/// simulated robot's parameters) instead of the node's configuration.
+std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, const model::Params& robot,
+                                                    double rate_hz, double payload, const model::Vec3& p0, double J_phi,
+                                                    double bandwidth = 1000.0);
+
+/// The rigid MuJoCo plant's options for a robot: its joint friction (robot.friction:
+/// viscous, Coulomb, smoothing) acting in the plant; the rest the defaults.
+sim::mujoco::DeltaPlantOptions plant_options(const model::Params& robot);
 
 /// The plant behind a holding brake: it does not move while the brake is set (as a robot
 /// with motor brakes; set it while any drive is neither enabled nor quick-stopping).

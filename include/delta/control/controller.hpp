@@ -54,6 +54,7 @@
 #include "delta/control/control_law.hpp"
 #include "delta/control/events.hpp"
 #include "delta/control/limits.hpp"
+#include "delta/control/payload_estimator.hpp"
 #include "delta/control/pose_frames.hpp"
 #include "delta/control/pose_monitor.hpp"
 #include "delta/control/pose_source.hpp"
@@ -107,6 +108,9 @@ struct ControllerConfig {
   double start_phi_tolerance = 2e-2;       ///< [rad]
   double start_speed_max = 0.1;            ///< first pose's speed [m/s]
   double max_payload = 20.0;               ///< set_payload() refuses more [kg]
+  /// control.payload_estimation: the online payload estimate (payload_estimator.hpp) from
+  /// the drives' measured torque; its instant is that of the feedback (see Timing).
+  PayloadEstimatorConfig payload_estimation;
 };
 
 /// Checks a configuration (finite, positive values, consistent ranges). Returns a
@@ -168,6 +172,8 @@ struct CycleDiagnostics {
   Vec4 tau_command{Vec4::Zero()};    ///< CST torque or CSP torque offset after the guard
   std::uint16_t pose_flags = 0;      ///< PoseFlag bits of this cycle
   GuardReport guard{};
+  double payload_est = 0.0;          ///< the online estimate [kg]; NaN when estimation is off
+  double payload_belief = 0.0;       ///< the payload the model used this cycle [kg]
 };
 
 struct CycleOutput {
@@ -205,6 +211,10 @@ class Controller {
   [[nodiscard]] double payload() const noexcept { return payload_.value(); }
   /// Where the belief is going [kg] (any thread).
   [[nodiscard]] double payload_target() const noexcept { return payload_.target(); }
+  /// The online payload estimate [kg] (control.payload_estimation); NaN when off. Safe
+  /// from any thread.
+  [[nodiscard]] double payload_estimate() const noexcept { return payload_est_.load(std::memory_order_relaxed); }
+  [[nodiscard]] const PayloadEstimator& payload_estimator() const { return estimator_; }
 
   [[nodiscard]] SupervisorState state() const { return state_; }
   [[nodiscard]] const ControllerStats& stats() const { return stats_; }
@@ -230,6 +240,7 @@ class Controller {
   model::Status predict(const JointState& a, double payload, double theta_phi, const Vec4& qdd_d,
                         JointState& out);
   void derive_gains();
+  void estimate_payload(const CycleInput& in, const JointState& a);
   void disabled_outputs(const JointState& a, CycleOutput& out);
 
   const model::Params& P_;
@@ -271,6 +282,21 @@ class Controller {
   model::CartesianSample prev_stream_{};
   Vec3 jerk_{Vec3::Zero()};  ///< of the stream [m/s^3]; zero when not known
   double phi_jerk_ = 0.0;    ///< [rad/s^3]
+
+  // payload estimation: the model's torque without payload (tau0) and per kg (y) at the
+  // instant each cycle's target is for, kept until the feedback of that instant arrives
+  struct ModelInstant {
+    std::uint64_t cycle = 0;
+    bool valid = false;
+    Vec3 tau0{Vec3::Zero()};
+    Vec3 y{Vec3::Zero()};
+  };
+  static constexpr std::size_t kInstants = 16;  ///< > feedback age + setpoint lead + 1
+  std::array<ModelInstant, kInstants> instants_{};
+  std::uint64_t instant_lead_ = 1;  ///< cycles from a target's cycle to its instant
+  PayloadEstimator estimator_;
+  std::atomic<double> payload_est_{0.0};
+  double adapt_target_ = 0.0;  ///< the payload target adapt set last (another one: the operator's)
 
   // edge-triggered conditions
   std::uint32_t limit_active_ = 0;

@@ -13,6 +13,11 @@
 //   tau_ff1..4                      model feedforward [N m]
 //   tau_cmd1..4                     commanded torque (CST) or torque offset (CSP) [N m]
 //   tau1..4                         measured torque (0x6077) [N m]
+//   payload_est                     the online payload estimate [kg] (NaN: control.payload_estimation off)
+//   payload_belief                  the payload the model used [kg]
+// Identification (delta-ident fit) reads t_s, state, x, y, z, q1..q4, qd1..qd4 and
+// tau1..4: the measured state and the drives' actual torque at the joint side, sampled
+// together at the SYNC of the row's feedback, at full rate (telemetry.decimation: 1).
 #include <array>
 #include <atomic>
 #include <cstddef>
@@ -34,6 +39,8 @@ struct TelemetryRecord {
   std::array<double, 4> p_d{};  ///< x, y, z, phi desired
   std::array<double, 3> p{};    ///< FK of the measured q
   std::array<double, 4> q_d{}, qd_d{}, q{}, qd{}, tau_ff{}, tau_cmd{}, tau{};
+  double payload_est = 0.0;
+  double payload_belief = 0.0;
 };
 
 /// SPSC ring of records with a capacity fixed at construction (rounded up to a power

@@ -32,6 +32,16 @@ std::unique_ptr<DeltaPlant> DeltaPlant::create(const model::Params& P, const Del
       return nullptr;
     }
   }
+  for (const double c : o.coulomb) {
+    if (!(c >= 0.0) || !std::isfinite(c)) {
+      err = "Coulomb friction must be finite and >= 0 N m";
+      return nullptr;
+    }
+  }
+  if (!(o.smoothing > 0.0) || !std::isfinite(o.smoothing)) {
+    err = "friction smoothing must be finite and > 0 rad/s";
+    return nullptr;
+  }
   for (const double a : o.crank_armature) {
     if (!std::isfinite(a)) {
       err = "crank armature must be finite";
@@ -103,6 +113,8 @@ bool DeltaPlant::init(const model::Params& P, std::string& err) {
   m->body_mass[pb] -= m->body_mass[tb];
   m->body_subtreemass[pb] -= m->body_mass[tb];
   m->body_subtreemass[0] -= m->body_mass[tb];
+  platform_body_ = pb;
+  payload_ = opt_.payload;
   m->opt.integrator = mjINT_RK4;
   // energy() evaluates the energy on demand: no mjENBL_ENERGY work in every RK4 stage
   d_ = mj_makeData(m);
@@ -168,7 +180,15 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     for (int e = 0; e < m->neq; ++e) m->eq_solref[mjNREF * e] = tc;
     h_ = h;
   }
+  auto coulomb = [&](std::size_t j, double qd) {
+    const double c = opt_.coulomb[j];
+    return c != 0.0 ? c * std::tanh(qd / opt_.smoothing) : 0.0;
+  };
   for (int n = 0; n < opt_.substeps; ++n) {
+    for (int i = 0; i < 3; ++i) {
+      const int v = crank_dof_[i];
+      d_->qfrc_applied[v] = -coulomb(static_cast<std::size_t>(i), d_->qvel[v] + 0.5 * h * d_->qacc[v]);
+    }
     mj_step(m, d_);
     ++steps_;
     // efc_pos belongs to the state at the start of this step (RK4's first stage).
@@ -180,9 +200,11 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     return;
   }
 
-  // The fourth axis: J phidd + b phid = tau, exact for tau held over dt.
+  // The fourth axis: J phidd + b phid = tau - Coulomb, exact for both held over dt (the
+  // Coulomb term at the speed expected in the middle of the step).
   const double b = opt_.viscous[3];
-  const double u = tau_[3];
+  const double mid = phid_ + 0.5 * dt * (tau_[3] - b * phid_ - coulomb(3, phid_)) / J_phi_;
+  const double u = tau_[3] - coulomb(3, mid);
   if (b > 0.0) {
     const double a = b / J_phi_;
     const double v_inf = u / b;
@@ -196,6 +218,16 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     phid_ += acc * dt;
   }
   time_ += dt;
+}
+
+bool DeltaPlant::set_payload(double kg) noexcept {
+  if (!(kg >= 0.0) || !std::isfinite(kg)) return false;
+  mjModel* m = ci_->model();
+  const double dm = kg - payload_;
+  m->body_mass[platform_body_] += dm;
+  for (int b = platform_body_; b >= 0; b = b == 0 ? -1 : m->body_parentid[b]) m->body_subtreemass[b] += dm;
+  payload_ = kg;
+  return true;
 }
 
 drives::JointState DeltaPlant::joint(std::size_t axis) const noexcept {

@@ -8,10 +8,15 @@
 // torque [N m] at the crank, positive turns it down; 3 the fourth axis phi [rad],
 // torque [N m] about the shaft, positive increases phi.
 //
-// The fourth axis: J_phi phidd = tau_4 - b_4 phid with J_phi = Theta_Tphi + payload
-// inertia + armature (Annex A of the report: tau_4 = Theta_Tphi phidd). It is not
-// coupled to the cranks (the platform does not rotate; the shaft's spin is the report's
-// Theta_Tphi). Integrated exactly for a torque held over the step.
+// The fourth axis: J_phi phidd = tau_4 - b_4 phid - c_4 tanh(phid / v_s) with J_phi =
+// Theta_Tphi + payload inertia + armature (Annex A of the report: tau_4 = Theta_Tphi
+// phidd). It is not coupled to the cranks (the platform does not rotate; the shaft's spin
+// is the report's Theta_Tphi). Integrated exactly for a torque held over the step.
+//
+// Joint friction (the model's law, model::friction_torque): viscous b_j qd_j as MuJoCo
+// joint damping (in every RK4 stage), smoothed Coulomb c_j tanh(qd_j / v_s) as an applied
+// joint torque per MuJoCo step, evaluated at the speed expected in the middle of the
+// step (qd + qdd h / 2 with the last step's acceleration).
 //
 // Integration (platform notes): MuJoCo RK4, `substeps` MuJoCo steps of dt / substeps
 // per step(dt) call, the torques held over the call; stiff equality constraints: solimp
@@ -61,6 +66,8 @@ struct DeltaPlantOptions {
   std::array<double, 3> crank_armature{-1.0, -1.0, -1.0};
   double phi_armature = 0.0;              ///< reflected motor inertia of the fourth axis [kg m^2]
   std::array<double, 4> viscous{};        ///< joint viscous friction per axis [N m s/rad], >= 0
+  std::array<double, 4> coulomb{};        ///< joint Coulomb friction per axis [N m], >= 0
+  double smoothing = 0.05;                ///< v_s of c tanh(qd / v_s) [rad/s], > 0
   model::Vec3 initial_pose{0.0, 0.0, -0.7556};  ///< platform position at start [m]
   double initial_phi = 0.0;               ///< fourth axis at start [rad]
   int substeps = 1;                       ///< MuJoCo steps per step() call, >= 1
@@ -114,6 +121,11 @@ class DeltaPlant final : public drives::Plant {
   [[nodiscard]] model::Vec3 platform_velocity() const noexcept;  ///< [m/s]
   [[nodiscard]] double time() const noexcept { return time_; }   ///< simulated since start [s]
 
+  /// Changes the true payload on the platform (a pick or a release) [kg], effective from
+  /// the next step; false (nothing changed) if not finite or < 0. No allocation.
+  bool set_payload(double kg) noexcept;
+  [[nodiscard]] double payload() const noexcept { return payload_; }
+
   /// Largest |efc_pos| of the closing constraints at the start of any MuJoCo step since
   /// start or set_state() [m].
   [[nodiscard]] double constraint_drift() const noexcept { return drift_; }
@@ -148,6 +160,8 @@ class DeltaPlant final : public drives::Plant {
   int warn0_ = 0;
   double h_ = 0.0;  ///< MuJoCo step the constraint time constants were set for [s]
   double J_phi_ = 0.0;
+  double payload_ = 0.0;
+  int platform_body_ = -1;
   double phi_ = 0.0, phid_ = 0.0;
   std::array<double, kAxes> tau_{};
   double time_ = 0.0;
