@@ -71,6 +71,9 @@ def fig9(out_dir):
                 label="full model vs point-mass MuJoCo (same equivalent masses)")
     ax.semilogy(t, np.maximum(er["E_rigid_L0"], floor), lw=0.6,
                 label="full model vs rigid-body MuJoCo (distributed masses)")
+    if "E_rigid_L0r" in er.dtype.names:
+        ax.semilogy(t, np.maximum(er["E_rigid_L0r"], floor), lw=0.6,
+                    label="full model, model.shaft: rigid, vs rigid-body MuJoCo")
     ax.axhline(1e-3, color="k", ls="--", lw=1, label="report's bound vs SimMechanics (1 \u2030)")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("E(t) = \u03a3|\u03c4\u1d62 \u2212 \u03c4\u1d62,\u2099| / max|\u03c4\u2099|")
@@ -134,7 +137,8 @@ def main():
     fig9(out_dir)
     level2 = [("mj_rigid_tau1", "rigid-body MuJoCo (truth)", "k-"),
               ("model_L0_tau1", "full model (level 0)", "-"),
-              ("model_L2_tau1", "reduced model (level 2, without m_BC1)", "--")]
+              ("model_L2_tau1", "reduced model (level 2, without m_BC1)", "--"),
+              ("model_L0r_tau1", "full model, model.shaft: rigid", ":")]
     tau_fig(out_dir, 0, "Fig. 10: drive 1 torque, reduction level 2 vs full model, no payload",
             "fig10_level2_no_payload.png", level2)
     tau_fig(out_dir, g, "Fig. 11: drive 1 torque, reduction level 2 vs full model, %d g payload" % g,

@@ -7,17 +7,21 @@
 //     the rigid-body MuJoCo model (distributed masses: "the real robot"),
 //     without payload and with --payload;
 //   * the payload misparameterisation: the full model with --misparam kg against the
-//     truth with --payload kg.
+//     truth with --payload kg;
+//   * the shaft as the rigid robot has it (model.shaft: rigid) at levels 0 and 2 (the
+//     levels with a shaft) against the rigid-body MuJoCo model.
 // E(t) = sum_i |tau_i - tau_i,n| / max|tau_n| (max over the trajectory and drives).
 // The robot's own `payload` key is not used: the two cases are 0 and --payload.
 //
 // Writes into DIR (created if needed):
 //   trajectory.csv              t, x, y, z, xd..zdd, q1..q3 [s, m, m/s, m/s^2, rad]
-//   torques_<g>g.csv            t, tau_i of the model per level (model_L<k>_tau<i>), of the
-//                               point-mass MuJoCo model per level (mj_point_L<k>_tau<i>), of the
-//                               rigid MuJoCo model (mj_rigid_tau<i>) [N m], for payload <g> grams;
-//                               the payload case also model_L0_mis_tau<i> (misparameterised)
-//   error_<g>g.csv              t, E_point_L<k>, E_rigid_L<k> (and E_point_mis, E_rigid_mis)
+//   torques_<g>g.csv            t, tau_i of the model per level (model_L<k>_tau<i>; with the rigid
+//                               shaft model_L0r_tau<i>, model_L2r_tau<i>), of the point-mass
+//                               MuJoCo model per level (mj_point_L<k>_tau<i>), of the rigid MuJoCo
+//                               model (mj_rigid_tau<i>) [N m], for payload <g> grams; the payload
+//                               case also model_L0_mis_tau<i> (misparameterised)
+//   error_<g>g.csv              t, E_point_L<k>, E_rigid_L<k>, E_rigid_L0r, E_rigid_L2r (and
+//                               E_point_mis, E_rigid_mis)
 //   summary.csv                 the printed table
 // Numbers with 17 significant digits. Exit status 0, or 1 with one line on stderr.
 #include <CLI/CLI.hpp>
@@ -94,6 +98,11 @@ void add_torques(Csv& csv, const std::string& prefix, const mj::TorqueSeries& ta
   for (int i = 0; i < 3; ++i) csv.add(prefix + "_tau" + std::to_string(i + 1), component(tau, i));
 }
 
+dm::Params with_shaft(dm::Params P, dm::ShaftModel shaft) {
+  P.raw.shaft = shaft;
+  return P;
+}
+
 mj::TorqueSeries model_series(const dm::Params& P, int level, double payload, const std::vector<double>& t) {
   mj::TorqueSeries tau;
   std::string err;
@@ -124,6 +133,8 @@ struct Row {
   double payload_model, payload_true;
   mj::ErrorStats point, rigid;
   bool has_point;
+  int level = 0;   ///< -1: misparameterised payload
+  int shaft = 0;   ///< 0 equivalent, 1 rigid (model.shaft)
 };
 
 }  // namespace
@@ -147,6 +158,12 @@ int main(int argc, char** argv) {
     } catch (const delta::config::ConfigError& e) {
       throw Failure{e.what()};
     }
+    // The MuJoCo models carry no joint friction and the levels are the report's: the
+    // model is compared without friction, with the shaft model the row names.
+    P.raw.friction = dm::Friction{};
+    const dm::Params Pe = with_shaft(P, dm::ShaftModel::Equivalent);
+    const dm::Params Pr = with_shaft(P, dm::ShaftModel::Rigid);
+    P = Pe;
     std::error_code ec;
     std::filesystem::create_directories(out_dir, ec);
     fail_if(static_cast<bool>(ec), out_dir + ": cannot create directory: " + ec.message());
@@ -200,7 +217,7 @@ int main(int argc, char** argv) {
         er.add("E_point_" + L, e_pt);
         er.add("E_rigid_" + L, e_rg);
         rows.push_back({"level " + std::to_string(level), m, m, mj::error_stats(e_pt, t),
-                        mj::error_stats(e_rg, t), true});
+                        mj::error_stats(e_rg, t), true, level, 0});
         if (level == 0 && m > 0.0) {
           // Misparameterised payload: the full model believes `misparam`, truth is m.
           const mj::TorqueSeries mis = model_series(P, 0, misparam, t);
@@ -210,8 +227,17 @@ int main(int argc, char** argv) {
           er.add("E_point_mis", e_mp);
           er.add("E_rigid_mis", e_mr);
           mis_row = Row{"level 0, misparam.", misparam, m, mj::error_stats(e_mp, t),
-                        mj::error_stats(e_mr, t), true};
+                        mj::error_stats(e_mr, t), true, -1, 0};
         }
+      }
+      for (const int level : {0, 2}) {  // the levels with a shaft, shaft as the rigid robot's
+        const mj::TorqueSeries mod = model_series(Pr, level, m, t);
+        const std::string L = "L" + std::to_string(level) + "r";
+        add_torques(tq, "model_" + L, mod);
+        const auto e_rg = mj::error_series(mod, rigid);
+        er.add("E_rigid_" + L, e_rg);
+        rows.push_back({"level " + std::to_string(level) + ", rigid shaft", m, m, mj::ErrorStats{},
+                        mj::error_stats(e_rg, t), false, level, 1});
       }
       add_torques(tq, "mj_rigid", rigid);
       tq.write();
@@ -220,19 +246,24 @@ int main(int argc, char** argv) {
 
     if (payload > 0.0) rows.push_back(mis_row);
     Csv sum(dir / "summary.csv");
-    std::vector<double> lvl, pm, pt, pmax, prms, rmax, rrms;
+    std::vector<double> lvl, shf, pm, pt, pmax, prms, rmax, rrms;
     std::printf("E(t) = sum_i |tau_i - tau_i,n| / max|tau_n| on the test trajectory, %g s at %g Hz\n",
                 dm::kTestTrajectoryDuration, rate);
     std::printf("| model | payload model [kg] | payload true [kg] | E_max vs point-mass MuJoCo (same level) | "
                 "E_rms | E_max vs rigid MuJoCo | E_rms |\n|---|---|---|---|---|---|---|\n");
     for (const Row& r : rows) {
-      std::printf("| %s | %.2f | %.2f | %.3e | %.3e | %.3e | %.3e |\n", r.model.c_str(), r.payload_model,
-                  r.payload_true, r.point.e_max, r.point.e_rms, r.rigid.e_max, r.rigid.e_rms);
-      lvl.push_back(r.model == "level 0, misparam." ? -1.0 : r.model.back() - '0');
+      if (r.has_point)
+        std::printf("| %s | %.2f | %.2f | %.3e | %.3e | %.3e | %.3e |\n", r.model.c_str(), r.payload_model,
+                    r.payload_true, r.point.e_max, r.point.e_rms, r.rigid.e_max, r.rigid.e_rms);
+      else
+        std::printf("| %s | %.2f | %.2f | - | - | %.3e | %.3e |\n", r.model.c_str(), r.payload_model, r.payload_true,
+                    r.rigid.e_max, r.rigid.e_rms);
+      lvl.push_back(r.level);
+      shf.push_back(r.shaft);
       pm.push_back(r.payload_model);
       pt.push_back(r.payload_true);
-      pmax.push_back(r.point.e_max);
-      prms.push_back(r.point.e_rms);
+      pmax.push_back(r.has_point ? r.point.e_max : NAN);
+      prms.push_back(r.has_point ? r.point.e_rms : NAN);
       rmax.push_back(r.rigid.e_max);
       rrms.push_back(r.rigid.e_rms);
     }
@@ -240,6 +271,7 @@ int main(int argc, char** argv) {
                 "largest LS residual %.1e, constraint violation %.1e m)\n",
                 worst_residual, worst_violation);
     sum.add("level", lvl);  // -1: level 0 with the misparameterised payload
+    sum.add("shaft", shf);  // 0: equivalent (the report's m_T1, m_T2), 1: rigid (model.shaft: rigid)
     sum.add("payload_model", pm);
     sum.add("payload_true", pt);
     sum.add("E_max_point", pmax);
