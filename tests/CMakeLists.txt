@@ -9,7 +9,7 @@ function(delta_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS native)
 endfunction()
 
-foreach(part model config canopen io rt control node daemon mujoco sim replay closedloop vcan vcan_can vcan_faults vcan_systemd bench fuzz)
+foreach(part model config canopen io rt control node daemon mujoco sim replay closedloop ident vcan vcan_can vcan_faults vcan_systemd bench fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -6,7 +6,7 @@ add_executable(delta_bench ${DELTA_BENCH_SRC})
 target_link_libraries(delta_bench PRIVATE benchmark::benchmark benchmark::benchmark_main delta_model
                                           delta_warnings)
 # Layers benchmarked by other sources here, when they are part of the build.
-foreach(lib delta_sim_mujoco delta_canopen)
+foreach(lib delta_sim_mujoco delta_canopen delta_control delta_ident)
   if(TARGET ${lib})
     target_link_libraries(delta_bench PRIVATE ${lib})
   endif()
