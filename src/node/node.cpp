@@ -393,6 +393,7 @@ void Node::publish(std::uint64_t now) noexcept {
   b.mode = cfg_.control.mode;
   b.payload = controller_->payload();
   b.payload_target = controller_->payload_target();
+  b.payload_est = controller_->payload_estimate();
   b.all_operational = master_->all_operational();
   b.all_enabled = master_->all_enabled();
   for (std::size_t i = 0; i < kDriveCount; ++i) {

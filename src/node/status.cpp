@@ -72,6 +72,8 @@ std::string format_status_text(const NodeConfig& cfg, const NodeStatus& s, const
   std::string o;
   o += fmt("state: %s  mode: %s  payload: %.17g kg", control::state_name(s.state), control::mode_name(s.mode), s.payload);
   if (s.payload_target != s.payload) o += fmt(" (ramping to %.17g kg)", s.payload_target);
+  if (cfg.control.payload_estimation.mode != control::PayloadEstimation::Off)
+    o += fmt("  estimate: %.17g kg (%s)", s.payload_est, control::payload_estimation_name(cfg.control.payload_estimation.mode));
   o += fmt("  cycles: %llu\n", static_cast<unsigned long long>(s.cycles));
   o += fmt("bus: %s %s, period %.17g us, load %.1f %% (%.1f us per cycle), SYNC %llu (overruns %llu, missed %llu)\n",
            cfg.interface.c_str(), cfg.master.fd ? "CAN FD" : "classic", 1e-3 * static_cast<double>(cfg.master.cycle_period_ns),
@@ -123,6 +125,11 @@ std::string format_status_json(const NodeConfig& cfg, const NodeStatus& s, const
   o += fmt("\"state\":\"%s\",\"mode\":\"%s\",\"payload\":%.17g,\"payload_target\":%.17g,\"cycles\":%llu,",
            control::state_name(s.state), control::mode_name(s.mode), s.payload, s.payload_target,
            static_cast<unsigned long long>(s.cycles));
+  // the belief and the online estimate by the telemetry's names (the estimate null when off)
+  const bool est = cfg.control.payload_estimation.mode != control::PayloadEstimation::Off && std::isfinite(s.payload_est);
+  o += fmt("\"payload_estimation\":\"%s\",\"payload_belief\":%.17g,\"payload_est\":%s,",
+           control::payload_estimation_name(cfg.control.payload_estimation.mode), s.payload,
+           est ? fmt("%.17g", s.payload_est).c_str() : "null");
   o += fmt("\"bus\":{\"interface\":\"%s\",\"fd\":%s,\"period_us\":%.17g,\"load\":%.17g,\"sync_count\":%llu,"
            "\"sync_overruns\":%llu,\"tx_frames\":%llu,\"rx_frames\":%llu,\"tx_dropped\":%llu},",
            json_escape(cfg.interface).c_str(), cfg.master.fd ? "true" : "false",

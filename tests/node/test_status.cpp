@@ -328,3 +328,32 @@ TEST(NodeStatus, RealUsersSupplementaryGroupMayCommand) {
   EXPECT_EQ(WEXITSTATUS(st), 0) << "20 + 1: the supplementary member was refused, + 2: the stranger was let in, "
                                    "+ 4: the primary group was refused; 10-15: set-up";
 }
+
+// With control.payload_estimation on, status shows the belief and the online estimate
+// (text and JSON, by the telemetry's names); off, the estimate is null.
+TEST(NodeStatus, ShowsThePayloadBeliefAndEstimate) {
+  std::string yaml = kYaml;
+  yaml.replace(yaml.find("control: {"), 10, "control: {payload_estimation: report, ");
+  Rig r(yaml, model::test_trajectory(0.0));
+  r.node->request(kRequestStart);
+  ASSERT_TRUE(r.reach(control::SupervisorState::Running, 1500));
+  for (int k = 0; k < 300; ++k) r.step();  // moving: the estimate runs
+  NodeStatus st;
+  r.node->read_status(st);
+  ASSERT_TRUE(std::isfinite(st.payload_est));
+  EXPECT_GT(r.node->controller().payload_estimator().updates(), 100u);
+  const std::string text = format_status_text(r.cfg, st, nullptr);
+  char want[96];
+  std::snprintf(want, sizeof want, "payload: 0 kg  estimate: %.17g kg (report)", st.payload_est);
+  EXPECT_NE(text.find(want), std::string::npos) << text;
+  const std::string json = format_status_json(r.cfg, st, nullptr);
+  std::snprintf(want, sizeof want, "\"payload_estimation\":\"report\",\"payload_belief\":0,\"payload_est\":%.17g,",
+                st.payload_est);
+  EXPECT_NE(json.find(want), std::string::npos) << json;
+  Rig off(kYaml, model::test_trajectory(0.0));
+  NodeStatus so;
+  off.node->read_status(so);
+  EXPECT_NE(format_status_json(off.cfg, so, nullptr).find("\"payload_estimation\":\"off\",\"payload_belief\":0,\"payload_est\":null,"),
+            std::string::npos);
+  EXPECT_EQ(format_status_text(off.cfg, so, nullptr).find("estimate:"), std::string::npos);
+}

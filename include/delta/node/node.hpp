@@ -89,6 +89,7 @@ struct NodeStatus {
   control::ControlMode mode = control::ControlMode::CspTorque;
   double payload = 0.0;              ///< the model's belief this cycle [kg]
   double payload_target = 0.0;       ///< where it ramps to [kg]
+  double payload_est = 0.0;          ///< the online estimate [kg] (control.payload_estimation); NaN when off
   bool all_operational = false;
   bool all_enabled = false;
   std::array<DriveSnapshot, kDriveCount> drives{};
