@@ -16,7 +16,8 @@
 //       and the true model's torques beside them
 //   delta-ident draw --config ROBOT.yaml --out TRUE.yaml [--seed N] [--spread LO,HI] [--friction F]
 //       a robot that is not the configuration: every inertial parameter off by LO..HI
-//       (default 15..30 %, random sign), reflected motor inertia LO..HI of Theta_AB added,
+//       (default 15..30 %, random sign; the crank's m_AB l_AB and Theta_AB too, the latter
+//       by reflected motor inertia where it has to grow),
 //       joint friction of about F (default 2 %) of the peak crank torque on the report's
 //       trajectory; the rest of the file as it was (a simulated robot for --plant-config)
 //
@@ -328,9 +329,14 @@ int cmd_draw(const DrawArgs& a) {
     in.m_T = off(in.m_T);
     in.Theta_T = off(in.Theta_T);
     in.Theta_Tphi = off(in.Theta_Tphi);
-    in.m_AB = off(in.m_AB);
+    // The crank as the model has it: its first moment m_AB l_AB and its inertia Theta_AB
+    // (m_AB l_AB^2 + the reflected motor inertia nobody measured) each 15..30 % off, l_AB too.
+    const double first = off(P.raw.inertia.m_AB * P.raw.inertia.l_AB);
     in.l_AB = off(in.l_AB);
-    in.Theta_motor = P.raw.inertia.Theta_motor + mag(rng) * P.Theta_AB;  // reflected motor inertia nobody measured
+    in.m_AB = first / in.l_AB;
+    double theta_ab = off(P.Theta_AB);
+    if (theta_ab < first * in.l_AB) theta_ab = P.Theta_AB * (1.0 + mag(rng));  // a motor adds inertia
+    in.Theta_motor = theta_ab - first * in.l_AB;
     for (std::size_t j = 0; j < 3; ++j) {
       raw.friction.coulomb[j] = a.friction * peak * (0.75 + 0.5 * unit(rng));
       raw.friction.viscous[j] = 0.1 * a.friction * peak * (0.75 + 0.5 * unit(rng));  // [N m s/rad]: as much at 10 rad/s
