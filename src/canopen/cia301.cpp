@@ -123,6 +123,10 @@ const char* sdo_abort_text(std::uint32_t code) {
     case 0x05030000: return "toggle bit not alternated";
     case kAbortTimeout: return "SDO protocol timed out";
     case kAbortCommandSpecifier: return "command specifier not valid or unknown";
+    case 0x05040002: return "invalid block size";
+    case 0x05040003: return "invalid sequence number";
+    case 0x05040004: return "CRC error";
+    case 0x05040005: return "out of memory";
     case kAbortUnsupportedAccess: return "unsupported access to an object";
     case kAbortWriteOnly: return "attempt to read a write only object";
     case kAbortReadOnly: return "attempt to write a read only object";
@@ -138,10 +142,15 @@ const char* sdo_abort_text(std::uint32_t code) {
     case kAbortValueRange: return "invalid value for parameter";
     case 0x06090031: return "value of parameter written too high";
     case 0x06090032: return "value of parameter written too low";
+    case 0x06090036: return "maximum value is less than minimum value";
+    case 0x060A0023: return "resource not available";
+    case 0x06040047: return "general internal incompatibility in the device";
     case kAbortGeneral: return "general error";
     case 0x08000020: return "data cannot be transferred or stored to the application";
     case 0x08000021: return "data cannot be transferred because of local control";
     case kAbortDeviceState: return "data cannot be transferred because of the present device state";
+    case 0x08000023: return "object dictionary not present";
+    case 0x08000024: return "no data available";
     default: break;
   }
   return "";

@@ -1,7 +1,7 @@
 # CANopen protocol: codecs, PDO, SDO client, CiA 402 driver, scaling, bus load, master.
 delta_add_test(test_canopen
   SOURCES test_cia301.cpp test_pdo.cpp test_sdo_client.cpp test_cia402_driver.cpp
-          test_scaling.cpp test_busload.cpp test_master.cpp test_pdo_plan.cpp
+          test_scaling.cpp test_busload.cpp test_master.cpp test_pdo_plan.cpp test_sdo_segmented.cpp
   LIBS delta_canopen delta_io)
 
 # The cyclic path under the allocation hooks (they replace operator new / malloc process-wide).

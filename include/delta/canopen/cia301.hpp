@@ -73,6 +73,11 @@ const char* emcy_text(std::uint16_t code);
 int format_emcy(const EmcyMsg& m, char* buf, std::size_t size);
 
 // ---- SDO (expedited) ----------------------------------------------------------
+/// The longest value an SDO transfer of this project carries (0x1008 device name, a
+/// string to write; segmented: sdo_segmented.hpp); a longer upload completes on the bus
+/// with its surplus dropped (SdoResult::length).
+inline constexpr std::size_t kSdoMaxData = 64;
+
 // Command specifiers (upper 3 bits of byte 0).
 inline constexpr std::uint8_t kSdoCcsDownloadInit = 1;  ///< client: write
 inline constexpr std::uint8_t kSdoCcsUploadInit = 2;    ///< client: read
