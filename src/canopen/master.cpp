@@ -9,8 +9,6 @@ namespace delta::canopen {
 
 namespace {
 
-constexpr std::uint16_t kIdentity = 0x1018;
-constexpr std::uint16_t kProducerHeartbeat = 0x1017;
 constexpr std::uint16_t kConsumerHeartbeat = 0x1016;
 constexpr std::uint32_t kQuietTag = 0xFFFFFFFFu;             ///< SDO tag of quiesce's 0x1016 write
 constexpr std::uint64_t kQuietDisableNs = 500'000'000ull;    ///< wait for the disable to show
@@ -58,6 +56,17 @@ const char* mode_name(std::int8_t m) {
 }
 
 std::uint64_t ns(std::int64_t v) { return v > 0 ? static_cast<std::uint64_t>(v) : 0; }
+
+/// A string read by SDO into a NUL-terminated status field (what did not fit is dropped,
+/// trailing NULs of a fixed-length field too).
+template <std::size_t N>
+void copy_string(std::array<char, N>& out, const SdoResult& r) {
+  std::size_t n = r.length < r.data.size() ? r.length : r.data.size();
+  if (n > N - 1) n = N - 1;
+  while (n > 0 && r.data[n - 1] == 0) --n;
+  for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<char>(r.data[i]);
+  out[n] = '\0';
+}
 
 }  // namespace
 
@@ -151,6 +160,10 @@ int format_drive_error(std::uint8_t node, const DriveError& e, char* buf, std::s
     case DriveErrorKind::IdentityMismatch:
       return std::snprintf(buf, size, "node %u: identity 0x%04X:%02X is 0x%08X, expected 0x%08X", node,
                            e.index, e.sub, e.code, e.expected);
+    case DriveErrorKind::DeviceTypeMismatch:
+      return std::snprintf(buf, size,
+                           "node %u: device type 0x1000 is 0x%08X: device profile %u, not CiA 402 (402 in the low 16 bits); nothing enabled",
+                           node, e.code, static_cast<unsigned>(device_profile(e.code)));
     case DriveErrorKind::ModeUnsupported:
       return std::snprintf(buf, size,
                            "node %u: mode %d (%s) not supported (0x6502 supported modes = 0x%08X); nothing enabled",
@@ -264,52 +277,14 @@ bool Master::configure(const MasterConfig& c) {
     const auto period = static_cast<std::uint64_t>(cfg_.cycle_period_ns);
     for (std::size_t k = 0; k < d.plan.rx_count; ++k)
       d.inhibit_cycles[k] = (d.plan.rx[k].inhibit_ns + period - 1) / period;
-    if (!build_boot_ops(d)) return set_error("node %u: boot sequence exceeds %zu SDO transfers", d.cfg.node_id, kMaxBootOps);
+    if (!build_boot_plan(d.cfg, cfg_.node_id, cfg_.cycle_period_ns, d.boot))
+      return set_error("node %u: boot sequence exceeds %zu SDO transfers", d.cfg.node_id, kMaxBootOps);
   }
   nmt_n_ = 0;
   sync_pending_ = false;
   sync_count_ = sync_overruns_ = foreign_sync_ = frames_ignored_ = 0;
   configured_ = true;
   return true;
-}
-
-bool Master::build_boot_ops(Drive& d) {
-  const DriveConfig& c = d.cfg;
-  d.op_count = 0;
-  auto add = [&](const SdoRequest& r, OpAction a, bool optional) {
-    if (d.op_count >= kMaxBootOps) return false;
-    d.ops[d.op_count++] = BootOp{r, a, optional};
-    return true;
-  };
-  auto rd = [](std::uint16_t idx, std::uint8_t sub) { return SdoRequest{idx, sub, false, 0, 0, 0}; };
-  auto wr = [](const SdoWrite& w) { return SdoRequest{w.index, w.sub, true, w.value, w.size, 0}; };
-  bool ok = add(rd(kIdentity, 1), OpAction::IdVendor, false) &&
-            add(rd(kIdentity, 2), OpAction::IdProduct, c.expected.product == 0) &&
-            add(rd(kIdentity, 3), OpAction::IdRevision, true) &&
-            add(rd(kIdentity, 4), OpAction::IdSerial, true) &&
-            add(rd(cia402::kSupportedModes, 0), OpAction::Modes, false) &&
-            add(wr(SdoWrite{cia402::kModesOfOperation, 0, static_cast<std::uint8_t>(c.mode), 1}), OpAction::None,
-                false);
-  for (std::size_t i = 0; ok && i < c.extra_write_count; ++i) ok = add(wr(c.extra_writes[i]), OpAction::None, false);
-  SdoWrite w[kMaxPdoConfigWrites];
-  for (int dir = 0; ok && dir < 2; ++dir) {
-    const PdoDir pd = dir == 0 ? PdoDir::Rx : PdoDir::Tx;
-    const auto& slots = dir == 0 ? c.rpdo : c.tpdo;
-    for (unsigned k = 0; ok && k < 4; ++k) {
-      const std::size_t n = pdo_config_writes(pd, k + 1, c.node_id, slots[k], w, kMaxPdoConfigWrites);
-      if (n == 0) return false;
-      for (std::size_t j = 0; ok && j < n; ++j) ok = add(wr(w[j]), OpAction::None, false);
-    }
-  }
-  ok = ok && add(wr(SdoWrite{kProducerHeartbeat, 0, c.producer_heartbeat_ms, 2}), OpAction::ArmHeartbeat, false);
-  if (ok && c.consumer_heartbeat_ms)
-    ok = add(wr(SdoWrite{kConsumerHeartbeat, 1,
-                         (static_cast<std::uint32_t>(cfg_.node_id) << 16) | c.consumer_heartbeat_ms, 4}),
-             OpAction::None, false);
-  if (ok && c.scaling.rated_torque_mNm <= 0.0)
-    ok = add(rd(cia402::kRatedTorque, 0), OpAction::RatedTorque, false);
-  for (std::size_t i = 0; i < d.op_count; ++i) d.ops[i].req.tag = static_cast<std::uint32_t>(i);
-  return ok;
 }
 
 void Master::fail(Drive& d, const DriveError& e) {
@@ -443,8 +418,8 @@ void Master::on_frame(const CanFrame& f, std::uint64_t now) {
 }
 
 void Master::handle_result(Drive& d, const SdoResult& r, std::uint64_t now) {
-  if (!d.op_in_flight || r.tag != d.op_next || d.op_next >= d.op_count) return;  // not a boot transfer
-  const BootOp& op = d.ops[d.op_next];
+  if (!d.op_in_flight || r.tag != d.op_next || d.op_next >= d.boot.count) return;  // not a boot transfer
+  const BootOp& op = d.boot.ops[d.op_next];
   d.op_in_flight = false;
   if (r.status != SdoStatus::Ok) {
     if (op.optional && r.status == SdoStatus::Abort) {
@@ -478,17 +453,34 @@ void Master::handle_result(Drive& d, const SdoResult& r, std::uint64_t now) {
     return true;
   };
   switch (op.action) {
-    case OpAction::IdVendor:
+    case BootAction::IdVendor:
       d.st.identity.vendor = r.value;
       if (!check_id(d.cfg.expected.vendor)) return;
       break;
-    case OpAction::IdProduct:
+    case BootAction::IdProduct:
       d.st.identity.product = r.value;
       if (!check_id(d.cfg.expected.product)) return;
       break;
-    case OpAction::IdRevision: d.st.identity.revision = r.value; break;
-    case OpAction::IdSerial: d.st.identity.serial = r.value; break;
-    case OpAction::Modes:
+    case BootAction::IdRevision: d.st.identity.revision = r.value; break;
+    case BootAction::IdSerial: d.st.identity.serial = r.value; break;
+    case BootAction::DeviceType:
+      d.st.device_type = r.value;
+      if (device_profile(r.value) != kProfileCia402) {
+        DriveError e;
+        e.kind = DriveErrorKind::DeviceTypeMismatch;
+        e.index = r.index;
+        e.code = r.value;
+        e.expected = kProfileCia402;
+        e.time_ns = now;
+        fail(d, e);
+        return;
+      }
+      break;
+    case BootAction::DeviceName: copy_string(d.st.device_name, r); break;
+    case BootAction::HardwareVersion: copy_string(d.st.hardware_version, r); break;
+    case BootAction::SoftwareVersion: copy_string(d.st.software_version, r); break;
+    case BootAction::MaxTorque: break;
+    case BootAction::Modes:
       d.st.supported_modes = r.value;
       if ((r.value & cia402::supported_bit(d.cfg.mode)) == 0) {
         DriveError e;
@@ -501,7 +493,7 @@ void Master::handle_result(Drive& d, const SdoResult& r, std::uint64_t now) {
         return;
       }
       break;
-    case OpAction::RatedTorque:
+    case BootAction::RatedTorque:
       if (r.value == 0) {
         DriveError e;
         e.kind = DriveErrorKind::RatedTorqueZero;
@@ -514,14 +506,14 @@ void Master::handle_result(Drive& d, const SdoResult& r, std::uint64_t now) {
       d.scaler.set(d.cfg.scaling);
       d.st.rated_torque_mNm = d.cfg.scaling.rated_torque_mNm;
       break;
-    case OpAction::ArmHeartbeat:
+    case BootAction::ArmHeartbeat:
       if (d.cfg.producer_heartbeat_ms) {
         d.st.heartbeat_monitored = true;
         d.st.heartbeat_lost = false;
         d.st.last_heartbeat_ns = now;  // grace: the first heartbeat is one period away
       }
       break;
-    case OpAction::None: break;
+    case BootAction::None: break;
   }
   ++d.op_next;
 }
@@ -560,8 +552,11 @@ void Master::boot_poll(Drive& d, std::uint64_t now, FrameSink& out) {
         if (st.boot != BootStep::Sdo) return;
       }
       if (!d.op_in_flight) {
-        if (d.op_next < d.op_count) {
-          if (d.sdo.submit(d.ops[d.op_next].req)) d.op_in_flight = true;
+        if (d.op_next < d.boot.count) {
+          SdoRequest req = d.boot.ops[d.op_next].req;
+          if (d.boot.ops[d.op_next].action == BootAction::MaxTorque)  // from the rated torque known now
+            req.value = max_torque_permille(d.cfg.max_torque_Nm, d.cfg.scaling);
+          if (d.sdo.submit(req)) d.op_in_flight = true;
         } else {
           st.boot = BootStep::Configured;  // NMT start with the others: start_configured()
         }

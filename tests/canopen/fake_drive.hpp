@@ -22,6 +22,11 @@ class FakeDrive {
     od_[{0x1018, 2}] = 0x00001234;
     od_[{0x1018, 3}] = 0x00010002;
     od_[{0x1018, 4}] = 0x00C0FFEE;
+    od_[{0x1000, 0}] = 0x00020192;  // CiA 402, servo drive
+    od_[{0x1006, 0}] = 0;
+    od_[{0x6007, 0}] = 1;           // the CiA 402 default: fault signal
+    od_[{0x605A, 0}] = 2;
+    od_[{0x6072, 0}] = 1000;
     od_[{kSupportedModes, 0}] = supported_bit(kModeCsp) | supported_bit(kModeCst) | supported_bit(kModeCsv);
     od_[{kModesOfOperation, 0}] = 0;
     od_[{kRatedTorque, 0}] = 1270;

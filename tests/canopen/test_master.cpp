@@ -849,3 +849,59 @@ TEST(Master, QuiesceLeavesADriveNeverHeardAlone) {
   EXPECT_FALSE(r.m->status(1).quiet.preoperational);
   for (const CanFrame& f : r.sent) EXPECT_NE(f.id, 0x602u) << "SDO to a drive never heard";
 }
+
+// ---- what the boot writes and reads beyond the PDOs
+
+TEST(Master, BootWritesTheSafetyReactionsAndTheCyclePeriod) {
+  Rig r(2);
+  MasterConfig c = config(cia402::kModeCsp, 2);
+  c.drives[0].max_torque_Nm = 25.4;  // through gear 10 at 1.27 N m rated (read at boot): 2000 per mille
+  c.drives[1].abort_connection_option.reset();  // leave the drive's own
+  c.drives[1].quick_stop_option = 6;
+  c.drives[1].write_cycle_period = false;
+  ASSERT_TRUE(r.m->configure(c)) << r.m->error_text();
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+  const FakeDrive& a = r.drives[0];
+  EXPECT_EQ(a.od_.at({0x6007, 0}), 3u);  // quick stop on a lost connection
+  EXPECT_EQ(a.od_.at({0x605A, 0}), 2u);
+  EXPECT_EQ(a.od_.at({0x6072, 0}), 2000u);
+  EXPECT_EQ(a.od_.at({0x1006, 0}), 4000u);  // the 4 ms cycle in us
+  // In order, after 0x6060 and before the PDOs.
+  std::vector<std::uint16_t> order;
+  for (const auto& w : a.writes) order.push_back(w.first);
+  ASSERT_GE(order.size(), 6u);
+  EXPECT_EQ(std::vector<std::uint16_t>(order.begin(), order.begin() + 6),
+            (std::vector<std::uint16_t>{0x6060, 0x6007, 0x605A, 0x6072, 0x1006, 0x1400}));
+  const FakeDrive& b = r.drives[1];
+  EXPECT_EQ(b.od_.at({0x6007, 0}), 1u);  // untouched: the drive's default
+  EXPECT_EQ(b.od_.at({0x605A, 0}), 6u);
+  EXPECT_EQ(b.od_.at({0x6072, 0}), 1000u);  // no max_torque configured
+  EXPECT_EQ(b.od_.at({0x1006, 0}), 0u);
+  EXPECT_EQ(r.m->status(0).device_type, 0x00020192u);
+  EXPECT_STREQ(r.m->status(0).device_name.data(), "");  // 0x1008 absent: not an error
+  EXPECT_EQ(r.m->status(0).error.kind, DriveErrorKind::None);
+}
+
+TEST(Master, ADeviceOfAnotherProfileIsRefused) {
+  Rig r(2);
+  r.drives[1].od_[{0x1000, 0}] = 0x00040191;  // CiA 401, I/O module
+  ASSERT_TRUE(r.m->configure(config(cia402::kModeCsp, 2)));
+  r.run_until([&] { return r.m->status(1).boot == BootStep::Failed && r.m->status(0).boot == BootStep::Configured; },
+              1000);
+  EXPECT_EQ(r.m->status(1).boot, BootStep::Failed);
+  EXPECT_EQ(r.m->status(1).error.kind, DriveErrorKind::DeviceTypeMismatch);
+  EXPECT_EQ(err(*r.m, 1),
+            "node 2: device type 0x1000 is 0x00040191: device profile 401, not CiA 402 (402 in the low 16 bits); "
+            "nothing enabled");
+  EXPECT_EQ(r.drives[1].od_.at({0x6060, 0}), 0u);  // nothing written after it
+  EXPECT_EQ(r.m->status(0).boot, BootStep::Configured);  // the healthy one is not started alone
+  EXPECT_EQ(r.drives[0].nmt(), NmtState::PreOperational);
+  EXPECT_FALSE(r.m->enable(1, r.t));
+  // A drive without 0x1000 (mandatory in CiA 301) is refused too, naming the abort.
+  Rig q(1);
+  q.drives[0].od_.erase({0x1000, 0});
+  ASSERT_TRUE(q.m->configure(config(cia402::kModeCsp, 1)));
+  q.run_until([&] { return q.m->status(0).boot == BootStep::Failed; }, 1000);
+  EXPECT_EQ(err(*q.m, 0),
+            "node 1: SDO read 0x1000:00 aborted: 0x06020000 object does not exist in the object dictionary");
+}

@@ -161,3 +161,30 @@ TEST(MasterWithSimDrives, TheEightBytePresetsConfigureAndTrack) {
     ASSERT_TRUE(r.run_until([&] { return r.m->status(0).state != cia402::State::OperationEnabled; }, 100));
   }
 }
+
+TEST(MasterWithSimDrives, BootReadsTheDeviceStringsAndWritesLongValuesSegmented) {
+  SimRig r(cia402::kModeCsp);
+  MasterConfig c = r.m->config();
+  const std::string name = "crank one, left side";  // 20 bytes: a segmented download
+  for (std::size_t i = 0; i < 4; ++i)
+    ASSERT_TRUE(c.drives[i].add_write(
+        SdoWrite::bytes(0x2010, 0, reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
+  r.params[3].device_strings = false;  // node 4 lacks 0x1008..0x100A: not an error
+  r.set = std::make_unique<sd::DriveSet>(r.bus.port(1), *r.plant, r.params.data(), 4, sd::Advance::LockStep);
+  ASSERT_TRUE(r.m->configure(c)) << r.m->error_text();
+  r.set->start(static_cast<std::int64_t>(r.t));
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 3000)) << r.err(0) << " / " << r.err(3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_STREQ(r.m->status(i).device_name.data(), "delta-ct simulated CiA 402 servo drive");
+    EXPECT_STREQ(r.m->status(i).hardware_version.data(), "sim hardware 1");
+    EXPECT_STREQ(r.m->status(i).software_version.data(), "delta-ct sim drive 1.0");
+  }
+  EXPECT_STREQ(r.m->status(3).device_name.data(), "");
+  for (std::size_t i = 0; i < 4; ++i) {
+    const auto& od = r.set->drive(i).objects();
+    EXPECT_EQ(std::string(od.axis_name.data(), od.axis_name_len), name) << i;
+    EXPECT_EQ(od.abort_connection, 3);
+    EXPECT_EQ(od.cycle_period_us, 4000u);
+    EXPECT_EQ(r.m->status(i).device_type, 0x00020192u);
+  }
+}

@@ -16,11 +16,12 @@
 //
 // Per drive, the boot runs as a state machine inside on_frame()/poll():
 //   NMT reset communication (optional) -> wait for boot-up (or any heartbeat)
-//   -> read 0x1018:1..4 identity -> read 0x6502, refuse an unsupported mode
-//   -> write 0x6060 mode -> configured extra SDO writes -> PDO communication and mapping
-//      objects (RPDO1..4, TPDO1..4; unused ones disabled)
-//   -> write 0x1017 producer heartbeat, 0x1016:1 consumer heartbeat of the master
-//   -> read 0x6076 rated torque when not configured -> configured: wait for the others
+//   -> the SDO sequence of boot.hpp: identity 0x1018, device type 0x1000 (refused unless
+//      CiA 402), 0x1008/0x1009/0x100A (read if present), 0x6502 (refuse an unsupported
+//      mode), 0x6076 when not configured, 0x6060, the safety reactions 0x6007 / 0x605A /
+//      0x6072 and 0x1006, configured extra writes, PDO communication and mapping objects
+//      (RPDO1..4, TPDO1..4; unused ones disabled), 0x1017 and 0x1016:1
+//   -> configured: wait for the others
 //   -> NMT start (all together, once every drive is configured) -> wait for operational.
 // A failed step leaves the drive pre-operational and never enabled; the error names the
 // node, the object and the abort code. No drive is NMT-started while another has failed
@@ -39,10 +40,12 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "delta/canopen/boot.hpp"
 #include "delta/canopen/busload.hpp"
 #include "delta/canopen/cia301.hpp"
 #include "delta/canopen/cia402.hpp"
 #include "delta/canopen/cia402_driver.hpp"
+#include "delta/canopen/drive_config.hpp"
 #include "delta/canopen/frame.hpp"
 #include "delta/canopen/pdo.hpp"
 #include "delta/canopen/pdo_plan.hpp"
@@ -52,8 +55,6 @@
 namespace delta::canopen {
 
 inline constexpr std::size_t kMaxDrives = 8;
-inline constexpr std::size_t kMaxExtraSdoWrites = 16;
-inline constexpr std::size_t kMaxBootOps = 4 + 2 + kMaxExtraSdoWrites + 8 * kMaxPdoConfigWrites + 3;
 
 /// Fixed-capacity output buffer for frames; the caller sends and clears it.
 class FrameSink {
@@ -80,44 +81,6 @@ class FrameSink {
   std::size_t n_ = 0;
   std::uint64_t dropped_ = 0;
 };
-
-struct Identity {
-  std::uint32_t vendor = 0;    ///< 0x1018:1
-  std::uint32_t product = 0;   ///< 0x1018:2
-  std::uint32_t revision = 0;  ///< 0x1018:3
-  std::uint32_t serial = 0;    ///< 0x1018:4
-};
-
-struct DriveConfig {
-  std::uint8_t node_id = 0;
-  std::int8_t mode = cia402::kModeCsp;  ///< 8 CSP, 9 CSV, 10 CST
-  DriveScaling scaling;
-  std::array<PdoSlot, 4> rpdo{};  ///< RPDO1..4 (master -> drive)
-  std::array<PdoSlot, 4> tpdo{};  ///< TPDO1..4 (drive -> master)
-  std::uint16_t producer_heartbeat_ms = 100;  ///< written to the drive's 0x1017
-  std::uint16_t consumer_heartbeat_ms = 300;  ///< drive's 0x1016:1 watch of the master; 0 = off
-  /// Master's time-out on the drive's heartbeat; 0 = 2 x producer_heartbeat_ms.
-  std::int64_t heartbeat_timeout_ns = 0;
-  bool reset_communication = true;  ///< send NMT reset communication at boot
-  Identity expected{};              ///< vendor / product to check; 0 = accept any
-  std::array<SdoWrite, kMaxExtraSdoWrites> extra_writes{};  ///< written after 0x6060
-  std::size_t extra_write_count = 0;
-
-  /// Appends an SDO write to the boot sequence (after 0x6060); false if the list is full.
-  bool add_write(const SdoWrite& w) {
-    if (extra_write_count >= extra_writes.size()) return false;
-    extra_writes[extra_write_count++] = w;
-    return true;
-  }
-  [[nodiscard]] PdoLayout pdo_layout() const { return PdoLayout{rpdo, tpdo}; }
-  void set_pdo_layout(const PdoLayout& l) {
-    rpdo = l.rpdo;
-    tpdo = l.tpdo;
-  }
-};
-
-/// A drive with the default PDO layout of pdo.hpp for `mode` (CST: no RPDO2).
-DriveConfig default_drive_config(std::uint8_t node, std::int8_t mode, bool fd = false);
 
 struct MasterConfig {
   std::uint8_t node_id = 127;               ///< the master's own heartbeat id
@@ -185,6 +148,7 @@ enum class DriveErrorKind : std::uint8_t {
   SdoTimeout,        ///< index:sub
   SdoProtocol,       ///< index:sub, code = abort code sent
   IdentityMismatch,  ///< index:sub of the field, code = read, expected = configured
+  DeviceTypeMismatch,  ///< 0x1000: code = read (its low 16 bits are not 402)
   ModeUnsupported,   ///< code = 0x6502 value, expected = configured mode
   RatedTorqueZero,   ///< 0x6076 read as 0
   HeartbeatLost,     ///< code = time since the last heartbeat in ms
@@ -236,6 +200,10 @@ struct DriveStatus {
   bool heartbeat_monitored = false;
   bool heartbeat_lost = false;
   Identity identity{};
+  std::uint32_t device_type = 0;      ///< 0x1000
+  /// 0x1008 device name, 0x1009 hardware version, 0x100A software version as read at boot
+  /// (NUL-terminated; empty when the drive does not have the object).
+  std::array<char, kSdoMaxData + 1> device_name{}, hardware_version{}, software_version{};
   std::uint32_t supported_modes = 0;  ///< 0x6502
   double rated_torque_mNm = 0.0;
   cia402::State state = cia402::State::Unknown;  ///< from the last statusword
@@ -283,8 +251,9 @@ struct PollResult {
   std::uint64_t sync_count = 0;
 };
 
-/// The master holds all its state inline (about 50 kB for kMaxDrives drives): create it
-/// once at start, statically or on the heap, not on a small thread stack.
+/// The master holds all its state inline (about 150 kB for kMaxDrives drives, most of it
+/// the boot sequences): create it once at start, statically or on the heap, not on a small
+/// thread stack.
 class Master {
  public:
   /// Validate and take the configuration; resets all drives to Idle. On error returns
@@ -345,13 +314,6 @@ class Master {
   [[nodiscard]] std::uint64_t frames_ignored() const { return frames_ignored_; }
 
  private:
-  enum class OpAction : std::uint8_t { None, IdVendor, IdProduct, IdRevision, IdSerial, Modes,
-                                       RatedTorque, ArmHeartbeat };
-  struct BootOp {
-    SdoRequest req{};
-    OpAction action = OpAction::None;
-    bool optional = false;  ///< an abort is tolerated (optional object)
-  };
   struct Drive {
     DriveConfig cfg{};
     Scaler scaler{};
@@ -359,8 +321,8 @@ class Master {
     cia402::Driver driver{};
     DriveStatus st{};
     ProcessValues pv{};
-    std::array<BootOp, kMaxBootOps> ops{};
-    std::size_t op_count = 0, op_next = 0;
+    BootPlan boot{};
+    std::size_t op_next = 0;
     bool op_in_flight = false;
     bool booted = false;  ///< boot-up / heartbeat seen in WaitBootUp
     bool enabled_here = false;  ///< this master asked it to enable (quiesce disables it)
@@ -384,7 +346,6 @@ class Master {
     std::uint8_t pos_count = 0;
   };
 
-  bool build_boot_ops(Drive& d);
   void fail(Drive& d, const DriveError& e);
   void boot_poll(Drive& d, std::uint64_t now, FrameSink& out);
   void handle_result(Drive& d, const SdoResult& r, std::uint64_t now);

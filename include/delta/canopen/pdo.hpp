@@ -25,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "delta/canopen/cia301.hpp"
 #include "delta/canopen/frame.hpp"
 
 namespace delta::canopen {
@@ -154,12 +155,23 @@ PdoStatus encode_pdo(const PdoMapping& m, const ProcessValues& v, CanFrame& out)
 PdoStatus decode_pdo(const PdoMapping& m, const CanFrame& f, ProcessValues& v,
                      std::uint32_t* updated = nullptr);
 
-/// One expedited SDO write (index:sub <- value, size bytes 1..4).
+/// One SDO write: index:sub <- value (size 1..4 bytes, expedited) or <- data[0..size)
+/// (size 5..kSdoMaxData, segmented).
 struct SdoWrite {
   std::uint16_t index = 0;
   std::uint8_t sub = 0;
   std::uint32_t value = 0;
   std::uint8_t size = 4;
+  std::array<std::uint8_t, kSdoMaxData> data{};
+  /// An SDO write of n bytes (1..kSdoMaxData); the first 4 also in `value`.
+  static SdoWrite bytes(std::uint16_t index, std::uint8_t sub, const std::uint8_t* b, std::size_t n) {
+    SdoWrite w{index, sub, 0, static_cast<std::uint8_t>(n > kSdoMaxData ? kSdoMaxData : n)};
+    for (std::size_t i = 0; i < w.size; ++i) {
+      w.data[i] = b[i];
+      if (i < 4) w.value |= static_cast<std::uint32_t>(b[i]) << (8 * i);
+    }
+    return w;
+  }
 };
 
 inline constexpr std::size_t kMaxPdoConfigWrites = 6 + kMaxPdoEntries;
