@@ -10,7 +10,8 @@
 //                  [--payload KG] [--payload-inertia KGM2] [--initial-pose X,Y,Z] [--substeps N]
 //                  [--fault-at N:T[:CODE]] [--stop-heartbeat N:T] [--reject-mode N:MODE]
 //                  [--sdo-abort N:INDEX[:SUB]:CODE] [--initial-q Q1,Q2,...]
-//                  [--reboot-at N:T] [--no-power N] [--signal-fault N[:CODE]] [--signal-reboot N] ...
+//                  [--reboot-at N:T] [--no-power N] [--signal-fault N[:CODE]] [--signal-reboot N]
+//                  [--abort-connection 0..3] ...
 // --signal-fault / --signal-reboot act when the process gets SIGUSR1 (a test injects the
 // fault at a moment of its choosing, whatever the machine's speed).
 // Times T in seconds after start, codes and indices in hex (0x...) or decimal.
@@ -203,6 +204,7 @@ int main(int argc, char** argv) {
   double period_us = 2000, rate = 8000, gear = 10, cpr = 131072, inertia = 0.05, viscous = 0,
          gravity = 0, sync_timeout = 0, duration = 0;
   unsigned rated = 3200, hb_ms = 0, window = 65536;
+  int abort_connection = 3;
   std::string interp = "extrapolate";
   std::string plant_s = "inertia", robot_file, node_file, pose_s = "0,0,-0.7556", initial_q_s;
   double payload = -1.0, armature = -1.0, payload_inertia = 0.0;
@@ -229,6 +231,10 @@ int main(int argc, char** argv) {
                  "initial SYNC period 0x1006 [us]; must match the master's unless it writes 0x1006 "
                  "(lock-step advances this much per SYNC)")->capture_default_str();
   app.add_option("--rate", rate, "internal loop rate [Hz]")->capture_default_str();
+  app.add_option("--abort-connection", abort_connection,
+                 "initial 0x6007 of every drive: 0 no reaction to a lost node, 1 fault, 2 disable voltage, 3 quick stop")
+      ->check(CLI::Range(0, 3))
+      ->capture_default_str();
   app.add_option("--heartbeat-ms", hb_ms, "initial producer heartbeat 0x1017 [ms]")->capture_default_str();
   app.add_option("--gear", gear, "gear ratio, motor rev per joint rev")->capture_default_str();
   app.add_option("--counts-per-rev", cpr, "encoder counts per motor rev")->capture_default_str();
@@ -322,6 +328,7 @@ int main(int argc, char** argv) {
       p.sync_timeout_periods = sync_timeout;
       p.fd_pdos = fd;
       p.interpolation = ip;
+      p.abort_connection_option = static_cast<std::int16_t>(abort_connection);
       // loop gains scaled to the reflected inertia (velocity loop about 160 Hz)
       p.kv_velocity = 1000.0 * inertia / (gear * gear);
       by_node[static_cast<unsigned>(id)] = params.size();

@@ -103,6 +103,7 @@ Table build_table() {
   add(t, p, c4::kControlword, 0, p.controlword, A::ReadWrite, kRxPdo);
   add(t, p, c4::kStatusword, 0, p.statusword, A::ReadOnly, kTxPdo);
   add(t, p, 0x605A, 0, p.quick_stop_option, A::ReadWrite, kNoPdo, 0, 6);
+  add(t, p, 0x6007, 0, p.abort_connection, A::ReadWrite, kNoPdo, 0, 3);
   add(t, p, c4::kModesOfOperation, 0, p.mode, A::ReadWrite, kRxPdo);
   add(t, p, c4::kModesDisplay, 0, p.mode_display, A::ReadOnly, kTxPdo);
   add(t, p, 0x6062, 0, p.position_demand, A::ReadOnly, kTxPdo);
@@ -232,6 +233,7 @@ SimDrive::SimDrive(const DriveParams& p) noexcept : p_(p) {
 
 void SimDrive::reset_communication() noexcept {
   const std::uint32_t id = p_.node_id;
+  sdo_.reset(p_.node_id);
   od_.device_type = 0x00020192;
   od_.error_register = 0;
   od_.cycle_period_us = static_cast<std::uint32_t>(std::llround(p_.cycle_period_s * 1e6));
@@ -273,6 +275,8 @@ void SimDrive::reset_application() noexcept {
   od_.controlword = 0;
   last_cw_ = 0;
   od_.quick_stop_option = p_.quick_stop_option;
+  od_.abort_connection = p_.abort_connection_option;
+  od_.axis_name_len = 0;
   od_.mode = 0;
   od_.mode_display = 0;
   od_.following_error_window = p_.following_error_window;
@@ -545,46 +549,81 @@ void SimDrive::handle_sdo(const CanFrame& f, std::int64_t now_ns, FrameSink& out
     ++cnt_.malformed;
     return;
   }
-  const auto index = co::get_u16(&f.data[1]);
-  const auto sub = f.data[3];
-  auto abort = [&](std::uint32_t code) {
-    ++cnt_.sdo_aborts_sent;
-    out.emit(co::make_sdo_abort(p_.node_id, index, sub, code, true));
-  };
-  const auto m = co::parse_sdo(f, true);
-  if (!m) {
-    if ((f.data[0] >> 5) != co::kSdoAbort) abort(co::kAbortCommandSpecifier);
-    return;
-  }
-  if (m->kind == co::SdoMsg::Kind::Abort) return;  // the client gave up: nothing pending
+  // Fault injection on initiate requests (they carry the object; segments do not).
+  const unsigned cs = f.data[0] >> 5;
   const FaultInjection& fi = p_.faults;
-  if (fi.sdo_abort_index != 0 && fi.sdo_abort_index == index &&
-      (fi.sdo_abort_sub == 0xFF || fi.sdo_abort_sub == sub)) {
-    abort(fi.sdo_abort_code);
-    return;
-  }
-  if (m->kind == co::SdoMsg::Kind::UploadRequest) {
-    std::uint32_t v = 0;
-    std::uint8_t size = 0;
-    if (const std::uint32_t ac = read_object(index, sub, v, size)) {
-      abort(ac);
+  if ((cs == co::kSdoCcsDownloadInit || cs == co::kSdoCcsUploadInit) && fi.sdo_abort_index != 0) {
+    const auto index = co::get_u16(&f.data[1]);
+    const auto sub = f.data[3];
+    if (fi.sdo_abort_index == index && (fi.sdo_abort_sub == 0xFF || fi.sdo_abort_sub == sub)) {
+      ++cnt_.sdo_aborts_sent;
+      out.emit(co::make_sdo_abort(p_.node_id, index, sub, fi.sdo_abort_code, true));
       return;
     }
-    out.emit(co::make_sdo_upload_response(p_.node_id, index, sub, v, size));
-    return;
   }
-  if (m->kind == co::SdoMsg::Kind::DownloadRequest) {
-    // e = 1, s = 0: size not indicated, the object's own size applies
-    const std::uint8_t size = (f.data[0] & 0x01) ? m->size : 0;
-    const std::uint32_t raw = size ? m->value : co::get_u32(&f.data[4]);
-    if (const std::uint32_t ac = write_object(index, sub, raw, size, now_ns, out)) {
-      abort(ac);
-      return;
-    }
-    out.emit(co::make_sdo_download_response(p_.node_id, index, sub));
-    return;
+  sdo_now_ns_ = now_ns;
+  sdo_out_ = &out;
+  const auto r = sdo_.on_request(f, *this);
+  sdo_out_ = nullptr;
+  if (!r) return;
+  if ((r->data[0] >> 5) == co::kSdoAbort) ++cnt_.sdo_aborts_sent;
+  out.emit(*r);
+}
+
+namespace {
+constexpr char kDeviceName[] = "delta-ct simulated CiA 402 servo drive";
+constexpr char kHardwareVersion[] = "sim hardware 1";
+constexpr char kSoftwareVersion[] = "delta-ct sim drive 1.0";
+
+std::uint32_t read_chars(const char* s, std::size_t n, std::uint8_t* out, std::size_t cap, std::size_t& len) noexcept {
+  len = n;
+  if (n > cap) return co::kAbortOutOfMemory;
+  std::memcpy(out, s, n);
+  return 0;
+}
+}  // namespace
+
+std::uint32_t SimDrive::sdo_read(std::uint16_t index, std::uint8_t sub, std::uint8_t* out, std::size_t capacity,
+                                 std::size_t& len) noexcept {
+  const char* str = nullptr;
+  if (p_.device_strings) {
+    if (index == 0x1008) str = kDeviceName;
+    if (index == 0x1009) str = kHardwareVersion;
+    if (index == 0x100A) str = kSoftwareVersion;
   }
-  abort(co::kAbortCommandSpecifier);
+  if (str != nullptr) {
+    if (sub != 0) return co::kAbortNoSubindex;
+    return read_chars(str, std::strlen(str), out, capacity, len);
+  }
+  if (index == 0x2010) {
+    if (sub != 0) return co::kAbortNoSubindex;
+    return read_chars(od_.axis_name.data(), od_.axis_name_len, out, capacity, len);
+  }
+  std::uint32_t v = 0;
+  std::uint8_t size = 0;
+  if (const std::uint32_t ac = read_object(index, sub, v, size)) return ac;
+  len = size;
+  if (size > capacity) return co::kAbortOutOfMemory;
+  for (std::size_t i = 0; i < size; ++i) out[i] = static_cast<std::uint8_t>(v >> (8 * i));
+  return 0;
+}
+
+std::uint32_t SimDrive::sdo_write(std::uint16_t index, std::uint8_t sub, const std::uint8_t* data, std::size_t len,
+                                  bool len_known) noexcept {
+  if (p_.device_strings && (index == 0x1008 || index == 0x1009 || index == 0x100A))
+    return sub != 0 ? co::kAbortNoSubindex : co::kAbortReadOnly;
+  if (index == 0x2010) {
+    if (sub != 0) return co::kAbortNoSubindex;
+    if (len > od_.axis_name.size()) return co::kAbortLengthHigh;
+    std::memcpy(od_.axis_name.data(), data, len);
+    od_.axis_name_len = static_cast<std::uint8_t>(len);
+    return 0;
+  }
+  if (len > 4) return co::kAbortLengthHigh;
+  std::uint32_t raw = 0;
+  for (std::size_t i = 0; i < len; ++i) raw |= static_cast<std::uint32_t>(data[i]) << (8 * i);
+  FrameSink& out = *sdo_out_;
+  return write_object(index, sub, raw, len_known ? static_cast<std::uint8_t>(len) : 0, sdo_now_ns_, out);
 }
 
 std::uint32_t SimDrive::read_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
@@ -837,7 +876,18 @@ void SimDrive::heartbeat_lost(FrameSink& out) noexcept {
   od_.error_code = 0x8130;
   od_.error_register = static_cast<std::uint8_t>(od_.error_register | 0x11);
   emcy(0x8130, out);
-  if (state_ == State::OperationEnabled) enter_quick_stop();
+  if (state_ == State::OperationEnabled) {  // 0x6007 abort connection option code
+    switch (od_.abort_connection) {
+      case 1: raise_fault(0x8130, 0x11, out); break;
+      case 2:
+        state_ = State::SwitchOnDisabled;
+        integ_ = 0.0;
+        t_motor_ = 0.0;
+        break;
+      case 3: enter_quick_stop(); break;
+      default: break;  // 0: no reaction, the drive stays enabled
+    }
+  }
   if (od_.error_behaviour == 0 && nmt_ == co::NmtState::Operational)
     nmt_ = co::NmtState::PreOperational;
   else if (od_.error_behaviour == 2)

@@ -86,6 +86,9 @@ struct DriveParams {
                                             ///< SDO, EMCY and heartbeat stay classic
   double sync_timeout_periods = 0.0;        ///< > 0: fault 0x8700 when SYNC is missing this long in
                                             ///< operation enabled; 0 = SYNC loss not detected
+  /// 0x1008 device name, 0x1009 hardware version, 0x100A software version (VISIBLE_STRING,
+  /// const; longer than 4 bytes: segmented uploads); false = the drive lacks the objects
+  bool device_strings = true;
 
   // ---- units ----
   double counts_per_rev = 131072.0;     ///< encoder counts per motor revolution
@@ -105,6 +108,10 @@ struct DriveParams {
   std::uint32_t following_error_window = 65536;  ///< initial 0x6065 [counts]; 0xFFFFFFFF = off
   std::uint32_t quick_stop_decel = 4000000;      ///< initial 0x6085 [counts/s^2]
   std::int16_t quick_stop_option = 2;            ///< initial 0x605A: 0, 1, 2, 5 or 6
+  /// initial 0x6007 abort connection option code: what the drive does in operation enabled
+  /// when its heartbeat consumer loses the node: 0 nothing (stays enabled), 1 fault, 2
+  /// disable voltage, 3 quick stop
+  std::int16_t abort_connection_option = 3;
   double standstill_velocity = 2000.0;           ///< quick stop completes below this [counts/s]
 
   FaultInjection faults;

@@ -5,9 +5,12 @@
 //  - NMT slave: boot-up frame at start(), pre-operational / operational / stopped,
 //    reset node (all objects to their defaults) and reset communication (0x1000-0x1FFF).
 //    Stopped: only NMT and heartbeat. Pre-operational: SDO, SYNC, EMCY, no PDO.
-//  - Expedited SDO server over the object dictionary listed in sim_drive.cpp, with CiA 301
-//    abort codes: no object 0x06020000, no sub-index 0x06090011, read-only 0x06010002,
-//    length mismatch 0x06070010, value range 0x06090030, unknown command 0x05040001.
+//  - SDO server (expedited and segmented, canopen/sdo_segmented.hpp) over the object
+//    dictionary listed in sim_drive.cpp, with CiA 301 abort codes: no object 0x06020000, no
+//    sub-index 0x06090011, read-only 0x06010002, length mismatch 0x06070010, value range
+//    0x06090030, unknown command 0x05040001, toggle bit 0x05030000. Strings: 0x1008 device
+//    name, 0x1009 hardware and 0x100A software version (const, DriveParams::device_strings),
+//    0x2010 axis name (rw, VISIBLE_STRING of up to 32 bytes, a vendor object).
 //  - PDOs as mapped by the master: 4 RPDOs (0x1400/0x1600) and 4 TPDOs (0x1800/0x1A00).
 //    Write rules: COB-ID changes only while the PDO is invalid (bit 31) else 0x06090030;
 //    mapping sub-indices only while the PDO is invalid and sub 0 is 0, else 0x06010000;
@@ -31,7 +34,8 @@
 //    csp_interpolator.hpp): 0 linear, -1 cubic with the velocity offsets as slopes,
 //    -2 extrapolation with the velocity offset (default), -3 hold.
 //  - Heartbeat producer (0x1017) and consumer (0x1016, up to 2 nodes): a monitored node
-//    that goes silent (after its first heartbeat) -> EMCY 0x8130, quick stop, NMT reaction
+//    that goes silent (after its first heartbeat) -> EMCY 0x8130, in operation enabled the
+//    reaction of 0x6007 (0 none, 1 fault, 2 disable voltage, 3 quick stop), NMT reaction
 //    per 0x1029:01 (0 pre-operational, 1 none, 2 stopped). Optional SYNC loss fault 0x8700.
 //
 // Bus units and sign conventions: see drive_params.hpp.
@@ -46,6 +50,7 @@
 #include "delta/canopen/cia301.hpp"
 #include "delta/canopen/cia402.hpp"
 #include "delta/canopen/frame.hpp"
+#include "delta/canopen/sdo_segmented.hpp"
 #include "delta/sim/drives/drive_params.hpp"
 #include "delta/sim/drives/plant.hpp"
 
@@ -94,6 +99,7 @@ struct ObjectStore {
   std::uint16_t controlword = 0;            ///< 0x6040
   std::uint16_t statusword = 0;             ///< 0x6041
   std::int16_t quick_stop_option = 2;       ///< 0x605A
+  std::int16_t abort_connection = 3;        ///< 0x6007
   std::int8_t mode = 0;                     ///< 0x6060
   std::int8_t mode_display = 0;             ///< 0x6061
   std::int32_t position_demand = 0;         ///< 0x6062 [counts]
@@ -111,9 +117,11 @@ struct ObjectStore {
   std::int16_t interpolation_submode = -2;  ///< 0x60C0 (drive_params.hpp: 0, -1, -2, -3)
   std::int32_t following_error_actual = 0;  ///< 0x60F4 [counts]
   std::uint32_t supported_modes = 0;        ///< 0x6502
+  std::array<char, 32> axis_name{};         ///< 0x2010 (vendor), length in axis_name_len
+  std::uint8_t axis_name_len = 0;
 };
 
-class SimDrive {
+class SimDrive final : private canopen::SdoObjectAccess {
  public:
   explicit SimDrive(const DriveParams& p) noexcept;
 
@@ -168,6 +176,11 @@ class SimDrive {
   [[nodiscard]] const Counters& counters() const noexcept { return cnt_; }
 
  private:
+  // SdoObjectAccess: the SDO server's view of the dictionary (strings included)
+  std::uint32_t sdo_read(std::uint16_t index, std::uint8_t sub, std::uint8_t* out, std::size_t capacity,
+                         std::size_t& len) noexcept override;
+  std::uint32_t sdo_write(std::uint16_t index, std::uint8_t sub, const std::uint8_t* data, std::size_t len,
+                          bool len_known) noexcept override;
   void reset_communication() noexcept;
   void reset_application() noexcept;
   void boot(FrameSink& out) noexcept;
@@ -197,6 +210,9 @@ class SimDrive {
 
   DriveParams p_;
   ObjectStore od_;
+  canopen::SdoServer sdo_;
+  std::int64_t sdo_now_ns_ = 0;      ///< the time of the request the server is handling
+  FrameSink* sdo_out_ = nullptr;     ///< where a write's side effects send frames (EMCY)
   canopen::NmtState nmt_ = canopen::NmtState::BootUp;
   canopen::cia402::State state_ = canopen::cia402::State::NotReadyToSwitchOn;
   std::uint16_t last_cw_ = 0;
