@@ -123,6 +123,21 @@ drives:                      # required: exactly 4 entries, in this order: crank
                              # TPDO always; csp_* 0x607A, csp_velocity 0x60B1, csp_torque 0x60B2,
                              # cst_* 0x6071. The bus load is computed from the layout, event-driven
                              # PDOs at their highest rate (delta-busload --config FILE shows it).
+    abort_connection_option: 3  # 0x6007 written at boot: what the drive does when it loses the
+                             #   node (its heartbeat consumer, consumer_heartbeat_ms): 0 nothing,
+                             #   1 fault, 2 disable voltage, 3 quick stop; negative: vendor-specific;
+                             #   keep = not written (the drive's own); default 3
+    quick_stop_option: 2     # 0x605A written at boot: 2 ramp down on the quick stop deceleration,
+                             #   then switch on disabled; 6 the same, then hold in quick stop active;
+                             #   0 disable at once; ... (CiA 402, -32768..8); keep = not written; default 2
+    max_torque: 150.0        # [N m] at the crank, 0x6072 written at boot as per mille of the rated
+                             #   motor torque through the gear (after reading 0x6076 when rated_torque
+                             #   is not given); 0 = not written; default: limits.torque of this joint
+                             # 0x1006 communication cycle period is written with bus.period_us [us], in
+                             #   SYNC producer and consumer mode alike
+    # sdo:                   # further SDO writes at boot, after 0x6060 and the above, before the PDOs:
+    #   - {object: "0x6065:0/32", value: 100000}     # an integer of 8, 16 or 32 bits (decimal or 0x)
+    #   - {object: "0x2010:0", string: "crank one"}  # a string of 1 to 64 bytes (more than 4: segmented)
   - {name: crank2, node_id: 2, gear_ratio: 10.0, torque_limit: 60.0}
   - {name: crank3, node_id: 3, gear_ratio: 10.0, torque_limit: 60.0}
   - {name: phi, node_id: 4, gear_ratio: 10.0, torque_limit: 5.0}

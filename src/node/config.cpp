@@ -82,8 +82,7 @@ void read_bus(const Node& b, NodeConfig& out) {
 // ---- PDO mappings: drives[].pdo (a preset) or drives[].rpdo / drives[].tpdo (lists)
 
 /// "0x607A:0/32" -> entry; fails at `v` naming what is wrong.
-canopen::PdoEntry parse_map_entry(const Node& v) {
-  const std::string s = v.as<std::string>();
+canopen::PdoEntry parse_map_entry(const Node& v, const std::string& s) {
   auto bad = [&](const std::string& why) {
     v.fail("'" + s + "': " + why + " (expected \"0xINDEX:SUB/BITS\", e.g. \"0x607A:0/32\")");
   };
@@ -141,7 +140,7 @@ std::array<canopen::PdoSlot, 4> read_pdo_list(const Node& list, bool rx, bool fd
       m.fail("expected a list of 1 to 8 entries \"0xINDEX:SUB/BITS\"");
     s.map.fd = fd;
     for (std::size_t e = 0; e < m.size(); ++e) {
-      const canopen::PdoEntry en = parse_map_entry(m[e]);
+      const canopen::PdoEntry en = parse_map_entry(m[e], m[e].as<std::string>());
       s.map.add(en.index, en.sub, en.bits);
     }
     if (s.map.total_bits() > 8 * s.map.capacity_bytes())
@@ -223,11 +222,69 @@ void read_pdo_mapping(const Node& d, canopen::DriveConfig& c, const NodeConfig& 
   check_mapping_for_mode(d, key, key, std::string("pdo ") + canopen::pdo_preset_name(p), c, out.control.mode);
 }
 
+// ---- what is written at boot besides the PDOs
+
+/// An option code (0x6007, 0x605A): an integer in [lo, hi], or "keep" (not written).
+std::optional<std::int16_t> option_code(const Node& d, std::string_view key, std::int16_t fallback, int lo, int hi) {
+  auto v = d.find(key);
+  if (!v) return fallback;
+  if (v->is_scalar() && v->yaml().Scalar() == "keep") return std::nullopt;
+  return static_cast<std::int16_t>(v->as<int>(Range::between(lo, hi)));
+}
+
+/// drives[].sdo: [{object: "0xINDEX:SUB/BITS", value: N} | {object: "0xINDEX:SUB", string: "..."}].
+void read_sdo_writes(const Node& list, canopen::DriveConfig& c) {
+  if (!list.is_sequence()) list.fail("expected a list of {object, value} or {object, string}");
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const Node w = list[k];
+    if (!w.is_map()) w.fail("expected a mapping {object: \"0xINDEX:SUB/BITS\", value: N} or {object, string}");
+    w.only_keys({"object", "value", "string"});
+    if (w.has("value") == w.has("string")) w.fail("expected exactly one of value and string");
+    const Node o = w.at("object");
+    canopen::SdoWrite sw;
+    if (w.has("string")) {
+      std::string obj = o.as<std::string>();
+      if (obj.find('/') == std::string::npos) obj += "/8";  // the length comes from the string
+      const canopen::PdoEntry e = parse_map_entry(o, obj);
+      const std::string text = w.get<std::string>("string");
+      if (text.empty() || text.size() > canopen::kSdoMaxData)
+        fail_at(w, "string", std::to_string(text.size()) + " bytes (expected 1 to " + std::to_string(canopen::kSdoMaxData) + ")");
+      sw = canopen::SdoWrite::bytes(e.index, e.sub, reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
+    } else {
+      const canopen::PdoEntry e = parse_map_entry(o, o.as<std::string>());
+      if (e.bits != 8 && e.bits != 16 && e.bits != 32) o.fail("length " + std::to_string(e.bits) + " bits (expected 8, 16 or 32)");
+      const Node v = w.at("value");
+      std::int64_t x = 0;
+      const std::string t = v.as<std::string>();
+      char* end = nullptr;
+      const bool hex = t.size() > 2 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X');
+      x = hex ? static_cast<std::int64_t>(std::strtoull(t.c_str(), &end, 16)) : std::strtoll(t.c_str(), &end, 10);
+      if (t.empty() || end == nullptr || *end != '\0') v.fail("'" + t + "' is not an integer (expected decimal or 0x hexadecimal)");
+      const std::int64_t lo = -(std::int64_t{1} << (e.bits - 1)), hi = (std::int64_t{1} << e.bits) - 1;
+      if (x < lo || x > hi)
+        v.fail(t + " does not fit " + std::to_string(e.bits) + " bits (expected " + std::to_string(lo) + " .. " + std::to_string(hi) + ")");
+      const std::uint64_t mask = (std::uint64_t{1} << e.bits) - 1;  // two's complement in the object's length
+      sw = canopen::SdoWrite{e.index, e.sub, static_cast<std::uint32_t>(static_cast<std::uint64_t>(x) & mask),
+                             static_cast<std::uint8_t>(e.bits / 8)};
+    }
+    if (!c.add_write(sw)) w.fail("more than " + std::to_string(canopen::kMaxExtraSdoWrites) + " SDO writes for this drive");
+  }
+}
+
+void read_boot_writes(const Node& d, canopen::DriveConfig& c, bool& max_torque_given) {
+  c.abort_connection_option = option_code(d, "abort_connection_option", 3, -32768, 3);
+  c.quick_stop_option = option_code(d, "quick_stop_option", 2, -32768, 8);
+  max_torque_given = d.has("max_torque");
+  c.max_torque_Nm = d.get_or<double>("max_torque", 0.0, Range::non_negative());
+  if (auto l = d.find("sdo")) read_sdo_writes(*l, c);
+}
+
 void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_default) {
   d.only_keys({"name", "node_id", "mode", "gear_ratio", "counts_per_rev", "direction", "zero_offset",
                "rated_torque", "torque_offset_reference", "torque_limit", "velocity_units_per_count_s",
                "heartbeat_ms", "consumer_heartbeat_ms", "heartbeat_timeout_ms", "reset_communication",
-               "vendor_id", "product_code", "interpolation_submode", "pdo", "rpdo", "tpdo"});
+               "vendor_id", "product_code", "interpolation_submode", "pdo", "rpdo", "tpdo",
+               "abort_connection_option", "quick_stop_option", "max_torque", "sdo"});
   static const char* const kNames[] = {"crank1", "crank2", "crank3", "phi"};
   out.drive_names[i] = d.get_or<std::string>("name", kNames[i]);
   const auto node = static_cast<std::uint8_t>(d.get<int>("node_id", Range::between(1, 127)));
@@ -267,6 +324,7 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
     c.extra_writes[c.extra_write_count++] =
         canopen::SdoWrite{0x60C0, 0, static_cast<std::uint16_t>(static_cast<std::int16_t>(sub)), 2};
   }
+  read_boot_writes(d, c, out.max_torque_given[i]);
   out.master.drives[i] = c;
 }
 
@@ -521,6 +579,10 @@ NodeConfig read_node_config(const config::Node& root) {
   if (auto c = root.find_map("control")) read_control(*c, out);
   read_drives(root, out);
   if (auto l = root.find_map("limits")) read_limits(*l, out);
+  // 0x6072 max torque: by default the joint's torque limit (limits.torque).
+  for (std::size_t i = 0; i < kDriveCount; ++i)
+    if (!out.max_torque_given[i])
+      out.master.drives[i].max_torque_Nm = out.control.limits.joint.tau_max[static_cast<Eigen::Index>(i)];
   if (auto p = root.find_map("pose_input")) read_pose_input(*p, out);
   if (auto l = root.find_map("logging")) read_logging(*l, out);
   if (auto t = root.find_map("telemetry")) read_telemetry(*t, out);

@@ -416,6 +416,11 @@ void Node::publish(std::uint64_t now) noexcept {
     d.saturations = st.saturations;
     d.quiet = st.quiet;
     d.rated_torque_mNm = st.rated_torque_mNm;
+    d.identity = st.identity;
+    d.device_type = st.device_type;
+    d.device_name = st.device_name;
+    d.hardware_version = st.hardware_version;
+    d.software_version = st.software_version;
     d.q = fb.q_rad;
     d.qd = fb.qd_rad_s;
     d.tau = fb.tau_Nm;

@@ -168,3 +168,57 @@ TEST(NodeConfigPdo, AControlModeNeedingAnUnmappedObjectIsRefused) {
   EXPECT_EQ(error_of(with_drive1(rp + ", tpdo: [{number: 1, map: [\"0x6041:0/16\", \"0x6064:0/32\"]}]")), "");
   EXPECT_EQ(error_of(with_drive1("pdo: csp_velocity8", "control:\n  mode: csp_none\n")), "");
 }
+
+// ---- what is written at boot: the safety reactions, 0x6072, drives[].sdo
+
+TEST(NodeConfigBoot, SafetyReactionsDefaultToAQuickStopOnCommunicationLoss) {
+  const NodeConfig c = parse(kDrives);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const auto& d = c.master.drives[i];
+    ASSERT_TRUE(d.abort_connection_option.has_value());
+    EXPECT_EQ(*d.abort_connection_option, 3);  // quick stop
+    ASSERT_TRUE(d.quick_stop_option.has_value());
+    EXPECT_EQ(*d.quick_stop_option, 2);
+    EXPECT_TRUE(d.write_cycle_period);
+    EXPECT_DOUBLE_EQ(d.max_torque_Nm, c.control.limits.joint.tau_max[static_cast<Eigen::Index>(i)]);
+  }
+  const NodeConfig k = parse(with_drive1("abort_connection_option: keep, quick_stop_option: 6, max_torque: 0"));
+  EXPECT_FALSE(k.master.drives[0].abort_connection_option.has_value());
+  EXPECT_EQ(*k.master.drives[0].quick_stop_option, 6);
+  EXPECT_DOUBLE_EQ(k.master.drives[0].max_torque_Nm, 0.0);  // 0: not written
+  EXPECT_EQ(*k.master.drives[1].abort_connection_option, 3);
+  expect_refused(with_drive1("abort_connection_option: 5"), "abort_connection_option", "drives[0].abort_connection_option",
+                 "5 out of range (expected in [-32768, 3])");
+  expect_refused(with_drive1("quick_stop_option: never"), "quick_stop_option", "drives[0].quick_stop_option",
+                 "never");
+  expect_refused(with_drive1("max_torque: -1"), "max_torque", "drives[0].max_torque", "-1 out of range");
+}
+
+TEST(NodeConfigBoot, SdoWritesIncludingValuesLongerThanFourBytes) {
+  const NodeConfig c = parse(with_drive1(
+      "sdo: [{object: \"0x6065:0/32\", value: 100000}, {object: \"0x2010:0\", string: \"crank one, left side\"}, "
+      "{object: \"0x60C2:1/8\", value: 0x02}, {object: \"0x2011:0/16\", value: -2}]"));
+  const auto& d = c.master.drives[0];
+  ASSERT_EQ(d.extra_write_count, 4u);
+  EXPECT_EQ(d.extra_writes[0].index, 0x6065u);
+  EXPECT_EQ(d.extra_writes[0].size, 4u);
+  EXPECT_EQ(d.extra_writes[0].value, 100000u);
+  EXPECT_EQ(d.extra_writes[1].index, 0x2010u);
+  EXPECT_EQ(d.extra_writes[1].size, 20u);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(d.extra_writes[1].data.data()), 20), "crank one, left side");
+  EXPECT_EQ(d.extra_writes[2].sub, 1u);
+  EXPECT_EQ(d.extra_writes[2].size, 1u);
+  EXPECT_EQ(d.extra_writes[2].value, 2u);
+  EXPECT_EQ(d.extra_writes[3].value, 0xFFFEu);
+  EXPECT_EQ(d.extra_writes[3].size, 2u);
+  expect_refused(with_drive1("sdo: [{object: \"0x6065:0/32\"}]"), "sdo:", "drives[0].sdo[0]",
+                 "expected exactly one of value and string");
+  expect_refused(with_drive1("sdo: [{object: \"0x6065:0/24\", value: 1}]"), "sdo:", "drives[0].sdo[0].object",
+                 "length 24 bits (expected 8, 16 or 32)");
+  expect_refused(with_drive1("sdo: [{object: \"0x6065:0/8\", value: 300}]"), "sdo:", "drives[0].sdo[0].value",
+                 "300 does not fit 8 bits (expected -128 .. 255)");
+  expect_refused(with_drive1("sdo: [{object: \"0x2010:0\", string: \"" + std::string(65, 'x') + "\"}]"), "sdo:",
+                 "drives[0].sdo[0].string", "65 bytes (expected 1 to 64)");
+  expect_refused(with_drive1("sdo: [{object: \"2010:0\", string: \"x\"}]"), "sdo:", "drives[0].sdo[0].object",
+                 "the index is not hexadecimal with 0x");
+}

@@ -66,6 +66,7 @@ struct NodeConfig {
   canopen::MasterConfig master;          ///< bus and the four drives
   std::string interface = "can0";        ///< SocketCAN interface
   std::array<std::string, kDriveCount> drive_names{};
+  std::array<bool, kDriveCount> max_torque_given{};  ///< drives[].max_torque written (else limits.torque)
   control::ControllerConfig control;
   PoseInputConfig pose;
   LogLevelName log_level = LogLevelName::Info;

@@ -78,6 +78,10 @@ struct DriveSnapshot {
   canopen::QuietReport quiet{};  ///< how far the drive was left quiet (quiesce)
   double rated_torque_mNm = 0.0;
   double q = 0.0, qd = 0.0, tau = 0.0;  ///< last feedback [rad, rad/s, N m]
+  // what the boot read: 0x1018, 0x1000, 0x1008 / 0x1009 / 0x100A ("" if absent)
+  canopen::Identity identity{};
+  std::uint32_t device_type = 0;
+  std::array<char, canopen::kSdoMaxData + 1> device_name{}, hardware_version{}, software_version{};
 };
 
 /// Everything the status socket reports, copied by the cycle (plain data).
