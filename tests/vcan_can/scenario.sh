@@ -20,7 +20,11 @@
 # Each asserts on the processes' logs and exit codes and on the capture. Names:
 #   csp             boot to operation enabled in CSP (classic CAN, 250 Hz), stream 80
 #                   cycles, controlled stop; the node's bus-load figure against the
-#                   capture's over the streaming window (delta-capture --load-window)
+#                   capture's over the streaming window (delta-capture --load-window); the
+#                   boot's SDO traffic from the capture (as in every streaming scenario):
+#                   0x1000 and the strings 0x1008 (segmented uploads) read, 0x6007 = 3,
+#                   0x605A = 2, 0x6072 from limits.torque, 0x1006 = the period written,
+#                   crank1's 0x2010 axis name (segmented download); the log names each drive
 #   cst             the same in CST at 500 Hz
 #   csp-fd500       the same in CSP on CAN FD (1/5 Mbit/s) at 500 Hz
 #   csp-torque8     the same in CSP at 500 Hz on classic CAN with drives[].pdo csp_torque8
@@ -36,8 +40,9 @@
 #                   measured from the capture), all drives quick-stop within 3 SYNC cycles
 #   kill            SIGKILL the node (and its SYNC clock) mid-stream: the drives quick-stop
 #                   by their own heartbeat consumer (1 s; EMCY 0x8130 within 250 ms of the
-#                   time-out, from the capture); pre-operational, they send no PDO, so the
-#                   test reads each statusword 0x6041 by SDO and checks the responses
+#                   time-out, from the capture) because the node wrote their 0x6007 = 3 at
+#                   boot: they start with 0 (no reaction); pre-operational, they send no PDO,
+#                   so the test reads each statusword 0x6041 by SDO and checks the responses
 #   garbage         a foreign sender (cangen: random 29-bit frames, unknown 11-bit ids,
 #                   short frames on the RPDO / TPDO ids, remote frames) changes nothing:
 #                   no fault, the same setpoint stream as the clean csp run
@@ -117,6 +122,7 @@ extra=""
 case "$NAME" in
   fault) extra="--signal-fault 2:0x2310" ;;
   reject-mode) extra="--reject-mode 2:csp" ;;
+  kill) extra="--abort-connection 0" ;;  # no reaction of their own: the node's 0x6007 write decides
   sdo-abort) extra="--sdo-abort 3:0x6060:0x06090030" ;;
 esac
 # shellcheck disable=SC2086
@@ -271,8 +277,17 @@ case "$NAME" in
         say "no clean run to compare the setpoint stream with (../can_csp.work/bus.log)"
       fi
     else
+      # 0x6072 = limits.torque / gear / rated (3200 mN m read from 0x6076) in per mille, rounded down
       capture --expect-mode all:$m --expect-nmt start --expect-state all:operation_enabled \
-        --min-enabled-cycles 60 --expect-no-emcy --allow-emcy 0x8130 --strict --load-window 10
+        --min-enabled-cycles 60 --expect-no-emcy --allow-emcy 0x8130 --strict --load-window 10 \
+        --expect-sdo-read all:0x1000:0 --expect-sdo-read all:0x1008:0 --expect-sdo-read all:0x100A:0 \
+        --expect-sdo-write all:0x6007:0:3 --expect-sdo-write all:0x605A:0:2 --expect-sdo-write all:0x1006:0:$period \
+        --expect-sdo-write 1:0x6072:0:4687 --expect-sdo-write 4:0x6072:0:156 \
+        --expect-sdo-write "1:0x2010:0:s=crank1 left arm"
+      for n in 1 2 3 4; do
+        grep -q "node $n (.*): device type 0x00020192 (profile 402).* device name 'delta-ct simulated CiA 402 servo drive'" node.log ||
+          fail "the node's log does not name node $n's device type and name"
+      done
       # the node's figure: "bus load X % of the cycle (Y us)"
       computed=$(sed -n 's/.*bus load \([0-9.]*\) % of the cycle (\([0-9.]*\) us).*/\1 \2/p' node.log | head -n 1)
       cap_us=$(value window_cycle_busy_us)
@@ -324,7 +339,8 @@ case "$NAME" in
     # Pre-operational after EMCY 0x8130, the drives send no PDO: their statuswords by SDO.
     capture --expect-state all:operation_enabled --expect-emcy 1:0x8130 --expect-emcy 2:0x8130 \
       --expect-emcy 3:0x8130 --expect-emcy 4:0x8130 --stopped-after master-loss \
-      --expect-sdo-state all:quick_stop_active,switch_on_disabled --min-enabled-cycles 25
+      --expect-sdo-state all:quick_stop_active,switch_on_disabled --min-enabled-cycles 25 \
+      --expect-sdo-write all:0x6007:0:3
     for n in 1 2 3 4; do
       grep -q "node $n: quick stop active" sim.log || fail "node $n did not quick-stop on its own"
     done

@@ -477,3 +477,46 @@ TEST(Capture, EventDrivenControlwordSpacingAndTheWindowEnd) {
   EXPECT_TRUE(has(r2, "1 SYNC cycles after the previous one (inhibit 2)"));
   EXPECT_EQ(r2.event_rpdo_min_cycles, 1);
 }
+
+// SDO transfers reassembled from the capture: an expedited write, a segmented write and a
+// segmented read (command bytes written out by hand here, CiA 301 7.2.4.3).
+TEST(Capture, SdoWritesAndReadsExpeditedAndSegmented) {
+  const std::string log =
+      "(100.000000) vcan0 601#2B07600003000000\n"  // 0x6007:00 <- 3 (2 bytes)
+      "(100.001000) vcan0 581#6007600000000000\n"
+      "(100.002000) vcan0 601#2110200009000000\n"  // 0x2010:00, segmented, 9 bytes
+      "(100.003000) vcan0 581#6010200000000000\n"
+      "(100.004000) vcan0 601#006372616E6B206F\n"  // t 0: "crank o"
+      "(100.005000) vcan0 581#2000000000000000\n"
+      "(100.006000) vcan0 601#1B6E650000000000\n"  // t 1, 5 unused, last: "ne"
+      "(100.007000) vcan0 581#3000000000000000\n"
+      "(100.008000) vcan0 601#4008100000000000\n"  // read 0x1008:00
+      "(100.009000) vcan0 581#4108100008000000\n"  // segmented, 8 bytes
+      "(100.010000) vcan0 601#6000000000000000\n"
+      "(100.011000) vcan0 581#0044726976652058\n"  // t 0: "Drive X"
+      "(100.012000) vcan0 601#7000000000000000\n"
+      "(100.013000) vcan0 581#1D31000000000000\n"  // t 1, 6 unused, last: "1"
+      "(100.014000) vcan0 601#2B5A600002000000\n"  // 0x605A:00 <- 2, aborted by the drive
+      "(100.015000) vcan0 581#805A600030000906\n";
+  Expect x;
+  x.sdo_write.push_back({1, 0x6007, 0, "", 3});
+  x.sdo_write.push_back({1, 0x2010, 0, "crank one", 0});
+  x.sdo_read.emplace_back(1, 0x1008, 0);
+  Result r = run(log, x);
+  EXPECT_TRUE(r.violations.empty()) << r.violations.front();
+  ASSERT_EQ(r.sdo_transfers.size(), 3u);
+  EXPECT_TRUE(r.sdo_transfers[1].segmented);
+  EXPECT_EQ(std::string(r.sdo_transfers[2].bytes.begin(), r.sdo_transfers[2].bytes.end()), "Drive X1");
+  bool noted = false;
+  for (const auto& n : r.notes) noted = noted || n.find("0x1008:00 (segmented, 8 bytes): \"Drive X1\"") != std::string::npos;
+  EXPECT_TRUE(noted);
+  // Another value, an aborted write, an object never read: each named.
+  Expect y;
+  y.sdo_write.push_back({1, 0x6007, 0, "", 2});
+  y.sdo_write.push_back({1, 0x605A, 0, "", 2});
+  y.sdo_read.emplace_back(1, 0x1009, 0);
+  r = run(log, y);
+  EXPECT_TRUE(has(r, "no acknowledged SDO write of 0x6007:00 = 2 (written: [03 00])"));
+  EXPECT_TRUE(has(r, "no acknowledged SDO write of 0x605A:00 = 2 (none of that object)"));
+  EXPECT_TRUE(has(r, "no completed SDO read of 0x1009:00"));
+}

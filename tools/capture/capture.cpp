@@ -41,6 +41,18 @@ std::string num(double v) {
   return b;
 }
 
+/// Bytes as "01 02 0A" (little-endian order as on the bus).
+std::string hex_bytes(const std::vector<std::uint8_t>& b) {
+  std::string s;
+  char x[4];
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    std::snprintf(x, sizeof x, "%02X", b[k]);
+    if (k) s += ' ';
+    s += x;
+  }
+  return s.empty() ? "(no bytes)" : s;
+}
+
 std::string fixed(double v, int prec) {
   char b[40];
   std::snprintf(b, sizeof b, "%.*f", prec, v);
@@ -400,6 +412,12 @@ struct DriveTrack {
   bool sdo_upload = false;
   std::vector<std::tuple<std::uint16_t, std::uint8_t, std::uint32_t>> aborts;
   std::vector<std::pair<std::uint16_t, std::uint8_t>> timeouts;
+  // the transfer being reassembled (CiA 301 command bytes, decoded here on their own)
+  enum class Xfer : std::uint8_t { None, ExpeditedWrite, SegmentedWrite, Upload, SegmentedRead } xfer = Xfer::None;
+  std::uint16_t x_index = 0;
+  std::uint8_t x_sub = 0;
+  std::vector<std::uint8_t> x_bytes;
+  bool x_last_sent = false;  ///< the client sent the last download segment
   std::vector<std::uint16_t> emcy_codes;
   // the stop
   bool safe = false;
@@ -882,8 +900,33 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
           r.events["sdo_timeout"].add(f.t);
         }
         d.sdo_open = false;
+        d.xfer = DriveTrack::Xfer::None;
         continue;
       }
+      // reassembly: an initiate starts a transfer, a download segment adds to it
+      if (ccs == 1) {
+        d.x_index = index;
+        d.x_sub = sub;
+        d.x_bytes.clear();
+        d.x_last_sent = false;
+        if ((f.data[0] & 0x02) != 0) {  // expedited: n = 4 - bytes when s is set
+          const unsigned n = (f.data[0] & 0x01) != 0 ? 4U - ((f.data[0] >> 2) & 0x03U) : 4U;
+          d.x_bytes.assign(f.data.begin() + 4, f.data.begin() + 4 + n);
+          d.xfer = DriveTrack::Xfer::ExpeditedWrite;
+        } else {
+          d.xfer = DriveTrack::Xfer::SegmentedWrite;
+        }
+      } else if (ccs == 2) {
+        d.x_index = index;
+        d.x_sub = sub;
+        d.x_bytes.clear();
+        d.xfer = DriveTrack::Xfer::Upload;
+      } else if (ccs == 0 && d.xfer == DriveTrack::Xfer::SegmentedWrite) {
+        const unsigned n = 7U - ((f.data[0] >> 1) & 0x07U);
+        d.x_bytes.insert(d.x_bytes.end(), f.data.begin() + 1, f.data.begin() + 1 + n);
+        d.x_last_sent = (f.data[0] & 0x01) != 0;
+      }
+      if (ccs == 0 || ccs == 3) continue;  // segments carry no object: the open request stays
       d.sdo_open = ccs == 1 || ccs == 2;
       d.sdo_t = f.t;
       d.sdo_index = index;
@@ -903,6 +946,45 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
       const std::uint8_t sub = f.data[3];
       d.sdo_open = false;
       r.events["sdo_response"].add(f.t);
+      {  // reassembly: acknowledgements complete writes, upload data complete reads
+        auto done = [&](bool upload, bool segmented) {
+          Result::SdoTransfer x;
+          x.node = d.L->node;
+          x.index = d.x_index;
+          x.sub = d.x_sub;
+          x.upload = upload;
+          x.segmented = segmented;
+          x.bytes = d.x_bytes;
+          x.t = f.t;
+          if (upload && segmented)
+            note(drive_name(i) + ": SDO read " + hex(x.index, 4) + ":" + hex(x.sub, 2).substr(2) + " (segmented, " +
+                 std::to_string(x.bytes.size()) + " bytes): \"" + std::string(x.bytes.begin(), x.bytes.end()) + "\"");
+          r.sdo_transfers.push_back(std::move(x));
+          d.xfer = DriveTrack::Xfer::None;
+        };
+        using Xfer = DriveTrack::Xfer;
+        const bool mux = index == d.x_index && sub == d.x_sub;
+        if (scs == 4) {
+          d.xfer = Xfer::None;
+        } else if (scs == 3 && mux && d.xfer == Xfer::ExpeditedWrite) {
+          done(false, false);
+        } else if (scs == 1 && d.xfer == Xfer::SegmentedWrite && d.x_last_sent) {
+          done(false, true);
+        } else if (scs == 2 && mux && d.xfer == Xfer::Upload) {
+          if ((f.data[0] & 0x02) != 0) {
+            const unsigned n = (f.data[0] & 0x01) != 0 ? 4U - ((f.data[0] >> 2) & 0x03U) : 4U;
+            d.x_bytes.assign(f.data.begin() + 4, f.data.begin() + 4 + n);
+            done(true, false);
+          } else {
+            d.xfer = Xfer::SegmentedRead;
+          }
+        } else if (scs == 0 && d.xfer == Xfer::SegmentedRead) {
+          const unsigned n = 7U - ((f.data[0] >> 1) & 0x07U);
+          d.x_bytes.insert(d.x_bytes.end(), f.data.begin() + 1, f.data.begin() + 1 + n);
+          if ((f.data[0] & 0x01) != 0) done(true, true);
+        }
+        if (scs == 0 || scs == 1) continue;  // segments carry no object
+      }
       if (scs == 4) {
         const auto code = static_cast<std::uint32_t>(le_u(f, 4, 4));
         d.aborts.emplace_back(index, sub, code);
@@ -1106,6 +1188,34 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
     if (!found)
       violation("node " + std::to_string(n) + ": no SDO abort " + hex(code, 8) + " on " + hex(index, 4) + " in the capture");
   }
+  for (const auto& w : X.sdo_write)
+    for (auto i : nodes_of(w.node)) {
+      const std::uint8_t node = dr[i].L->node;
+      bool found = false;
+      std::string seen;
+      for (const auto& x : r.sdo_transfers) {
+        if (x.node != node || x.upload || x.index != w.index || x.sub != w.sub) continue;
+        if (!w.text.empty()) {
+          found = found || std::string(x.bytes.begin(), x.bytes.end()) == w.text;
+        } else if (x.bytes.size() <= 8) {
+          std::uint64_t v = 0;
+          for (std::size_t k = 0; k < x.bytes.size(); ++k) v |= static_cast<std::uint64_t>(x.bytes[k]) << (8 * k);
+          found = found || v == w.value;
+        }
+        seen += " [" + hex_bytes(x.bytes) + "]";
+      }
+      if (!found)
+        violation(drive_name(i) + ": no acknowledged SDO write of " + hex(w.index, 4) + ":" + hex(w.sub, 2).substr(2) +
+                  " = " + (w.text.empty() ? num(static_cast<double>(w.value)) : "\"" + w.text + "\"") +
+                  (seen.empty() ? " (none of that object)" : " (written:" + seen + ")"));
+    }
+  for (const auto& [n, index, sub] : X.sdo_read)
+    for (auto i : nodes_of(n)) {
+      bool found = false;
+      for (const auto& x : r.sdo_transfers) found = found || (x.node == dr[i].L->node && x.upload && x.index == index && x.sub == sub);
+      if (!found)
+        violation(drive_name(i) + ": no completed SDO read of " + hex(index, 4) + ":" + hex(sub, 2).substr(2));
+    }
   for (const auto& [n, index] : X.sdo_timeout) {
     bool found = false;
     for (auto i : nodes_of(n))

@@ -161,6 +161,19 @@ struct Expect {
   std::vector<std::uint8_t> hb_loss;                              ///< node: heartbeat loss in the capture
   std::vector<std::tuple<std::uint8_t, std::uint16_t, std::uint32_t>> sdo_abort;  ///< node, index, code
   std::vector<std::pair<std::uint8_t, std::uint16_t>> sdo_timeout;                ///< node, index
+  /// An SDO download of index:sub that the drive acknowledged (expedited or segmented,
+  /// reassembled from the capture): with the bytes of `text`, or (text empty) whose bytes
+  /// read as a little-endian integer are `value`.
+  struct SdoWriteExpect {
+    std::uint8_t node = 0;  ///< 0: all drives
+    std::uint16_t index = 0;
+    std::uint8_t sub = 0;
+    std::string text;
+    std::uint64_t value = 0;
+  };
+  std::vector<SdoWriteExpect> sdo_write;
+  /// node (0 all), index, sub: an SDO upload of index:sub that completed (expedited or segmented)
+  std::vector<std::tuple<std::uint8_t, std::uint16_t, std::uint8_t>> sdo_read;
   bool no_enable = false;  ///< no controlword with enable operation at all
   int min_cycles = 0;      ///< at least this many SYNCs with every drive enabled
   bool strict = false;     ///< unknown identifiers and malformed frames are violations
@@ -247,6 +260,17 @@ struct Result {
   /// (before Expect::hold_end_s): from then on every drive's setpoints repeat unchanged.
   /// -1 if none changed after hold_from_s (or no hold_from_s).
   int hold_cycles = -1;
+  /// SDO transfers that completed, in order, per node: index, sub, upload, the bytes.
+  struct SdoTransfer {
+    std::uint8_t node = 0;
+    std::uint16_t index = 0;
+    std::uint8_t sub = 0;
+    bool upload = false;
+    bool segmented = false;
+    std::vector<std::uint8_t> bytes;
+    double t = 0;
+  };
+  std::vector<SdoTransfer> sdo_transfers;
   std::vector<std::string> violations;  ///< one line each
   std::vector<std::string> notes;       ///< decoded events worth a line (EMCY, SDO aborts, ...)
 };

@@ -58,6 +58,7 @@ int main(int argc, char** argv) {
   std::string log_path, config_path, stopped_after;
   std::vector<std::string> sdo_state;
   std::vector<std::string> emcy, nmt, state, final_state, mode, fault_reset, sdo_abort, sdo_timeout, allow_emcy;
+  std::vector<std::string> sdo_write, sdo_read;
   std::vector<unsigned> hb_loss;
   capture::Expect X;
   double bitrate = 0, data_bitrate = 0;
@@ -82,6 +83,10 @@ int main(int argc, char** argv) {
   app.add_option("--expect-hb-loss", hb_loss, "NODE the drive's heartbeat stops for longer than the time-out");
   app.add_option("--expect-sdo-abort", sdo_abort, "NODE:INDEX:CODE the drive aborted an SDO transfer of INDEX");
   app.add_option("--expect-sdo-timeout", sdo_timeout, "NODE:INDEX an SDO request on INDEX was never answered");
+  app.add_option("--expect-sdo-write", sdo_write,
+                 "NODE:INDEX:SUB:VALUE the drive acknowledged an SDO write of INDEX:SUB with VALUE (an integer, "
+                 "the bytes little-endian, or s=TEXT: those bytes; expedited or segmented)");
+  app.add_option("--expect-sdo-read", sdo_read, "NODE:INDEX:SUB an SDO upload of INDEX:SUB completed");
   app.add_flag("--expect-no-enable", X.no_enable, "no controlword with enable operation at all");
   app.add_option("--min-enabled-cycles", X.min_cycles, "N at least N SYNCs with every drive in operation enabled");
   app.add_flag("--strict", X.strict, "unknown identifiers and malformed frames on configured ones are violations");
@@ -194,6 +199,35 @@ int main(int argc, char** argv) {
       if (v.size() != 2) throw CLI::ValidationError("--expect-sdo-timeout", "NODE:INDEX");
       X.sdo_timeout.emplace_back(node_arg(v[0], "--expect-sdo-timeout"),
                                  static_cast<std::uint16_t>(number(v[1], "--expect-sdo-timeout")));
+    }
+    for (const auto& e : sdo_write) {
+      // NODE:INDEX:SUB:VALUE, the value (s=TEXT) may hold ':' itself
+      std::size_t p = 0;
+      std::vector<std::string> v;
+      for (int k = 0; k < 3; ++k) {
+        const std::size_t q = e.find(':', p);
+        if (q == std::string::npos) throw CLI::ValidationError("--expect-sdo-write", "NODE:INDEX:SUB:VALUE");
+        v.push_back(e.substr(p, q - p));
+        p = q + 1;
+      }
+      capture::Expect::SdoWriteExpect w;
+      w.node = node_arg(v[0], "--expect-sdo-write");
+      w.index = static_cast<std::uint16_t>(number(v[1], "--expect-sdo-write"));
+      w.sub = static_cast<std::uint8_t>(number(v[2], "--expect-sdo-write"));
+      const std::string value = e.substr(p);
+      if (value.rfind("s=", 0) == 0) {
+        w.text = value.substr(2);
+        if (w.text.empty()) throw CLI::ValidationError("--expect-sdo-write", "s=TEXT with at least one byte");
+      } else {
+        w.value = static_cast<std::uint64_t>(number(value, "--expect-sdo-write"));
+      }
+      X.sdo_write.push_back(w);
+    }
+    for (const auto& e : sdo_read) {
+      const auto v = config::split_fields(e, ':');
+      if (v.size() != 3) throw CLI::ValidationError("--expect-sdo-read", "NODE:INDEX:SUB");
+      X.sdo_read.emplace_back(node_arg(v[0], "--expect-sdo-read"), static_cast<std::uint16_t>(number(v[1], "--expect-sdo-read")),
+                              static_cast<std::uint8_t>(number(v[2], "--expect-sdo-read")));
     }
     L = capture::layout_from(node::load_node_config(config_path));
     if (bitrate > 0) L.nominal_bps = bitrate;

@@ -318,6 +318,7 @@ int run_daemon(int argc, char** argv, const BusOpener& open_bus) {
   bool enabled_said = false;  // "all drives in operation enabled" logged for this start
   auto snap = std::make_unique<node::NodeStatus>();
   std::array<std::uint32_t, node::kDriveCount> seen_errors{}, seen_emcy{};
+  std::array<bool, node::kDriveCount> identified{};
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const std::int64_t now = rt::now_ns();
@@ -345,6 +346,18 @@ int run_daemon(int argc, char** argv, const BusOpener& open_bus) {
           canopen::format_drive_error(d.node, d.error, b, sizeof b);
           logger->error("{}", b);
         }
+      }
+      const bool configured = d.boot == canopen::BootStep::Configured || d.boot == canopen::BootStep::WaitOperational ||
+                              d.boot == canopen::BootStep::Operational;
+      if (!identified[i] && configured) {
+        // What the boot read, once per drive (0x1008..0x100A are optional objects).
+        identified[i] = true;
+        auto str = [](const auto& a) { return a[0] != '\0' ? std::string("'") + a.data() + "'" : std::string("(none)"); };
+        logger->info("node {} ({}): device type 0x{:08X} (profile {}), vendor 0x{:08X}, product 0x{:08X}, revision "
+                     "0x{:08X}, serial 0x{:08X}; device name {}, hardware {}, software {}",
+                     d.node, cfg.drive_names[i], d.device_type, d.device_type & 0xFFFF, d.identity.vendor,
+                     d.identity.product, d.identity.revision, d.identity.serial, str(d.device_name),
+                     str(d.hardware_version), str(d.software_version));
       }
       if (d.emcy_count != seen_emcy[i]) {
         seen_emcy[i] = d.emcy_count;
