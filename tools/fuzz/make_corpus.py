@@ -185,21 +185,26 @@ def pdo():
 
 # ---- sdo_client ----------------------------------------------------------------------
 # Operations of fuzz_sdo_client.cpp: 0 submit, 1 frame, 2 respond, 3 poll, 4 take, 5 clear.
-def sc_submit(index, sub, write_, value=0, size=4):
-    return u8(0) + u16(index) + u8(sub) + u8(1 if write_ else 0) + u32(value) + u8(size - 1)
+def sc_submit(index, sub, write_, value=0, size=4, data=b""):
+    # size 1..4: the short form (flag 1), else the long one (1..64 bytes of data follow)
+    short = size <= 4
+    head = u8(0) + u16(index) + u8(sub) + u8(1 if write_ else 0) + u32(value) + u8(1 if short else 0) + u8(size - 1)
+    body = data.ljust(size, b"\0")[:size]
+    return head + body
 
 
 def sc_poll(us):
     return u8(3) + u16(us)
 
 
-def sc_respond(how, value=0, size=4):
-    # how % 4: 0 upload response, 1 download response, 2 abort, 3 bad command byte
-    if how % 4 == 0:
-        return u8(2) + u8(how) + u32(value) + u8(size - 1)
-    if how % 4 == 1:
-        return u8(2) + u8(how)
-    return u8(2) + u8(how) + u32(value)
+def sc_respond(how, *fields):
+    # The response depends on the client's last frame (fuzz_sdo_client.cpp, case 2):
+    #   upload initiate: how % 3: 0 expedited (u32 value, u8 size-1), 1 segmented (u8 size;
+    #     bit 3: size not indicated), 2 abort (u32 code); bits 4, 5: a fuzzed index / sub
+    #   upload segment request: u8 n, n bytes; bit 0 last; bits 6 and 7: wrong toggle
+    #   download initiate: how % 4 == 3 abort (u32 code), else the acknowledgement
+    #   download segment: the acknowledgement; bits 6 and 7: wrong toggle
+    return u8(2) + u8(how) + b"".join(fields)
 
 
 def sdo_client():
@@ -207,15 +212,32 @@ def sdo_client():
     take = u8(4)
     write("sdo_client", "read_write.bin", head +
           sc_submit(0x1018, 1, False) + sc_submit(0x6060, 0, True, 8, 1) + sc_poll(100) +
-          sc_respond(0, 0xDE1, 4) + take + sc_poll(100) + sc_respond(1) + take)
+          sc_respond(0, u32(0xDE1), u8(3)) + take + sc_poll(100) + sc_respond(1) + take)
     write("sdo_client", "abort_timeout.bin", head +
           sc_submit(0x6502, 0, False) + sc_submit(0x1017, 0, True, 20, 2) + sc_poll(10) +
-          sc_respond(2, 0x06020000) + take + sc_poll(10) + sc_poll(30000) + take + sc_poll(10))
+          sc_respond(2, u32(0x06020000)) + take + sc_poll(10) + sc_poll(30000) + take + sc_poll(10))
     write("sdo_client", "mismatch.bin", head + sc_submit(0x1600, 1, True, 0x60400010, 4) + sc_poll(1) +
-          sc_respond(0x11, 5) + take + sc_poll(1) + u8(1) + frame(0x583, bytes(8)) + u8(1) + take)
+          sc_respond(0x11, u16(0x1601)) + take + sc_poll(1) + u8(1) + frame(0x583, bytes(8)) + u8(1) + take)
     many = head + b"".join(sc_submit(0x2000 + k, k, k % 2 == 1, k, 1 + k % 4) for k in range(18))
     many += b"".join(sc_poll(5) + sc_respond(k % 2) for k in range(18)) + take * 18 + u8(5)
     write("sdo_client", "queue_full.bin", many)
+    # A 38-byte string read in six segments, then a 20-byte write in three.
+    name = b"delta-ct simulated CiA 402 servo drive"
+    up = head + sc_submit(0x1008, 0, False) + sc_poll(10) + sc_respond(1, u8(len(name)))
+    for k in range(0, len(name), 7):
+        part = name[k:k + 7]
+        up += sc_poll(10) + sc_respond(1 if k + 7 >= len(name) else 0, u8(len(part)), part)
+    write("sdo_client", "segmented_upload.bin", up + take)
+    down = head + sc_submit(0x2010, 0, True, 0, 20, b"crank one, left side") + sc_poll(10) + sc_respond(0)
+    for _ in range(3):
+        down += sc_poll(10) + sc_respond(0)
+    write("sdo_client", "segmented_download.bin", down + take)
+    # A wrong toggle bit in the second upload segment, and in a download acknowledgement.
+    bad = head + sc_submit(0x1009, 0, False) + sc_poll(10) + sc_respond(1, u8(14)) + sc_poll(10) + \
+        sc_respond(0, u8(7), b"abcdefg") + sc_poll(10) + sc_respond(0xC0, u8(7), b"hijklmn") + take
+    bad += sc_submit(0x2010, 0, True, 0, 9, b"123456789") + sc_poll(10) + sc_respond(0) + sc_poll(10) + \
+        sc_respond(0xC0) + take
+    write("sdo_client", "wrong_toggle.bin", bad)
 
 
 # ---- sim_drive -----------------------------------------------------------------------
