@@ -17,8 +17,8 @@
 #   3. closed loop on the held-out trajectories, 1 kHz CAN FD and 250 Hz classic, CSP with
 #      computed-torque feedforward: the controller given the nominal, the identified and
 #      the true parameters;
-#   then 4. the payload online: the pick-and-place cycle with 0.5 kg picked at the pick
-#   dwell and released at the place dwell, 1 kHz, the identified robot of the first seed:
+#   then 4. the payload online: the pick-and-place cycle with 0.5 kg picked at a dwell and
+#   released at a dwell at the other end some strokes later, 1 kHz, the identified robot of the first seed:
 #   the controller believing 0 kg, estimating (report) and adapting (adapt).
 #
 # Options: --seeds "1 2 3" (default "1"), --excite S (excitation length, default 20),
@@ -61,9 +61,9 @@ T0=$(date +%s)
 # robot has it; 1 kHz on CAN FD as tools/closedloop/rate-bench.sh sets it.
 for R in 1000 250; do
   P=$((1000000 / R))
-  sed -e "s|^  reduction: .*|  reduction: 0\n  shaft: rigid|" \
-      -e "s|^  period_us: .*|  period_us: $P|" \
-      $( [ "$R" = 1000 ] && echo "-e s|^  fd: .*|  fd: true\n  data_bitrate: 8000000\n  bus_load_ceiling: 0.9|" ) \
+  fd=()
+  [ "$R" = 1000 ] && fd=(-e "s|^  fd: .*|  fd: true\n  data_bitrate: 8000000\n  bus_load_ceiling: 0.9|")
+  sed -e "s|^  reduction: .*|  reduction: 0\n  shaft: rigid|" -e "s|^  period_us: .*|  period_us: $P|" "${fd[@]}" \
       config/closedloop/closedloop.yaml >"$OUT/nominal-$R.yaml"
   grep -q "^  shaft: rigid" "$OUT/nominal-$R.yaml" || { echo "demo.sh: no model section to set the shaft" >&2; exit 1; }
   # held-out trajectories at the rate: the report's (ramped in from rest) and the pick-and-place cycle
@@ -168,14 +168,20 @@ if [ "$PAYLOAD" = 1 ] && [ ${#FITS[@]} -gt 0 ]; then
   S=${FITS[0]}
   D=$OUT/payload
   mkdir -p "$D"
-  say "payload: pick 0.5 kg at the pick dwell, release at the place dwell (1 kHz, identified robot of seed $S)"
-  # The dwells of the pick-and-place cycle: the first two stretches at rest after it moved.
+  say "payload: pick 0.5 kg at a dwell, release at a later one (1 kHz, identified robot of seed $S)"
+  # The dwells of the pick-and-place cycle (stretches at rest after it moved): the pick at the
+  # first dwell inside the path-error window (after the 0.5 s ramp), the release at the first
+  # dwell at the other end of the stroke 1.2 s or more later (the payload carried across several
+  # strokes, with motion left after the release for the estimate to return).
   read -r PICK PLACE < <(awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) c[$i] = i; next }
     { v = sqrt($c["xd"]^2 + $c["yd"]^2 + $c["zd"]^2); t = $c["t"]
-      if (v > 1e-9) moved = 1
-      else if (moved && !rest) { rest = 1; starts[++n] = t }
-      if (v > 1e-9) rest = 0 }
-    END { printf "%.6f %.6f\n", starts[1] + 0.01, starts[2] + 0.01 }' "$OUT/pp-1000.csv")
+      if (v > 1e-9) { moved = 1; rest = 0; next }
+      if (!moved || rest) next
+      rest = 1
+      if (pick == "" && t >= 0.5) { pick = t; side = $c["x"] > 0 }
+      else if (pick != "" && place == "" && t >= pick + 1.2 && ($c["x"] > 0) != side) place = t }
+    END { if (place != "") printf "%.6f %.6f\n", pick + 0.01, place + 0.01 }' "$OUT/pp-1000.csv") ||
+    { echo "demo.sh: no pick and place dwells in $OUT/pp-1000.csv" >&2; exit 1; }
   SCHED="$PICK:0.5,$PLACE:0"
   for E in off report adapt; do
     sim "payload-$E" "$OUT/s$S/ident-1000.yaml" "$OUT/s$S/true-1000.yaml" "$OUT/pp-1000.csv" "$D" \
