@@ -11,29 +11,35 @@
 #   3. the same runs on a kernel CAN bus (vcan) as separate processes (delta-simdrive,
 #      deltactd, delta-sync, candump), in lock-step: natively if this kernel has vcan,
 #      else in a QEMU guest (tools/vcan/run-suite.sh with only this test)
-#   4. the tables (RMS / max Cartesian path error, peak torque, the issue's ratios) and
+#   4. identification in simulation (tools/ident/demo.sh, out/ident): a robot 15-30 % off
+#      the configuration with joint friction, excited, identified (delta-ident), the closed
+#      loop on held-out trajectories with the nominal, identified and true parameters, and
+#      a 0.5 kg pick with the payload estimated online; its tables
+#   5. the tables (RMS / max Cartesian path error, peak torque, the issue's ratios) and
 #      the plots in out/ (tools/plots/telemetry.py), the model figures (tools/figures.sh)
 #
-#   bash tools/run.sh [--duration S] [--ramp S] [--drive-rate HZ] [--no-vcan] [--no-figures]
+#   bash tools/run.sh [--duration S] [--ramp S] [--drive-rate HZ] [--no-vcan] [--no-ident] [--no-figures]
 #     --duration S      trajectory length with the ramp (default 0.8 s, the guest's budget;
 #                       --duration 4 --ramp 1 --drive-rate 8000 is the full in-process bench)
 #     --ramp S          ramp from rest (default 0.5 s)
 #     --drive-rate HZ   the simulated drives' loop and plant substep rate (default 2000)
+#     --no-ident        leave out the identification (tools/ident/demo.sh runs it alone)
 # Environment: DELTA_BUILD_DIR (build), DELTA_JOBS (nproc), DELTA_VCAN_MODE (auto).
 # Exit status: 0 when every run completed and passed its checks (the table says whether
 # the ratio targets are met), 1 otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-DUR=0.8 RATE=2000 RAMP=0.5 VCAN=1 FIGS=1
+DUR=0.8 RATE=2000 RAMP=0.5 VCAN=1 FIGS=1 IDENT=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) DUR=$2; shift 2 ;;
     --drive-rate) RATE=$2; shift 2 ;;
     --ramp) RAMP=$2; shift 2 ;;
     --no-vcan) VCAN=0; shift ;;
+    --no-ident) IDENT=0; shift ;;
     --no-figures) FIGS=0; shift ;;
-    *) echo "run.sh: unknown argument $1 (--duration S, --no-vcan, --no-figures)" >&2; exit 2 ;;
+    *) echo "run.sh: unknown argument $1 (--duration S, --ramp S, --drive-rate HZ, --no-vcan, --no-ident, --no-figures)" >&2; exit 2 ;;
   esac
 done
 BUILD=${DELTA_BUILD_DIR:-build}
@@ -46,7 +52,7 @@ say "set-up (Debian packages)"
 bash tools/setup.sh
 say "build in $BUILD"
 cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build "$BUILD" -j "$JOBS" --target delta-closedloop deltactd delta-simdrive delta-sync delta-model
+cmake --build "$BUILD" -j "$JOBS" --target delta-closedloop deltactd delta-simdrive delta-sync delta-model delta-ident
 BUILD=$(cd "$BUILD" && pwd)
 CL=$BUILD/tools/closedloop/delta-closedloop
 mkdir -p "$OUT/closedloop/inprocess" "$OUT/closedloop/vcan" "$OUT/plots"
@@ -114,6 +120,15 @@ if [ "$VCAN" = 1 ]; then
   fi
 fi
 
+if [ "$IDENT" = 1 ]; then
+  say "identification in simulation (tools/ident/demo.sh: excite, fit, closed loop before and after, payload pick)"
+  rm -rf "$OUT/ident"
+  # at its own settings (drives at 8 kHz, 20 s of excitation: about 90 s), not --drive-rate's
+  bash tools/ident/demo.sh --build "$BUILD" "$OUT/ident" ||
+    { say "the identification demonstration failed: see $OUT/ident"; rc=1; }
+  echo
+fi
+
 say "plots in $OUT/plots"
 specs=()
 if [ ${#vcan_tel[@]} -gt 0 ]; then
@@ -133,5 +148,5 @@ if [ "$FIGS" = 1 ]; then
   DELTA_BUILD_DIR=$BUILD bash tools/figures.sh "$OUT/figures" | tail -n 20 || rc=1
 fi
 echo
-say "done: tables in $OUT/closedloop/*.md, plots in $OUT/plots, model figures in $OUT/figures"
+say "done: tables in $OUT/closedloop/*.md and $OUT/ident/identification.md, plots in $OUT/plots, model figures in $OUT/figures"
 exit $rc
