@@ -158,8 +158,9 @@ int format_drive_error(std::uint8_t node, const DriveError& e, char* buf, std::s
       return format_sdo_result(r, buf, size);
     }
     case DriveErrorKind::IdentityMismatch:
-      return std::snprintf(buf, size, "node %u: identity 0x%04X:%02X is 0x%08X, expected 0x%08X", node,
-                           e.index, e.sub, e.code, e.expected);
+      return std::snprintf(buf, size, "node %u: identity 0x%04X:%02X is 0x%08X, expected 0x%08X%s%s%s", node,
+                           e.index, e.sub, e.code, e.expected, e.source != nullptr && e.source[0] != '\0' ? " (" : "",
+                           e.source != nullptr ? e.source : "", e.source != nullptr && e.source[0] != '\0' ? ")" : "");
     case DriveErrorKind::DeviceTypeMismatch:
       return std::snprintf(buf, size,
                            "node %u: device type 0x1000 is 0x%08X: device profile %u, not CiA 402 (402 in the low 16 bits); nothing enabled",
@@ -447,6 +448,7 @@ void Master::handle_result(Drive& d, const SdoResult& r, std::uint64_t now) {
       e.code = r.value;
       e.expected = expected;
       e.time_ns = now;
+      e.source = d.cfg.expected_source.data();
       fail(d, e);
       return false;
     }

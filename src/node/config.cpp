@@ -4,6 +4,8 @@
 #include <cstdlib>
 #include <set>
 
+#include "delta/canopen/eds.hpp"
+#include "delta/canopen/eds_check.hpp"
 #include "delta/config/sections.hpp"
 
 namespace delta::node {
@@ -279,12 +281,58 @@ void read_boot_writes(const Node& d, canopen::DriveConfig& c, bool& max_torque_g
   if (auto l = d.find("sdo")) read_sdo_writes(*l, c);
 }
 
+// ---- drives[].eds
+
+/// The EDS named by drives[i].eds, read (a path relative to the configuration's folder).
+void read_eds_key(const Node& d, std::size_t i, NodeConfig& out) {
+  auto v = d.find("eds");
+  if (!v) return;
+  std::string path = v->as<std::string>();
+  if (path.empty()) v->fail("empty path (expected an EDS file)");
+  if (path.front() != '/') {
+    const std::string& cfg = d.file();
+    const std::size_t slash = cfg.rfind('/');
+    if (slash != std::string::npos) path = cfg.substr(0, slash + 1) + path;
+  }
+  out.eds_path[i] = path;
+  out.eds_line[i] = v->line();
+  try {
+    out.eds[i] = std::make_shared<const canopen::Dictionary>(canopen::load_eds(path));
+  } catch (const canopen::EdsError& e) {
+    v->fail(e.what());
+  }
+}
+
+/// The EDS's identity where the configuration gives none; then the check of what the boot
+/// does against the EDS, the first finding refused.
+void apply_and_check_eds(const config::Node& root, NodeConfig& out, bool check) {
+  for (std::size_t i = 0; i < kDriveCount; ++i) {
+    if (!check || !out.eds[i]) continue;
+    const canopen::Dictionary& eds = *out.eds[i];
+    canopen::DriveConfig& d = out.master.drives[i];
+    const std::string key = "drives[" + std::to_string(i) + "].eds";
+    const canopen::EdsCheck r = canopen::check_against_eds(eds, d, boot_plan(out, i));
+    if (!r.ok()) throw config::ConfigError(root.file(), out.eds_line[i], key, r.findings.front().message(eds));
+    // Expected identity from the EDS (after the check: a configured one was compared); the
+    // boot's mismatch message then names the EDS's [DeviceInfo].
+    auto take = [&](const canopen::DictValue& v, std::uint32_t& field) {
+      if (field == 0 && v.present && v.numeric && !v.node_id) {
+        field = static_cast<std::uint32_t>(v.constant.magnitude);
+        std::snprintf(d.expected_source.data(), d.expected_source.size(), "%s:%d [DeviceInfo]", eds.file.c_str(),
+                      eds.device.line);
+      }
+    };
+    take(eds.device.vendor_number, d.expected.vendor);
+    take(eds.device.product_number, d.expected.product);
+  }
+}
+
 void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_default) {
   d.only_keys({"name", "node_id", "mode", "gear_ratio", "counts_per_rev", "direction", "zero_offset",
                "rated_torque", "torque_offset_reference", "torque_limit", "velocity_units_per_count_s",
                "heartbeat_ms", "consumer_heartbeat_ms", "heartbeat_timeout_ms", "reset_communication",
                "vendor_id", "product_code", "interpolation_submode", "pdo", "rpdo", "tpdo",
-               "abort_connection_option", "quick_stop_option", "max_torque", "sdo"});
+               "abort_connection_option", "quick_stop_option", "max_torque", "sdo", "eds"});
   static const char* const kNames[] = {"crank1", "crank2", "crank3", "phi"};
   out.drive_names[i] = d.get_or<std::string>("name", kNames[i]);
   const auto node = static_cast<std::uint8_t>(d.get<int>("node_id", Range::between(1, 127)));
@@ -325,6 +373,7 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
         canopen::SdoWrite{0x60C0, 0, static_cast<std::uint16_t>(static_cast<std::int16_t>(sub)), 2};
   }
   read_boot_writes(d, c, out.max_torque_given[i]);
+  read_eds_key(d, i, out);
   out.master.drives[i] = c;
 }
 
@@ -565,7 +614,13 @@ void check_bus_load(const NodeConfig& c) {
   if (bus_load_error(c.master, m)) throw config::ConfigError(c.file, 0, "bus", m);
 }
 
-NodeConfig read_node_config(const config::Node& root) {
+canopen::BootPlan boot_plan(const NodeConfig& c, std::size_t i) {
+  canopen::BootPlan p;
+  canopen::build_boot_plan(c.master.drives[i], c.master.node_id, c.master.cycle_period_ns, p);
+  return p;
+}
+
+NodeConfig read_node_config(const config::Node& root, bool check_eds) {
   NodeConfig out;
   out.robot = config::read_robot_config(root);  // also refuses unknown top-level sections
   out.file = root.file();
@@ -604,6 +659,7 @@ NodeConfig read_node_config(const config::Node& root) {
     const int line = root.find("control") ? root.at("control").line() : 0;
     throw config::ConfigError(root.file(), line, "control", why);
   }
+  apply_and_check_eds(root, out, check_eds);
   // The bus budget, with the figure, refused at start.
   std::string m;
   if (bus_load_error(out.master, m)) {
@@ -613,6 +669,8 @@ NodeConfig read_node_config(const config::Node& root) {
   return out;
 }
 
-NodeConfig load_node_config(const std::string& path) { return read_node_config(config::load_file(path)); }
+NodeConfig load_node_config(const std::string& path, bool check_eds) {
+  return read_node_config(config::load_file(path), check_eds);
+}
 
 }  // namespace delta::node

@@ -2,7 +2,11 @@
 delta_add_test(test_canopen
   SOURCES test_cia301.cpp test_pdo.cpp test_sdo_client.cpp test_cia402_driver.cpp
           test_scaling.cpp test_busload.cpp test_master.cpp test_pdo_plan.cpp test_sdo_segmented.cpp
+          test_eds.cpp test_eds_check.cpp
   LIBS delta_canopen delta_io)
+# The data sheets the EDS tests read: the simulated drive's (shipped) and the tests' own.
+target_compile_definitions(test_canopen PRIVATE DELTA_SIM_EDS="${PROJECT_SOURCE_DIR}/config/eds/delta-sim-drive.eds"
+                                                DELTA_TEST_EDS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/eds")
 
 # The cyclic path under the allocation hooks (they replace operator new / malloc process-wide).
 delta_add_test(test_canopen_noalloc

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <optional>
 #include <string>
@@ -535,6 +536,16 @@ TEST(Master, IdentityMismatchAndZeroRatedTorqueAreRefused) {
     r.run_until([&] { return r.m->status(0).boot == BootStep::Failed; }, 1000);
     EXPECT_EQ(err(*r.m, 0), "node 1: identity 0x1018:02 is 0x00001234, expected 0x00005678");
     EXPECT_TRUE(r.drives[0].writes.empty());
+  }
+  {
+    // An identity taken from an EDS names where it came from.
+    Rig r(1);
+    MasterConfig c = config(cia402::kModeCsp, 1);
+    c.drives[0].expected.vendor = 0x000000AC;
+    std::snprintf(c.drives[0].expected_source.data(), c.drives[0].expected_source.size(), "%s", "acme.eds:17");
+    ASSERT_TRUE(r.m->configure(c));
+    r.run_until([&] { return r.m->status(0).boot == BootStep::Failed; }, 1000);
+    EXPECT_EQ(err(*r.m, 0), "node 1: identity 0x1018:01 is 0x0000029A, expected 0x000000AC (acme.eds:17)");
   }
   {
     Rig r(1);

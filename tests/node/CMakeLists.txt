@@ -1,7 +1,9 @@
 # The controller node: configuration, the closed loop against simulated drives, and the
 # cycle under the allocation and system call guards.
-delta_add_test(node_config SOURCES test_config.cpp test_config_pdo.cpp LIBS delta_node)
-target_compile_definitions(node_config PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/delta.yaml")
+delta_add_test(node_config SOURCES test_config.cpp test_config_pdo.cpp test_config_eds.cpp LIBS delta_node)
+target_compile_definitions(node_config PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/delta.yaml"
+                           DELTA_SIM_EDS="${PROJECT_SOURCE_DIR}/config/eds/delta-sim-drive.eds"
+                           DELTA_TEST_EDS_DIR="${PROJECT_SOURCE_DIR}/tests/canopen/eds")
 
 if(TARGET delta_sim_drives)
   delta_add_test(node_closed_loop SOURCES test_closed_loop.cpp LIBS delta_node delta_sim_drives)

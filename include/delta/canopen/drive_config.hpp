@@ -34,9 +34,9 @@ struct DriveConfig {
   std::int64_t heartbeat_timeout_ns = 0;
   bool reset_communication = true;  ///< send NMT reset communication at boot
   Identity expected{};              ///< vendor / product to check; 0 = accept any
-  /// Where `expected` comes from, for the error message (e.g. "crank1.eds:14"); "" = the
+  /// Where `expected` comes from, for the error message (e.g. "crank1.eds:14 [DeviceInfo]"); "" = the
   /// configuration's vendor_id / product_code.
-  std::array<char, 96> expected_source{};
+  std::array<char, 160> expected_source{};
 
   // ---- written at boot after 0x6060, in this order (see boot.hpp) ----
   /// 0x6007 abort connection option code: what the drive does when it loses the node

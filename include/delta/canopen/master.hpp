@@ -165,6 +165,9 @@ struct DriveError {
   std::uint32_t expected = 0;
   cia402::State last_state = cia402::State::Unknown;
   std::uint64_t time_ns = 0;
+  /// IdentityMismatch: where the expected value comes from (DriveConfig::expected_source,
+  /// e.g. the EDS file and line; owned by the master, nullptr or "" = the configuration).
+  const char* source = nullptr;
 };
 /// E.g. "node 2: SDO write 0x1600:01 aborted: 0x06040041 object cannot be mapped to the
 /// PDO", "node 4: heartbeat lost (no heartbeat for 251 ms)". snprintf semantics.

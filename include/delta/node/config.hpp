@@ -14,9 +14,11 @@
 // gives the load figure from canopen::bus_load) are all refused here, before anything
 // starts. Load time only: allocates and throws.
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "delta/canopen/dictionary.hpp"
 #include "delta/canopen/master.hpp"
 #include "delta/config/robot.hpp"
 #include "delta/config/yaml.hpp"
@@ -67,6 +69,11 @@ struct NodeConfig {
   std::string interface = "can0";        ///< SocketCAN interface
   std::array<std::string, kDriveCount> drive_names{};
   std::array<bool, kDriveCount> max_torque_given{};  ///< drives[].max_torque written (else limits.torque)
+  /// drives[].eds: the path as resolved (relative to the configuration's folder), the
+  /// dictionary read from it (nullptr: none), and the line of the key for messages.
+  std::array<std::string, kDriveCount> eds_path{};
+  std::array<std::shared_ptr<const canopen::Dictionary>, kDriveCount> eds{};
+  std::array<int, kDriveCount> eds_line{};
   control::ControllerConfig control;
   PoseInputConfig pose;
   LogLevelName log_level = LogLevelName::Info;
@@ -76,10 +83,14 @@ struct NodeConfig {
   rt::RtConfig rt;
 };
 
-/// Reads and validates a whole document (throws config::ConfigError).
-NodeConfig read_node_config(const config::Node& root);
+/// Reads and validates a whole document (throws config::ConfigError). With `check_eds`
+/// (the default) every drive with drives[].eds is checked against it (canopen/eds_check.hpp):
+/// the first finding is refused as "FILE:LINE: drives[i].eds: EDS:LINE: object: reason".
+NodeConfig read_node_config(const config::Node& root, bool check_eds = true);
 /// load_file(path) + read_node_config.
-NodeConfig load_node_config(const std::string& path);
+NodeConfig load_node_config(const std::string& path, bool check_eds = true);
+/// The boot sequence of drive i as the master will run it (canopen/boot.hpp).
+canopen::BootPlan boot_plan(const NodeConfig& c, std::size_t i);
 
 /// Re-checks the bus load of `c.master` (e.g. after a command-line override) and throws
 /// a ConfigError naming `bus` with the figure if it exceeds the ceiling.
