@@ -138,6 +138,13 @@ drives:                      # required: exactly 4 entries, in this order: crank
     # sdo:                   # further SDO writes at boot, after 0x6060 and the above, before the PDOs:
     #   - {object: "0x6065:0/32", value: 100000}     # an integer of 8, 16 or 32 bits (decimal or 0x)
     #   - {object: "0x2010:0", string: "crank one"}  # a string of 1 to 64 bytes (more than 4: segmented)
+    # eds: eds/delta-sim-drive.eds  # the drive's EDS (CiA 306), relative to this file's folder:
+                             #   at start every object the boot reads or writes and every PDO entry
+                             #   is checked against it (exists, type and length, access, PDO mapping
+                             #   allowed, LowLimit/HighLimit), and 0x1018 is expected to match its
+                             #   [DeviceInfo] VendorNumber/ProductNumber (vendor_id / product_code,
+                             #   when given, must match them); refused with the EDS line and reason.
+                             #   delta-eds check FILE.eds --config THIS.yaml shows the check; default none
   - {name: crank2, node_id: 2, gear_ratio: 10.0, torque_limit: 60.0}
   - {name: crank3, node_id: 3, gear_ratio: 10.0, torque_limit: 60.0}
   - {name: phi, node_id: 4, gear_ratio: 10.0, torque_limit: 5.0}

@@ -19,3 +19,10 @@ if(TARGET delta_sim_drives)
     SOURCES test_master_simdrive.cpp
     LIBS delta_canopen delta_io delta_sim_drives)
 endif()
+
+# delta-eds check as a user runs it (the tool's output, exit codes and messages).
+if(TARGET delta-eds)
+  add_test(NAME delta_eds.cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/delta_eds_cli.sh $<TARGET_FILE:delta-eds>
+                                      ${PROJECT_SOURCE_DIR})
+  set_tests_properties(delta_eds.cli PROPERTIES LABELS native TIMEOUT 60)
+endif()
