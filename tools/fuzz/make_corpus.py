@@ -401,11 +401,36 @@ def status_request():
     write("status_request", "supplementary_payload.bin", u8(3) + u8(1) + b"payload 2\n")
 
 
+# ---- eds -------------------------------------------------------------------------------
+def eds():
+    """Data sheets in the styles the reader takes (the start of the shipped and the test
+    files, CRLF, CompactSubObj, $NODEID expressions) and a few it refuses."""
+    for name, path in (("sim_head.eds", ROOT / "config" / "eds" / "delta-sim-drive.eds"),
+                       ("acme_head.eds", ROOT / "tests" / "canopen" / "eds" / "acme-x402.eds"),
+                       ("tiny_head.eds", ROOT / "tests" / "canopen" / "eds" / "tiny-ts8.eds")):
+        write("eds", name, path.read_bytes()[:4000])
+    var = "[6040]\nParameterName=Controlword\nObjectType=0x7\nDataType=0x0006\nAccessType=rww\nPDOMapping=1\n"
+    write("eds", "var.eds", "[DeviceInfo]\nVendorNumber=0x10\nProductNumber=2\n" + var)
+    write("eds", "crlf.eds", ("; comment\n[DeviceInfo]\nVendorNumber = 0x10\n" + var).replace("\n", "\r\n"))
+    write("eds", "compact.eds",
+          "[1016]\nParameterName=hb\nObjectType=0x8\nDataType=0x0007\nAccessType=rw\nCompactSubObj=3\n"
+          "DefaultValue=0\nHighLimit=0x7FFFFF\n[1016Name]\nNrOfEntries=1\n1=master\n[1016Value]\n2=$NODEID+5\n")
+    write("eds", "record.eds",
+          "[OptionalObjects]\nSupportedObjects=1\n1=0x1800\n[1800]\nParameterName=tpdo1\nObjectType=0x9\nSubNumber=2\n"
+          "[1800sub0]\nParameterName=n\nDataType=5\nAccessType=const\nDefaultValue=1\n"
+          "[1800sub1]\nParameterName=cob\nDataType=7\nAccessType=rw\nDefaultValue=0x180+$NODEID\n"
+          "LowLimit=0x181\nHighLimit=0x1FF\n")
+    write("eds", "limits.eds", "[6007]\nParameterName=a\nDataType=3\nAccessType=rw\nLowLimit=-1\nHighLimit=3\nDefaultValue=-1\n"
+          "[60C0]\nParameterName=b\nDataType=2\nAccessType=rw\nLowLimit=-128\nHighLimit=0x7F\nDefaultValue=010\n")
+    write("eds", "bad_limits.eds", "[6007]\nParameterName=a\nDataType=3\nAccessType=rw\nLowLimit=5\nHighLimit=3\n")
+    write("eds", "bad_line.eds", "[6040]\nParameterName=cw\nnot a key\n")
+
+
 def main():
     if OUT.exists():
         shutil.rmtree(OUT)
     for gen in (config_yaml, trajectory_csv, canopen_codecs, pdo, sdo_client, sim_drive, master, pose_frames,
-                status_request):
+                status_request, eds):
         gen()
     n = sum(1 for _ in OUT.rglob("*") if _.is_file())
     print("make_corpus: %d seeds in %s" % (n, OUT.relative_to(ROOT)))
