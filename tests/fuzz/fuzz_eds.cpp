@@ -4,8 +4,8 @@
 // Any text either parses or throws an EdsError "fuzz.eds:LINE: reason" (one line, naming
 // the file, LINE within the text). A parsed dictionary keeps the reader's promises:
 // objects sorted by index without repeats and each found by find(); a VAR or DOMAIN has
-// exactly sub-index 0; sub-indices increasing; an ARRAY of CompactSubObj=N has subs 0..N
-// with sub 0 = N; every integer limit and default value fits its data type, LowLimit is not
+// exactly sub-index 0, an ARRAY or RECORD at least one; sub-indices increasing, each named
+// and found; every integer limit and default value fits its data type, LowLimit is not
 // above HighLimit, a default lies within them. The check of a default CSP drive against any
 // parsed dictionary runs to its end and names the file in every finding.
 #include <cstddef>
