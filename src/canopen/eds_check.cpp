@@ -166,7 +166,8 @@ EdsCheck check_against_eds(const Dictionary& eds, const DriveConfig& d, const Bo
         finding(m->line, mi, ms, mobj, "mapped into " + which + " with " + std::to_string(mbits) + " bits, " +
                                             data_type_name(m->data_type) + " has " + std::to_string(data_type_bits(m->data_type)));
         c.ok = false;
-      } else if (rx ? !writable(m->access) : !readable(m->access)) {
+      } else if (rx ? !writable(m->access) || m->access == Access::ReadWriteInput
+                    : !readable(m->access) || m->access == Access::ReadWriteOutput) {
         finding(m->line, mi, ms, mobj, std::string("AccessType=") + access_name(m->access) + ": cannot be " +
                                             (rx ? "received in " : "sent in ") + which);
         c.ok = false;

@@ -166,6 +166,16 @@ TEST(EdsCheck, MappingRulesAccessLengthAndLimits) {
   }
 }
 
+TEST(EdsCheck, RwwIsForRpdosOnly) {
+  const Dictionary eds = load_eds(kAcme);  // 0x6040 and 0x607A: AccessType = RWW
+  DriveConfig d = drive();
+  d.tpdo[0].map.entries[1] = PdoEntry{0x607A, 0, 32};
+  const EdsCheck r = check(eds, d);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.findings.front().message(eds), kAcme + ":" + std::to_string(line_of(eds, 0x607A, 0)) +
+                                                 ": 0x607A:00 Target position: AccessType=rww: cannot be sent in TPDO1");
+}
+
 TEST(EdsCheck, IdentityAndProfile) {
   const Dictionary eds = load_eds(kAcme);
   DriveConfig d = drive();

@@ -10,7 +10,7 @@
 //            with the configured rated torque, else with the EDS's 0x6076 DefaultValue
 //   mapping  each entry written to 0x16xx / 0x1Axx: the mapped object exists, has
 //            PDOMapping=1, the data type's length is the entry's, and its access fits the
-//            direction (RPDO: writable; TPDO: readable)
+//            direction (RPDO: writable and not rwr; TPDO: readable and not rww)
 //   identity [DeviceInfo] VendorNumber / ProductNumber against a configured vendor_id /
 //            product_code; 0x1000's DefaultValue a CiA 402 device (402 in its low 16 bits)
 #include <cstdint>
