@@ -37,12 +37,13 @@ bus:
   sdo_timeout_ms: 200
   enable_timeout_ms: 5000
 drives:                      # heartbeat 50 ms, lost after 250 ms; the drives watch the node for 250 ms (scenario.sh sets the time-outs per scenario);
-                             # crank1 gets its axis name 0x2010 (a vendor object of the simulated drives) by a segmented SDO write
+                             # crank1 gets its axis name 0x2010 (a vendor object of the simulated drives) by a segmented SDO write;
+                             # every drive is checked against the simulated drives' EDS at start (scenario.sh makes the path absolute)
   - {name: crank1, node_id: 1, gear_ratio: 10.0, torque_limit: 60.0, heartbeat_ms: 50, heartbeat_timeout_ms: 250, consumer_heartbeat_ms: 250,
-     sdo: [{object: "0x2010:0", string: "crank1 left arm"}]}
-  - {name: crank2, node_id: 2, gear_ratio: 10.0, torque_limit: 60.0, heartbeat_ms: 50, heartbeat_timeout_ms: 250, consumer_heartbeat_ms: 250}
-  - {name: crank3, node_id: 3, gear_ratio: 10.0, torque_limit: 60.0, heartbeat_ms: 50, heartbeat_timeout_ms: 250, consumer_heartbeat_ms: 250}
-  - {name: phi, node_id: 4, gear_ratio: 10.0, torque_limit: 5.0, heartbeat_ms: 50, heartbeat_timeout_ms: 250, consumer_heartbeat_ms: 250}
+     sdo: [{object: "0x2010:0", string: "crank1 left arm"}], eds: ../../config/eds/delta-sim-drive.eds}
+  - {name: crank2, node_id: 2, gear_ratio: 10.0, torque_limit: 60.0, heartbeat_ms: 50, heartbeat_timeout_ms: 250, consumer_heartbeat_ms: 250, eds: ../../config/eds/delta-sim-drive.eds}
+  - {name: crank3, node_id: 3, gear_ratio: 10.0, torque_limit: 60.0, heartbeat_ms: 50, heartbeat_timeout_ms: 250, consumer_heartbeat_ms: 250, eds: ../../config/eds/delta-sim-drive.eds}
+  - {name: phi, node_id: 4, gear_ratio: 10.0, torque_limit: 5.0, heartbeat_ms: 50, heartbeat_timeout_ms: 250, consumer_heartbeat_ms: 250, eds: ../../config/eds/delta-sim-drive.eds}
 control:
   mode: csp_torque           # per scenario
   start:

@@ -25,6 +25,8 @@
 #                   0x1000 and the strings 0x1008 (segmented uploads) read, 0x6007 = 3,
 #                   0x605A = 2, 0x6072 from limits.torque, 0x1006 = the period written,
 #                   crank1's 0x2010 axis name (segmented download); the log names each drive
+#                   and says it was checked against config/eds/delta-sim-drive.eds (every
+#                   scenario's drives name it in drives[].eds) and the identity it expects
 #   cst             the same in CST at 500 Hz
 #   csp-fd500       the same in CSP on CAN FD (1/5 Mbit/s) at 500 Hz
 #   csp-torque8     the same in CSP at 500 Hz on classic CAN with drives[].pdo csp_torque8
@@ -89,6 +91,7 @@ sed -e "s|^  mode: .*|  mode: $mode           # per scenario|" \
     -e "s|^  fd: false .*|  fd: $fd|" -e "s|^  data_bitrate: .*|  data_bitrate: $dbr|" \
     -e "s|^  period_us: .*|  period_us: $period|" -e "s|^  file: .*|  file: $PWD/swing.csv|" \
     -e "s|heartbeat_timeout_ms: 250|heartbeat_timeout_ms: $hbt|" -e "s|consumer_heartbeat_ms: 250|consumer_heartbeat_ms: $cons|" \
+    -e "s|eds: \.\./\.\./config/eds/|eds: $S/config/eds/|" \
     "$BASE" >run.yaml
 # the SDO time-out: 1 s (a loaded guest stalls the drives' answers during the boot for a
 # few hundred ms), the configured 200 ms where it is the subject
@@ -287,6 +290,8 @@ case "$NAME" in
       for n in 1 2 3 4; do
         grep -q "node $n (.*): device type 0x00020192 (profile 402).* device name 'delta-ct simulated CiA 402 servo drive'" node.log ||
           fail "the node's log does not name node $n's device type and name"
+        grep -q "(node $n): boot checked against $S/config/eds/delta-sim-drive.eds (.* objects), identity expected 0x00000DE1 / 0x00005D01" node.log ||
+          fail "the node's log does not say node $n was checked against the simulated drives' EDS"
       done
       # the node's figure: "bus load X % of the cycle (Y us)"
       computed=$(sed -n 's/.*bus load \([0-9.]*\) % of the cycle (\([0-9.]*\) us).*/\1 \2/p' node.log | head -n 1)

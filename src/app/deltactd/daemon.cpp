@@ -152,6 +152,11 @@ int run_daemon(int argc, char** argv, const BusOpener& open_bus) {
                cfg.master.sync_producer ? "SYNC producer" : "SYNC consumer", cfg.interface,
                cfg.master.fd ? "CAN FD" : "classic CAN", cfg.master.cycle_period_ns / 1000,
                control::mode_name(cfg.control.mode), node::pose_input_name(cfg.pose.source));
+  for (std::size_t i = 0; i < cfg.master.drive_count; ++i)
+    if (cfg.eds[i])
+      logger->info("{} (node {}): boot checked against {} ({} objects), identity expected 0x{:08X} / 0x{:08X}",
+                   cfg.drive_names[i], cfg.master.drives[i].node_id, cfg.eds_path[i], cfg.eds[i]->objects.size(),
+                   cfg.master.drives[i].expected.vendor, cfg.master.drives[i].expected.product);
 
   // One master per bus, before anything touches it.
   BusLock lock;
