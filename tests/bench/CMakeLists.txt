@@ -11,3 +11,5 @@ foreach(lib delta_sim_mujoco delta_canopen delta_control delta_ident)
     target_link_libraries(delta_bench PRIVATE ${lib})
   endif()
 endforeach()
+# bench_eds.cpp reads the simulated drive's data sheet.
+target_compile_definitions(delta_bench PRIVATE DELTA_SIM_EDS="${PROJECT_SOURCE_DIR}/config/eds/delta-sim-drive.eds")
