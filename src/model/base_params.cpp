@@ -77,7 +77,7 @@ BaseParameters base_parameters(const Params& P, Reduction red, int states, unsig
   Eigen::MatrixXd Wn(W.rows(), b.count);
   for (int i = 0; i < b.count; ++i) Wn.col(i) = Wk.col(i) / Wk.col(i).norm();
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Wn);
-  const Eigen::VectorXd s = svd.singularValues();
+  const Eigen::VectorXd& s = svd.singularValues();
   b.condition = s[s.size() - 1] > 0.0 ? s[0] / s[s.size() - 1] : INFINITY;
   return b;
 }

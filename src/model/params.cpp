@@ -78,10 +78,14 @@ bool make_params(const RawParams& raw, Params& out, ParamError& err) {
   const std::string F = "robot.friction.";
   for (int j = 0; j < 4; ++j) {
     const std::string idx = "[" + std::to_string(j) + "]";
+    std::string viscous = F;
+    viscous.append("viscous").append(idx);
+    std::string coulomb = F;
+    coulomb.append("coulomb").append(idx);
     const double b = raw.friction.viscous[static_cast<std::size_t>(j)];
     const double c = raw.friction.coulomb[static_cast<std::size_t>(j)];
-    if (!std::isfinite(b) || b < 0.0) return fail(err, F + "viscous" + idx, "must be a finite number >= 0 N m s/rad");
-    if (!std::isfinite(c) || c < 0.0) return fail(err, F + "coulomb" + idx, "must be a finite number >= 0 N m");
+    if (!std::isfinite(b) || b < 0.0) return fail(err, viscous, "must be a finite number >= 0 N m s/rad");
+    if (!std::isfinite(c) || c < 0.0) return fail(err, coulomb, "must be a finite number >= 0 N m");
   }
   if (!std::isfinite(raw.friction.smoothing) || raw.friction.smoothing <= 0.0)
     return fail(err, F + "smoothing", "must be a finite number > 0 rad/s");

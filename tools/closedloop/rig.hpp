@@ -21,9 +21,9 @@ namespace delta::closedloop {
 /// the rest the defaults. Throws std::runtime_error when p0 has no joint-space model.
 std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, double rate_hz, double payload,
                                                     const model::Vec3& p0, double J_phi, double bandwidth = 1000.0);
-/// The same with the inertia the drives' loops are set for taken from `robot` (the
+/// The same with the inertia the drives' loops are set for taken from `P` (the
 /// simulated robot's parameters) instead of the node's configuration.
-std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, const model::Params& robot,
+std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg, const model::Params& P,
                                                     double rate_hz, double payload, const model::Vec3& p0, double J_phi,
                                                     double bandwidth = 1000.0);
 

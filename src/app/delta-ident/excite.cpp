@@ -141,7 +141,7 @@ double excitation_condition(const model::Params& P, const model::BaseParameters&
   const Eigen::VectorXd s = d.cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd An = s.asDiagonal() * A * s.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(An, Eigen::EigenvaluesOnly);
-  const Eigen::VectorXd ev = es.eigenvalues();
+  const Eigen::VectorXd& ev = es.eigenvalues();
   if (!(ev[0] > 0.0)) return kInf;
   return std::sqrt(ev[ev.size() - 1] / ev[0]);
 }

@@ -100,7 +100,11 @@ Telemetry read_telemetry(const std::string& path, const model::Params& P) {
     }
     auto get = [&](std::size_t c, const std::string& name) {
       const double x = number(v[c], at, name);
-      if (!std::isfinite(x)) throw IdentError(at + ": " + name + ": not finite (" + v[c] + ")");
+      if (!std::isfinite(x)) {
+        std::string m = at;
+        m.append(": ").append(name).append(": not finite (").append(v[c]).append(")");
+        throw IdentError(m);
+      }
       return x;
     };
     const double t = get(c_t, "t_s");
@@ -492,7 +496,7 @@ FitResult fit(const model::Params& nominal, model::Reduction red, const Prepared
                          model::base_name(b, static_cast<int>(fi[static_cast<std::size_t>(a)])) + " at all");
     const Eigen::VectorXd s = dg.cwiseSqrt().cwiseInverse();
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(s.asDiagonal() * A * s.asDiagonal(), Eigen::EigenvaluesOnly);
-    const Eigen::VectorXd ev = es.eigenvalues();
+    const Eigen::VectorXd& ev = es.eigenvalues();
     r.condition = ev[0] > 0.0 ? std::sqrt(ev[nf - 1] / ev[0]) : std::numeric_limits<double>::infinity();
   }
   if (!(r.condition <= o.max_condition))
