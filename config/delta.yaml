@@ -234,12 +234,24 @@ limits:
 pose_input:
   source: test_trajectory    # bus (interpolator frames, config/pose_frames.dbc) | file
                              #   (trajectory CSV sampled at the period) | test_trajectory
-                             #   (the report's (50)-(52)); default test_trajectory
+                             #   (the report's (50)-(52)) | pick_place (the standard cycle
+                             #   below, from rest at its pick point); default test_trajectory
   base_id: 0x1F0             # bus: identifier of POSE_X (the set uses base..base+5); default 0x1F0
   fd: false                  # bus: one 64-byte CAN FD frame instead of 4-5 classic; default false
   # file: /etc/delta-ct/path.csv  # file: the trajectory (t, x, y, z, phi [, derivatives])
-  t0: 0.0                    # test_trajectory: start time in the trajectory [s]; default 0
-  duration: 10.0             # test_trajectory: length [s] > 0; default 10
+  t0: 0.0                    # test_trajectory, pick_place: start time in the trajectory [s]; default 0
+  duration: 10.0             # test_trajectory, pick_place: length [s] > 0; default 10
+  pick_place:                # pick_place: 25 mm up, 305 mm across, 25 mm down, dwell, and back, each
+                             #   motion a 7th-order rest-to-rest polynomial, the across move starting
+                             #   half a lift in and the lowering half a lift before it ends
+                             #   (include/delta/model/pick_place.hpp); defaults: 6.67 m/s, 229 m/s^2
+    center: [0.0, 0.0, -0.78]  # [m] midway between pick and place, at their height; default as shown
+    direction_deg: 0.0       # [deg] of the across move in the base plane; default 0
+    width: 0.305             # [m] pick to place, >= 0; default 0.305
+    height: 0.025            # [m] the lift, >= 0; default 0.025
+    lift_time: 0.05          # [s] each vertical motion, > 0; default 0.05
+    across_time: 0.1         # [s] the across motion, >= lift_time; default 0.1
+    dwell: 0.05              # [s] at the pick and at the place point, >= 0; default 0.05
 
 logging:
   level: info                # trace | debug | info | warn | error | critical; default info

@@ -28,6 +28,16 @@ bool TestTrajectorySource::sample(std::uint64_t j, PoseMessage& out) const noexc
   return true;
 }
 
+bool PickPlaceSource::sample(std::uint64_t j, PoseMessage& out) const noexcept {
+  if (j >= n_) return false;
+  out.counter = static_cast<std::uint16_t>(j & 0xFFFFu);
+  out.has_velocity = true;
+  out.has_acceleration = true;
+  const double t = t0_ + static_cast<double>(j) * period_;
+  out.sample = model::pick_place(shape_, t);
+  return true;
+}
+
 std::vector<model::CartesianSample> sample_test_trajectory(double period, double t0,
                                                            double duration) {
   std::vector<model::CartesianSample> v;

@@ -507,12 +507,25 @@ void read_limits(const Node& l, NodeConfig& out) {
 }
 
 void read_pose_input(const Node& p, NodeConfig& out) {
-  p.only_keys({"source", "base_id", "fd", "file", "t0", "duration"});
+  p.only_keys({"source", "base_id", "fd", "file", "t0", "duration", "pick_place"});
   PoseInputConfig& c = out.pose;
   c.source = p.get_enum_or<PoseInputKind>("source", PoseInputKind::TestTrajectory,
                                           {{"bus", PoseInputKind::Bus},
                                            {"file", PoseInputKind::File},
-                                           {"test_trajectory", PoseInputKind::TestTrajectory}});
+                                           {"test_trajectory", PoseInputKind::TestTrajectory},
+                                           {"pick_place", PoseInputKind::PickPlace}});
+  if (auto pp = p.find_map("pick_place")) {
+    pp->only_keys({"center", "direction_deg", "width", "height", "lift_time", "across_time", "dwell"});
+    model::PickPlaceShape& s = c.pick_place;
+    s.center = get_vec3(*pp, "center", s.center);
+    s.direction_deg = pp->get_or<double>("direction_deg", s.direction_deg, Range::between(-360.0, 360.0));
+    s.width = pp->get_or<double>("width", s.width, Range::non_negative());
+    s.height = pp->get_or<double>("height", s.height, Range::non_negative());
+    s.lift_time = pp->get_or<double>("lift_time", s.lift_time, Range::positive());
+    s.across_time = pp->get_or<double>("across_time", s.across_time, Range::positive());
+    s.dwell = pp->get_or<double>("dwell", s.dwell, Range::non_negative());
+    if (const char* why = model::validate(s)) fail_at(*pp, "across_time", why);
+  }
   c.layout.base_id = get_id(p, "base_id", 0x1F0, 0x7FF);
   c.layout.format = p.get_or<bool>("fd", false) ? control::PoseFrameFormat::Fd : control::PoseFrameFormat::Classic;
   c.file = p.get_or<std::string>("file", "");
@@ -596,6 +609,7 @@ const char* pose_input_name(PoseInputKind k) {
     case PoseInputKind::Bus: return "bus";
     case PoseInputKind::File: return "file";
     case PoseInputKind::TestTrajectory: return "test_trajectory";
+    case PoseInputKind::PickPlace: return "pick_place";
   }
   return "?";
 }

@@ -129,6 +129,10 @@ bool Node::configure(std::string& error) {
     case PoseInputKind::TestTrajectory:
       source_ = std::make_unique<control::TestTrajectorySource>(cfg_.control.period, cfg_.pose.t0, cfg_.pose.duration);
       break;
+    case PoseInputKind::PickPlace:
+      source_ = std::make_unique<control::PickPlaceSource>(cfg_.pose.pick_place, cfg_.control.period, cfg_.pose.t0,
+                                                           cfg_.pose.duration);
+      break;
     case PoseInputKind::File: {
       try {
         config::TrajectoryFile f = config::read_trajectory_csv(cfg_.pose.file);

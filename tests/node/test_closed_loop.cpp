@@ -215,3 +215,51 @@ TEST(NodeClosedLoop, DriveFaultMidRunQuickStopsAllDrives) {
   r.node->request(kRequestReset);
   EXPECT_TRUE(r.reach(SupervisorState::Idle, 50));
 }
+
+TEST(NodeClosedLoop, BuiltInPickPlaceSourceRunsTheCycleAndEndsAtRest) {
+  // pose_input.source: pick_place, two cycles (0.8 s at 250 Hz), a shape of its own
+  const std::string pp = "pose_input: {source: pick_place, duration: 0.8, pick_place: {center: [0.01, 0.02, -0.8], "
+                         "direction_deg: 90, width: 0.3, height: 0.03}}\n";
+  std::string text = yaml("csp_torque");
+  text = text.substr(0, text.find("pose_input:")) + pp;
+  model::PickPlaceShape shape;
+  shape.center = model::Vec3(0.01, 0.02, -0.8);
+  shape.direction_deg = 90.0;
+  shape.width = 0.3;
+  shape.height = 0.03;
+  Rig r(text, model::pick_place(shape, 0.0));
+  ASSERT_EQ(r.cfg.pose.source, PoseInputKind::PickPlace);
+  boot_to_running(r);
+  double y_lo = 1e9, y_hi = -1e9, z_hi = -1e9, worst = 0.0;
+  int running = 0;
+  std::vector<model::Vec3> des;
+  for (int k = 0; k < 400 && r.node->state() == SupervisorState::Running; ++k) {
+    r.step();
+    const auto& out = r.node->last_output();
+    if (out.state != SupervisorState::Running) break;
+    ++running;
+    des.push_back(out.diag.desired.p);
+    y_lo = std::min(y_lo, out.diag.desired.p.y());
+    y_hi = std::max(y_hi, out.diag.desired.p.y());
+    z_hi = std::max(z_hi, out.diag.desired.p.z());
+    // the desired pose of cycle k is the cycle's sample for that cycle's time
+    EXPECT_NEAR(out.diag.desired.p.x(), 0.01, 1e-12);
+    if (des.size() > 4) {
+      model::Vec3 p;
+      ASSERT_TRUE(model::forward_kinematics(r.cfg.robot.params, out.diag.actual.q.head<3>(), p).ok());
+      worst = std::max(worst, (p - des[des.size() - 3]).norm());
+    }
+  }
+  // 0.8 s of samples (201), then the end of the source rides the gap for
+  // control.stop.stale_cycles - 1 = 2 cycles before it stops, at rest: stopped at once
+  EXPECT_EQ(running, 201 + 2);
+  EXPECT_NEAR(y_hi - y_lo, 0.3, 1e-9) << "pick to place along y";
+  EXPECT_NEAR(z_hi, -0.8 + 0.03, 1e-9) << "the lift";
+  std::printf("pick-and-place built-in source: largest path error %.3e m\n", worst);
+  EXPECT_LT(worst, 2e-3);
+  ASSERT_TRUE(r.reach(SupervisorState::Stopped, 10));
+  const std::vector<SupervisorState> expected = {SupervisorState::Idle, SupervisorState::Booting,
+                                                 SupervisorState::Enabling, SupervisorState::Running,
+                                                 SupervisorState::Stopped};
+  EXPECT_EQ(r.states, expected) << "ends at rest: no controlled stop to ride";
+}

@@ -187,3 +187,28 @@ TEST(NodeConfig, PayloadEstimationKeys) {
                 .find("control.payload_estimator.time_constant"),
             std::string::npos);
 }
+
+TEST(NodeConfig, PickPlaceSourceAndItsShape) {
+  const NodeConfig d = parse(std::string(kDrives) + "pose_input: {source: pick_place}\n");
+  EXPECT_EQ(d.pose.source, node::PoseInputKind::PickPlace);
+  EXPECT_DOUBLE_EQ(d.pose.pick_place.width, 0.305);
+  EXPECT_DOUBLE_EQ(d.pose.pick_place.height, 0.025);
+  const NodeConfig c = parse(std::string(kDrives) +
+                             "pose_input:\n  source: pick_place\n  pick_place: {center: [0.1, 0, -0.9], direction_deg: 45,"
+                             " width: 0.2, height: 0.05, lift_time: 0.08, across_time: 0.12, dwell: 0.1}\n");
+  EXPECT_DOUBLE_EQ(c.pose.pick_place.center.x(), 0.1);
+  EXPECT_DOUBLE_EQ(c.pose.pick_place.direction_deg, 45.0);
+  EXPECT_DOUBLE_EQ(c.pose.pick_place.lift_time, 0.08);
+  EXPECT_DOUBLE_EQ(c.pose.pick_place.dwell, 0.1);
+  EXPECT_STREQ(node::pose_input_name(c.pose.source), "pick_place");
+  const std::string bad = std::string(kDrives) + "pose_input:\n  pick_place: {lift_time: 0.2}\n";
+  const std::string e = error_of(bad);
+  EXPECT_NE(e.find("test.yaml:" + std::to_string(line_of(robot_part() + bad, "pick_place:")) +
+                   ": pose_input.pick_place.across_time: across_time must be >= lift_time"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(error_of(std::string(kDrives) + "pose_input: {pick_place: {speed: 3}}\n").find("pose_input.pick_place"),
+            std::string::npos);
+  EXPECT_NE(error_of(std::string(kDrives) + "pose_input: {pick_place: {width: -1}}\n").find("pose_input.pick_place.width"),
+            std::string::npos);
+}

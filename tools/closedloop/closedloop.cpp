@@ -60,6 +60,12 @@ std::vector<CartesianSample> ramped_test_trajectory(double period, double ramp, 
   return sampled(period, ramp, duration, [](double t) { return model::test_trajectory(t); });
 }
 
+std::vector<CartesianSample> pick_place_trajectory(double period, const model::PickPlaceShape& shape,
+                                                   double duration) {
+  if (const char* why = model::validate(shape)) throw std::runtime_error(std::string("pick_place: ") + why);
+  return sampled(period, 0.0, duration, [&](double t) { return model::pick_place(shape, t); });
+}
+
 std::vector<CartesianSample> ramped_lissajous(double period, double ramp, double duration) {
   return sampled(period, ramp, duration, lissajous);
 }

@@ -13,6 +13,7 @@
 
 #include "delta/config/trajectory_csv.hpp"
 #include "delta/model/params.hpp"
+#include "delta/model/pick_place.hpp"
 #include "delta/model/trajectory.hpp"
 
 namespace delta::closedloop {
@@ -26,6 +27,11 @@ namespace delta::closedloop {
 /// exactly the report's trajectory from t = ramp on (control/ramp_in.hpp, the blend the
 /// soak's looping source uses too). Samples t = k period, 0 <= t <= duration.
 std::vector<model::CartesianSample> ramped_test_trajectory(double period, double ramp, double duration);
+
+/// The pick-and-place cycle (model/pick_place.hpp) from its start, at rest at the pick
+/// point: samples t = k period, 0 <= t <= duration (no blend: it starts at rest).
+std::vector<model::CartesianSample> pick_place_trajectory(double period, const model::PickPlaceShape& shape,
+                                                          double duration);
 
 /// A Lissajous path for long real-time runs (the test trajectory is a 10 s chirp):
 /// x = 0.25 sin(2 pi 2.5 t), y = 0.25 sin(2 pi 1.7 t), z = -0.7556 + 0.1 sin(2 pi 5 t + pi/2),

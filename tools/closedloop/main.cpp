@@ -1,9 +1,12 @@
 // delta-closedloop: the closed-loop bench of the controller node.
 //
 //   delta-closedloop trajectory --out FILE [--period S] [--ramp S] [--duration S] [--lissajous]
-//       the report's test trajectory entered from rest (closedloop.hpp), as a trajectory CSV
+//                               [--motion report|pick_place]
+//       the report's test trajectory entered from rest or the pick-and-place cycle
+//       (closedloop.hpp), as a trajectory CSV
 //   delta-closedloop sim --config FILE --name RUN --mode MODE --reduction N --belief KG
-//                        [--payload KG] [--ramp S] [--duration S] [--telemetry CSV] [--result FILE]
+//                        [--payload KG] [--ramp S] [--duration S] [--motion report|pick_place]
+//                        [--telemetry CSV] [--result FILE]
 //       one run in ONE process: the node (producer mode) on a loopback bus, four simulated
 //       CiA 402 drives in lock-step and the rigid-body MuJoCo robot on a simulated clock;
 //       deterministic, bit for bit; prints the run's figures (key=value)
@@ -95,6 +98,7 @@ struct RunSpec {
   double ramp = 1.0;
   double duration = 4.0;
   double drive_rate = 8000.0;
+  std::string motion = "report";      ///< the built-in trajectory: report (50)-(52) ramped in, or pick_place
   double bandwidth = 1000.0;          ///< diagnostic: velocity loop bandwidth of the drives [rad/s]
   bool consumer = false;              ///< the node as SYNC consumer behind a lock-step SYNC source
   int lead = 0;                       ///< diagnostic: sample j is the pose lead periods later
@@ -128,16 +132,31 @@ std::string states_text(const std::vector<SupervisorState>& v) {
 }
 
 /// The state sequence every run must show: boot, enable, run, stop, disable. A trajectory
-/// that ends at rest is stopped within the cycle its end is seen (no Stopping cycle).
+/// that ends at rest (the pick-and-place cycle) stops in the cycle it ends: Running is
+/// followed by Stopped at once.
 bool states_ok(const std::vector<SupervisorState>& v) {
   using S = SupervisorState;
-  const std::vector<S> want{S::Idle, S::Booting, S::Enabling, S::Running, S::Stopping, S::Stopped, S::Idle};
+  const std::vector<S> moving{S::Idle, S::Booting, S::Enabling, S::Running, S::Stopping, S::Stopped, S::Idle};
   const std::vector<S> at_rest{S::Idle, S::Booting, S::Enabling, S::Running, S::Stopped, S::Idle};
-  return v == want || v == at_rest;
+  return v == moving || v == at_rest;
 }
 
-int cmd_trajectory(const std::string& out, double period, double ramp, double duration, bool liss) {
-  const auto v = liss ? cl::ramped_lissajous(period, ramp, duration) : cl::ramped_test_trajectory(period, ramp, duration);
+/// The built-in bench trajectory `motion` at the configuration's period: the report's test
+/// trajectory entered with a ramp, or the pick-and-place cycle of cfg.pose.pick_place (the
+/// configuration's pose_input.pick_place section, the defaults without it) from rest.
+std::vector<model::CartesianSample> bench_trajectory(const std::string& motion, const node::NodeConfig& cfg,
+                                                     double ramp, double duration) {
+  const double T = cfg.control.period;
+  if (motion == "report") return cl::ramped_test_trajectory(T, ramp, duration);
+  if (motion == "pick_place") return cl::pick_place_trajectory(T, cfg.pose.pick_place, duration);
+  throw std::runtime_error("--motion: '" + motion + "' (expected report or pick_place)");
+}
+
+int cmd_trajectory(const std::string& out, double period, double ramp, double duration, bool liss,
+                   const std::string& motion) {
+  node::NodeConfig cfg;
+  cfg.control.period = period;
+  const auto v = liss ? cl::ramped_lissajous(period, ramp, duration) : bench_trajectory(motion, cfg, ramp, duration);
   if (!config::write_trajectory_csv(out, v, true)) throw std::runtime_error(out + ": cannot write");
   std::printf("%s: %zu samples, period %.17g s, ramp %.17g s\n", out.c_str(), v.size(), period, ramp);
   return 0;
@@ -181,7 +200,7 @@ int cmd_sim(RunSpec s) {
   std::vector<model::CartesianSample> traj;
   bool derivatives = true;
   if (s.trajectory_in.empty()) {
-    traj = cl::ramped_test_trajectory(T, s.ramp, s.duration + s.lead * T);
+    traj = bench_trajectory(s.motion, probe, s.ramp, s.duration + s.lead * T);
   } else {
     config::TrajectoryFile f = cl::read_run_trajectory(s.trajectory_in, T);
     traj = std::move(f.samples);
@@ -314,6 +333,7 @@ int cmd_sim(RunSpec s) {
   res["sync"] = s.consumer ? "consumer" : "producer";
   if (s.consumer) res["syncs_without_cycle"] = std::to_string(missed_cycles);
   res["lead"] = std::to_string(s.lead);
+  res["motion"] = s.motion;
   res["velocity_bandwidth"] = fmt::format("{:g}", s.bandwidth);
   if (!s.trajectory_in.empty()) res["trajectory_in"] = s.trajectory_in;
   if (!s.plant_config.empty()) res["plant_config"] = s.plant_config;
@@ -673,7 +693,10 @@ int main(int argc, char** argv) {
     c->add_option("--reduction", run.reduction, "model.reduction 0..3")->capture_default_str();
     c->add_option("--belief", run.belief, "the controller's payload belief [kg]")->capture_default_str();
     c->add_option("--payload", run.payload, "the simulated robot's true payload [kg]")->capture_default_str();
-    c->add_option("--ramp", run.ramp, "ramp-in from rest [s]; the window starts here")->capture_default_str();
+    c->add_option("--ramp", run.ramp, "ramp-in from rest [s] (report; pick_place starts at rest); the window starts here")
+        ->capture_default_str();
+    c->add_option("--motion", run.motion, "built-in trajectory: report (50)-(52) or pick_place (pose_input.pick_place)")
+        ->capture_default_str();
     c->add_option("--duration", run.duration, "trajectory length including the ramp [s]")->capture_default_str();
     c->add_option("--lag", run.lag, "rows between a desired pose and the feedback of its instant")->capture_default_str();
     c->add_option("--trajectory", run.trajectory, "trajectory CSV (written by sim, read by analyze)");
@@ -689,6 +712,9 @@ int main(int argc, char** argv) {
   traj->add_option("--ramp", ramp, "[s]")->capture_default_str();
   traj->add_option("--duration", duration, "[s] including the ramp")->capture_default_str();
   traj->add_flag("--lissajous", liss, "the long Lissajous path instead");
+  std::string motion = "report";
+  traj->add_option("--motion", motion, "report (50)-(52) ramped in, or pick_place (the default cycle)")
+      ->capture_default_str();
   auto* sim = app.add_subcommand("sim", "one run in one process (loopback bus, lock-step, MuJoCo robot)");
   add_run(sim);
   sim->add_option("--drive-rate", run.drive_rate, "drive loop and plant substep rate [Hz]")->capture_default_str();
@@ -704,7 +730,8 @@ int main(int argc, char** argv) {
   sim->add_option("--lead", run.lead, "diagnostic: the node's targets this many periods later")->capture_default_str();
   sim->add_option("--trajectory-in", run.trajectory_in,
                   "run this trajectory CSV (pose-input format, with or without derivatives, sampled at the "
-                  "control period) instead of the built-in one; the path-error window starts at --ramp");
+                  "control period) instead of the built-in one; the path-error window starts at --ramp")
+      ->excludes(sim->get_option("--motion"));
   sim->add_option("--plant-config", run.plant_config,
                   "the simulated robot (MuJoCo plant and the drives' loads) takes the robot section of this "
                   "YAML file, friction included; the controller keeps --config's (default: --config)");
@@ -739,7 +766,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1000));
   CLI11_PARSE(app, argc, argv);
   try {
-    if (traj->parsed()) return cmd_trajectory(out, period, ramp, duration, liss);
+    if (traj->parsed()) return cmd_trajectory(out, period, ramp, duration, liss, motion);
     if (sim->parsed()) return cmd_sim(run);
     if (an->parsed()) return cmd_analyze(run, capture, states);
     if (tab->parsed()) return cmd_table(files, out);

@@ -1,13 +1,14 @@
 #pragma once
 // Pose sources the node reads itself instead of the bus: a trajectory loaded before
-// start (a vector of samples, read by index, no allocation after loading) and the
-// report's test trajectory (50)-(52). Sample j is the target for the (j+1)-th SYNC
+// start (a vector of samples, read by index, no allocation after loading), the
+// report's test trajectory (50)-(52) and the pick-and-place cycle (model/pick_place.hpp). Sample j is the target for the (j+1)-th SYNC
 // after the start of the motion.
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
 #include "delta/control/pose_frames.hpp"
+#include "delta/model/pick_place.hpp"
 #include "delta/model/trajectory.hpp"
 
 namespace delta::control {
@@ -52,6 +53,23 @@ class TestTrajectorySource final : public PoseSource {
   [[nodiscard]] std::uint64_t size() const noexcept override { return n_; }
 
  private:
+  double period_;
+  double t0_;
+  std::uint64_t n_;
+};
+
+/// The pick-and-place cycle evaluated on the fly: sample j = pick_place(shape, t0 + j period),
+/// for j * period <= duration. Starts at rest at the pick point when t0 is a multiple of
+/// the cycle (or inside a dwell).
+class PickPlaceSource final : public PoseSource {
+ public:
+  PickPlaceSource(const model::PickPlaceShape& shape, double period, double t0, double duration)
+      : shape_(shape), period_(period), t0_(t0), n_(static_cast<std::uint64_t>(duration / period + 1e-9) + 1) {}
+  bool sample(std::uint64_t j, PoseMessage& out) const noexcept override;
+  [[nodiscard]] std::uint64_t size() const noexcept override { return n_; }
+
+ private:
+  model::PickPlaceShape shape_;
   double period_;
   double t0_;
   std::uint64_t n_;

@@ -24,21 +24,23 @@
 #include "delta/config/yaml.hpp"
 #include "delta/control/controller.hpp"
 #include "delta/control/pose_frames.hpp"
+#include "delta/model/pick_place.hpp"
 #include "delta/rt/setup.hpp"
 
 namespace delta::node {
 
 inline constexpr std::size_t kDriveCount = control::kDrives;  ///< 3 cranks + the fourth axis
 
-enum class PoseInputKind : std::uint8_t { Bus, File, TestTrajectory };
+enum class PoseInputKind : std::uint8_t { Bus, File, TestTrajectory, PickPlace };
 const char* pose_input_name(PoseInputKind k);
 
 struct PoseInputConfig {
   PoseInputKind source = PoseInputKind::TestTrajectory;
   control::PoseFrameLayout layout{};  ///< bus: base identifier and classic / FD frames
   std::string file;                   ///< file: trajectory CSV (config/trajectory_csv.hpp)
-  double t0 = 0.0;                    ///< test_trajectory: start time in the trajectory [s]
-  double duration = model::kTestTrajectoryDuration;  ///< test_trajectory: length [s]
+  double t0 = 0.0;                    ///< test_trajectory, pick_place: start time in it [s]
+  double duration = model::kTestTrajectoryDuration;  ///< test_trajectory, pick_place: length [s]
+  model::PickPlaceShape pick_place{};  ///< pick_place: the cycle (model/pick_place.hpp)
 };
 
 enum class LogLevelName : std::uint8_t { Trace, Debug, Info, Warn, Error, Critical };
