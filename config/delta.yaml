@@ -123,6 +123,16 @@ drives:                      # required: exactly 4 entries, in this order: crank
                              # TPDO always; csp_* 0x607A, csp_velocity 0x60B1, csp_torque 0x60B2,
                              # cst_* 0x6071. The bus load is computed from the layout, event-driven
                              # PDOs at their highest rate (delta-busload --config FILE shows it).
+    interpolation: linear    # CSP: what the drive does between SYNCs, which decides the instants the
+                             #   node computes target and offsets for (include/delta/control/controller.hpp,
+                             #   "CSP timing"): linear (0x60C0 = 0, the standard's: a line to the latched
+                             #   target over the next period) | cubic (a Hermite cubic between (target,
+                             #   velocity offset) knots, the torque offset ramped; linear in csp_none)
+                             #   | hold (no interpolation: the target held over the period); default linear.
+                             #   0x60C0 and 0x60C2 (interpolation time period = bus.period_us, which must
+                             #   be 1..255 times a power of ten seconds) are written at boot
+    # interpolation_submode: -1  # the vendor's 0x60C0 value of cubic (default -1, the simulated drives')
+                             #   or of hold (default: 0x60C0 not written); not with linear
     abort_connection_option: 3  # 0x6007 written at boot: what the drive does when it loses the
                              #   node (its heartbeat consumer, consumer_heartbeat_ms): 0 nothing,
                              #   1 fault, 2 disable voltage, 3 quick stop; negative: vendor-specific;
@@ -191,10 +201,9 @@ control:
                              #   take feedforward at the middle of the hold; default true
   feedback_age_cycles: 1     # feedback read in cycle k was sampled at SYNC k - this, 0..4; default 1
   setpoint_lead_cycles: 1    # a setpoint computed in cycle k acts at SYNC k + this, 1..4; default 1
-  csp_interpolation: hold    # CSP drives between SYNCs: hold (they hold or extrapolate; offsets at the
-                             #   middle of the hold) or cubic (they interpolate between knots one period
-                             #   late, 0x60C0 written at boot: drives[].interpolation_submode, default -1,
-                             #   0 in csp_none; target and offsets for the knot's instant); default hold
+  pose_lookahead: true       # file and built-in sources: the poses of the instants the drives need
+                             #   (drives[].interpolation) are read from the source instead of
+                             #   extrapolated from the current one; default true
   stop:                      # controlled stop along the path
     decel: 250.0             # [m/s^2] > 0; default 250
     phi_decel: 500.0         # [rad/s^2] > 0; default 500

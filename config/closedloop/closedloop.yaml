@@ -49,16 +49,23 @@ bus:
 # --node-config gives the simulated drives the same); the drives'
 # 0x6072 default (3500 per mille) then allows 210 N m, above the 108 N m peak of the
 # trajectory with 0.5 kg; torque resolution 0.06 N m. heartbeat time-outs are long for
-# the same reason as the boot time-out.
+# the same reason as the boot time-out. interpolation: cubic: the drives interpolate a
+# Hermite cubic between the knots (0x60C0 = -1, the velocity offsets as slopes; linear,
+# 0x60C0 = 0, in csp_none, which sends no offsets), one period late: targets and offsets
+# are computed for the knot's instant (delta-closedloop sim --interpolation overrides it).
 drives:
   - {name: crank1, node_id: 1, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000,
+     interpolation: cubic}
   - {name: crank2, node_id: 2, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000,
+     interpolation: cubic}
   - {name: crank3, node_id: 3, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 200.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000,
+     interpolation: cubic}
   - {name: phi, node_id: 4, gear_ratio: 10.0, counts_per_rev: 131072, rated_torque: 6000, torque_limit: 5.0,
-     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000}
+     heartbeat_ms: 100, consumer_heartbeat_ms: 30000, heartbeat_timeout_ms: 30000,
+     interpolation: cubic}
 
 control:
   mode: csp_torque           # per run: csp_none | csp_velocity | csp_torque | cst_computed_torque
@@ -73,9 +80,6 @@ control:
   monitor:
     late_us: 100000          # [us] lock-step: arrival times carry no meaning
   feedback_timeout_cycles: 3
-  csp_interpolation: cubic   # the drives interpolate a Hermite cubic between the knots (0x60C0 = -1,
-                             #   the velocity offsets as slopes; linear 0x60C0 = 0 in csp_none), one
-                             #   period late: targets and offsets are computed for the knot's instant
 
 limits:
   velocity: [40.0, 40.0, 40.0, 60.0]      # [rad/s]

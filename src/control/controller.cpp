@@ -48,6 +48,20 @@ model::CartesianSample advance(const model::CartesianSample& s, double dt, const
 
 }  // namespace
 
+const char* interpolation_name(CspInterpolation m) {
+  switch (m) {
+    case CspInterpolation::Linear: return "linear";
+    case CspInterpolation::Cubic: return "cubic";
+    case CspInterpolation::Hold: return "hold";
+  }
+  return "?";
+}
+
+std::uint32_t knot_lead_cycles(const ControllerConfig& c, std::size_t drive) {
+  if (is_cst(c.mode) || drive >= kDrives || !c.delay_compensation) return 0;
+  return c.interpolation[drive] == CspInterpolation::Hold ? 0 : 1;
+}
+
 const char* validate(const ControllerConfig& c) {
   if (!positive(c.period)) return "control period must be finite and > 0";
   if (!std::isfinite(c.payload_rate) || c.payload_rate < 0.0) return "payload_rate must be finite and >= 0";
@@ -326,21 +340,66 @@ model::Status Controller::predict(const JointState& a, double payload, double th
   return {};
 }
 
+model::CartesianSample Controller::ahead(const model::CartesianSample& s, double dt) const {
+  // From the source: sample source_index_ - 1 is s; m periods on is sample + m, half a
+  // period between two samples is their quintic Hermite (see look-ahead in the header).
+  const double T = cfg_.period;
+  if (cfg_.pose_lookahead && from_source_ && source_ != nullptr && dt > 0.0) {
+    const double m = dt / T;
+    const double whole = std::floor(m + 1e-9);
+    const double frac = m - whole;
+    const std::uint64_t j = source_index_ - 1 + static_cast<std::uint64_t>(whole);
+    PoseMessage a, b;
+    if (source_->sample(j, a) && a.has_velocity && a.has_acceleration) {
+      if (frac < 1e-9) return a.sample;
+      if (source_->sample(j + 1, b) && b.has_velocity && b.has_acceleration)
+        return model::hermite5(a.sample, b.sample, T, frac);
+    }
+  }
+  return advance(s, dt, jerk_, phi_jerk_);
+}
+
 bool Controller::follow(const model::CartesianSample& s, const JointState& a, CycleOutput& out,
                         LawOutput& law) {
   out.diag.desired = s;
   const double payload = payload_.value();
   const bool comp = cfg_.delay_compensation;
+  const bool cst = is_cst(cfg_.mode);
+  const bool knot_before = knot_tau_valid_;  // the last cycle computed its knot (one period back)
+  knot_tau_valid_ = false;
   const double T = cfg_.period;
-  // Shift from the pose's instant t(k+1) to the act time (see Timing in the header); CSP
-  // drives that interpolate between knots reach a target one period after they latch it.
-  const bool knots = cfg_.csp_interpolation == CspInterpolation::Cubic && !is_cst(cfg_.mode);
-  const double act_shift = (static_cast<double>(cfg_.setpoint_lead_cycles) + (knots ? 1.0 : 0.0) -
-                            static_cast<double>(kPoseLeadCycles)) * T;
-  JointTarget jt;
-  const model::Status st =
-      joint_target(P_, cfg_.reduction, payload,
-                   comp && act_shift != 0.0 ? advance(s, act_shift, jerk_, phi_jerk_) : s, kd_des_, jt);
+  // From the pose's instant t(k+1) to the act time t_L (see Timing in the header), and
+  // the two instants the setpoints belong to: the knot (CSP: t_L + T, the end of the
+  // period the drive interpolates over; CST: t_L) and the middle of the period, t_L + T/2.
+  const double act = (static_cast<double>(cfg_.setpoint_lead_cycles) - static_cast<double>(kPoseLeadCycles)) * T;
+  const double knot_shift = comp ? act + (cst ? 0.0 : T) : 0.0;
+  const double mid_shift = comp ? act + 0.5 * T : 0.0;
+  bool need_knot = cst, need_mid = true, hold_any = false;
+  if (!cst) {
+    need_mid = false;
+    for (const CspInterpolation m : cfg_.interpolation) {
+      need_knot = need_knot || m != CspInterpolation::Hold;
+      need_mid = need_mid || m != CspInterpolation::Cubic;
+      hold_any = hold_any || m == CspInterpolation::Hold;
+    }
+  }
+  auto target_at = [&](double shift, JointTarget& jt) {
+    return joint_target(P_, cfg_.reduction, payload, shift != 0.0 ? ahead(s, shift) : s, kd_des_, jt);
+  };
+  // The instants positions are sent for must be valid; should the middle serve only the
+  // offsets and not be valid (the pose at the edge of reach), the knot's values serve.
+  JointTarget jk, jm;  // at the knot, at the middle
+  model::Status st{};
+  if (need_knot) st = target_at(knot_shift, jk);
+  if (st.ok() && need_mid) {
+    if (need_knot && knot_shift == mid_shift) {
+      jm = jk;
+    } else if (const model::Status sm = target_at(mid_shift, jm); !sm.ok()) {
+      if (hold_any || !need_knot) st = sm;
+      jm = jk;
+    }
+  }
+  if (!need_knot) jk = jm;
   if (!st.ok()) {
     const EventCode c = st.code == model::Code::Singular      ? EventCode::TargetSingular
                         : st.code == model::Code::Unreachable ? EventCode::TargetUnreachable
@@ -356,6 +415,48 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
     emit(EventCode::PoseOutOfWorkspace, out, -1, 0.0);
     return false;
   }
+  // The setpoints per drive: CST the knot's position (t_L) and the middle's feedforward;
+  // CSP per its interpolation (CSP timing in the header).
+  JointTarget jt = jk;  // what the drives get: position, velocity offset, torque offset
+  JointTarget jh = jm;  // CST: the feedforward held over the period
+  // Cubic drives ramp the torque offset linearly from knot to knot: the chord of tau, off
+  // by tau'' s (T - s) / 2. Knots lowered by tau'' T^2 / 12 give each period's ramp the
+  // mean of tau over it (to O(T^4)); tau'' from this knot, the last and the next, while
+  // the last and this one are poses of the stream (not the hold before it, not a stop).
+  Vec4 tau_chord = Vec4::Zero();
+  bool have_next = false;
+  if (!cst && comp && cfg_.torque_ramp_correction && need_knot && knot_before) {
+    JointTarget jn;
+    if (target_at(knot_shift + T, jn).ok()) {
+      tau_chord = (jn.tau_ff - 2.0 * jk.tau_ff + prev_knot_tau_) / 12.0;
+      have_next = true;
+    }
+  }
+  knot_tau_valid_ = need_knot && comp && (got_pose_ || from_source_);  // knots of the stream only
+  prev_knot_tau_ = jk.tau_ff;
+  if (!cst) {
+    for (std::size_t d = 0; d < kDrives; ++d) {
+      const auto i = static_cast<Eigen::Index>(d);
+      switch (cfg_.interpolation[d]) {
+        case CspInterpolation::Cubic:  // all at the knot
+          if (have_next) jt.tau_ff[i] -= tau_chord[i];
+          break;
+        case CspInterpolation::Linear:
+          // the line's own slope from the target sent before; the torque offset of the middle
+          jt.qd[i] = comp ? (jk.q[i] - prev_position_[i]) / T : jk.qd[i];
+          jt.qdd[i] = jm.qdd[i];
+          jt.tau_ff[i] = jm.tau_ff[i];
+          break;
+        case CspInterpolation::Hold:
+          jt.q[i] = jm.q[i];
+          jt.qd[i] = jm.qd[i];
+          jt.qdd[i] = jm.qdd[i];
+          jt.tau_ff[i] = jm.tau_ff[i];
+          break;
+      }
+    }
+    jh = jt;
+  }
   const auto& L = cfg_.limits.joint;
   for (int j = 0; j < 4; ++j) {
     if (jt.q[j] < L.q_min[j] || jt.q[j] > L.q_max[j]) {
@@ -363,14 +464,8 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
       return false;
     }
   }
-  // Offsets and feedforward held over the hold interval: at its middle. Should that
-  // sample not be valid (the pose at the edge of reach), the act-time values serve.
-  JointTarget jh = jt;
-  if (comp && !knots && !joint_target(P_, cfg_.reduction, payload, advance(s, act_shift + 0.5 * T, jerk_, phi_jerk_),
-                            kd_des_, jh).ok())
-    jh = jt;
   out.diag.target = jt;
-  out.diag.target_hold = jh;
+  out.diag.target_hold = jm;
   out.diag.predicted = a;
 
   const double theta_phi = model::mass_model(P_, cfg_.reduction, payload, s.p).Theta_Tphi;
@@ -594,6 +689,7 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
   bool active = false;
   bool stop_now = false;
   got_pose_ = false;
+  from_source_ = false;
   if (state_ == SupervisorState::Running && state_cycles_ == 0) {
     active = true;  // the cycle that entered Running holds; poses are read from the next
   } else if (state_ == SupervisorState::Running) {
@@ -611,11 +707,13 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
         if (ok) {
           have_first_pose_ = true;
           target = s;
+          from_source_ = source_ != nullptr;
         }
       }
     } else if (got) {
       target = s;
       got_pose_ = true;
+      from_source_ = source_ != nullptr;
     } else if ((out.diag.pose_flags & kPoseBad) != 0) {
       stop_now = true;
     } else if (monitor_.counters().consecutive_unusable >= cfg_.stop.stale_cycles) {
@@ -665,6 +763,7 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
       begin_stop(out);
       stop_t_ = cfg_.period;
       stop_sample(stop_from_, cfg_.stop, stop_t_, target);
+      from_source_ = false;  // the stop's own samples from here on
       ok = follow(target, a, out, law);
     }
     if (!ok) {

@@ -15,6 +15,8 @@ using config::Node;
 using config::Range;
 
 constexpr std::int64_t kNsPerMs = 1'000'000;
+using canopen::cia402::kInterpolationPeriod;
+using canopen::cia402::kInterpolationSubMode;
 
 /// Throws a ConfigError for child `key` of `n`: at the child's line if it is written,
 /// else at the mapping's line.
@@ -331,7 +333,7 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
   d.only_keys({"name", "node_id", "mode", "gear_ratio", "counts_per_rev", "direction", "zero_offset",
                "rated_torque", "torque_offset_reference", "torque_limit", "velocity_units_per_count_s",
                "heartbeat_ms", "consumer_heartbeat_ms", "heartbeat_timeout_ms", "reset_communication",
-               "vendor_id", "product_code", "interpolation_submode", "pdo", "rpdo", "tpdo",
+               "vendor_id", "product_code", "interpolation", "interpolation_submode", "pdo", "rpdo", "tpdo",
                "abort_connection_option", "quick_stop_option", "max_torque", "sdo", "eds"});
   static const char* const kNames[] = {"crank1", "crank2", "crank3", "phi"};
   out.drive_names[i] = d.get_or<std::string>("name", kNames[i]);
@@ -362,16 +364,33 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
   c.reset_communication = d.get_or<bool>("reset_communication", true);
   c.expected.vendor = get_id(d, "vendor_id", 0, 0xFFFFFFFFu);
   c.expected.product = get_id(d, "product_code", 0, 0xFFFFFFFFu);
-  // 0x60C0 interpolation sub-mode (CSP): written at boot when given; by default, when
-  // control.csp_interpolation is cubic, -1 (the simulated drive's cubic with the velocity
-  // offsets as slopes; vendors differ), or 0 (linear) in csp_none, which sends no offsets.
-  const bool cubic = out.control.csp_interpolation == control::CspInterpolation::Cubic;
-  if (mode == canopen::cia402::kModeCsp && (cubic || d.has("interpolation_submode"))) {
-    const int dflt = out.control.mode == control::ControlMode::CspPosition ? 0 : -1;
-    const int sub = d.get_or<int>("interpolation_submode", dflt, Range::between(-32768, 32767));
-    c.extra_writes[c.extra_write_count++] =
-        canopen::SdoWrite{0x60C0, 0, static_cast<std::uint16_t>(static_cast<std::int16_t>(sub)), 2};
+  // CSP interpolation (control/controller.hpp, CSP timing), 0x60C0 interpolation sub-mode
+  // select at boot: linear 0 (CiA 402's own); cubic the vendor's value, interpolation_submode
+  // (default -1, the simulated drives' cubic with the velocity offsets as slopes); hold
+  // (no interpolation) written only when interpolation_submode gives the vendor's value.
+  // csp_none sends no velocity offsets, which the cubic takes as its slopes: a cubic drive
+  // interpolates linearly there. 0x60C2 (the interpolation period) is added for every CSP
+  // drive once the period is known (read_node_config).
+  auto interp = d.get_enum_or<control::CspInterpolation>("interpolation", control::CspInterpolation::Linear,
+                                                        {{"linear", control::CspInterpolation::Linear},
+                                                         {"cubic", control::CspInterpolation::Cubic},
+                                                         {"hold", control::CspInterpolation::Hold}});
+  if (interp == control::CspInterpolation::Linear && d.has("interpolation_submode"))
+    fail_at(d, "interpolation_submode",
+            "given with interpolation: linear (0x60C0 = 0, the standard's; the key is the vendor's value of cubic or hold)");
+  if (mode == canopen::cia402::kModeCsp) {
+    if (interp == control::CspInterpolation::Cubic && out.control.mode == control::ControlMode::CspPosition)
+      interp = control::CspInterpolation::Linear;
+    int sub = 0;  // linear
+    if (interp == control::CspInterpolation::Cubic)
+      sub = d.get_or<int>("interpolation_submode", -1, Range::between(-32768, -1));
+    else if (interp == control::CspInterpolation::Hold)
+      sub = d.get_or<int>("interpolation_submode", 0, Range::between(-32768, -1));
+    if (interp != control::CspInterpolation::Hold || d.has("interpolation_submode"))
+      (void)c.add_write(  // the first of the drive's further writes: there is room
+          canopen::SdoWrite{kInterpolationSubMode, 0, static_cast<std::uint16_t>(static_cast<std::int16_t>(sub)), 2});
   }
+  out.control.interpolation[i] = interp;
   read_boot_writes(d, c, out.max_torque_given[i]);
   read_eds_key(d, i, out);
   out.master.drives[i] = c;
@@ -403,8 +422,11 @@ void read_drives(const Node& root, NodeConfig& out) {
 }
 
 void read_control(const Node& c, NodeConfig& out) {
+  if (c.has("csp_interpolation"))
+    fail_at(c, "csp_interpolation",
+            "moved to the drives: drives[].interpolation (linear | cubic | hold) and interpolation_submode");
   c.only_keys({"mode", "payload", "payload_rate", "start_on_launch", "max_payload", "pd", "computed_torque", "stop", "start", "monitor",
-               "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "csp_interpolation", "boot_timeout_ms", "enable_timeout_ms",
+               "feedback_timeout_cycles", "delay_compensation", "feedback_age_cycles", "setpoint_lead_cycles", "pose_lookahead", "boot_timeout_ms", "enable_timeout_ms",
                "payload_estimation", "payload_estimator"});
   control::ControllerConfig& k = out.control;
   k.mode = c.get_enum_or<control::ControlMode>("mode", control::ControlMode::CspTorque,
@@ -468,9 +490,7 @@ void read_control(const Node& c, NodeConfig& out) {
   k.delay_compensation = c.get_or<bool>("delay_compensation", k.delay_compensation);
   k.feedback_age_cycles = c.get_or<unsigned>("feedback_age_cycles", k.feedback_age_cycles, Range::between(0, 4));
   k.setpoint_lead_cycles = c.get_or<unsigned>("setpoint_lead_cycles", k.setpoint_lead_cycles, Range::between(1, 4));
-  k.csp_interpolation = c.get_enum_or<control::CspInterpolation>(
-      "csp_interpolation", k.csp_interpolation,
-      {{"hold", control::CspInterpolation::Hold}, {"cubic", control::CspInterpolation::Cubic}});
+  k.pose_lookahead = c.get_or<bool>("pose_lookahead", k.pose_lookahead);
   // Cycle counts are derived once the period is known (bus.period_us): see read_node_config().
   out.control.boot_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("boot_timeout_ms", 0, Range::non_negative()));
   out.control.enable_timeout_cycles = static_cast<std::uint32_t>(c.get_or<long>("enable_timeout_ms", 0, Range::non_negative()));
@@ -590,6 +610,34 @@ void read_rt(const Node& r, NodeConfig& out) {
   c.heap_prefault_kib = r.get_or<unsigned>("heap_prefault_kib", 4096, Range::between(0, 1u << 20));
 }
 
+/// 0x60C2 interpolation time period (sub 1: UNSIGNED8 mantissa, sub 2: INTEGER8 power of
+/// ten, seconds) for every CSP drive, every interpolation: the SYNC period, written at boot
+/// after 0x60C0. A period that is no whole number 1..255 times a power of ten seconds is
+/// refused at bus.period_us.
+void add_interpolation_period(const Node& root, NodeConfig& out) {
+  bool csp = false;
+  for (std::size_t i = 0; i < out.master.drive_count; ++i) csp = csp || out.master.drives[i].mode == canopen::cia402::kModeCsp;
+  if (!csp) return;
+  std::uint8_t mantissa = 0;
+  std::int8_t exponent = 0;
+  if (!canopen::cia402::interpolation_period(out.master.cycle_period_ns, mantissa, exponent)) {
+    const std::string why = std::to_string(out.master.cycle_period_ns / 1000) +
+                            " us is no whole number 1..255 times a power of ten seconds, as 0x60C2 interpolation "
+                            "time period needs it (expected e.g. 4000, 2500, 2000, 1250, 1000)";
+    if (auto b = root.find_map("bus")) fail_at(*b, "period_us", why);
+    throw config::ConfigError(root.file(), 0, "bus.period_us", why);
+  }
+  for (std::size_t i = 0; i < out.master.drive_count; ++i) {
+    canopen::DriveConfig& d = out.master.drives[i];
+    if (d.mode != canopen::cia402::kModeCsp) continue;
+    if (!d.add_write(canopen::SdoWrite{kInterpolationPeriod, 1, mantissa, 1}) ||
+        !d.add_write(canopen::SdoWrite{kInterpolationPeriod, 2, static_cast<std::uint8_t>(exponent), 1}))
+      throw config::ConfigError(root.file(), 0, "drives[" + std::to_string(i) + "].sdo",
+                                "more than " + std::to_string(canopen::kMaxExtraSdoWrites) +
+                                    " SDO writes for this drive with 0x60C0 and 0x60C2 (interpolation)");
+  }
+}
+
 /// True (and the message) if the bus load of `m` exceeds its ceiling.
 bool bus_load_error(const canopen::MasterConfig& m, std::string& msg) {
   const canopen::BusLoad load = canopen::bus_load(m);
@@ -647,6 +695,7 @@ NodeConfig read_node_config(const config::Node& root, bool check_eds) {
   out.control.enable_timeout_cycles = 0;
   if (auto c = root.find_map("control")) read_control(*c, out);
   read_drives(root, out);
+  add_interpolation_period(root, out);
   if (auto l = root.find_map("limits")) read_limits(*l, out);
   // 0x6072 max torque: by default the joint's torque limit (limits.torque).
   for (std::size_t i = 0; i < kDriveCount; ++i)

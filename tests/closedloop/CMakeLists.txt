@@ -24,3 +24,9 @@ if(TARGET delta_node AND TARGET delta_sim_drives)
   delta_add_test(csp_interpolation SOURCES test_csp_interpolation.cpp LIBS delta_sim_drives delta_node delta_config)
   target_compile_definitions(csp_interpolation PRIVATE DELTA_CONFIG_YAML="${PROJECT_SOURCE_DIR}/config/closedloop/closedloop.yaml")
 endif()
+
+# The node's CSP timing per drive interpolation, measured on the simulated drives' demand.
+if(TARGET delta_sim_drives)
+  delta_add_test(interpolation_timing SOURCES test_interpolation_timing.cpp LIBS delta_sim_drives delta_control)
+  target_include_directories(interpolation_timing PRIVATE ${PROJECT_SOURCE_DIR}/tests/control)
+endif()

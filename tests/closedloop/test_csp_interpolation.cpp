@@ -1,6 +1,7 @@
 // The drives' CSP interpolation between SYNC points (sim/drives/csp_interpolator.hpp),
-// the simulated drive's 0x60C0 interpolation sub-mode select, and the node configuration
-// that selects it (control.csp_interpolation, drives[].interpolation_submode).
+// the simulated drive's 0x60C0 interpolation sub-mode select and 0x60C2 interpolation
+// time period, and the node configuration that writes them at boot
+// (drives[].interpolation, drives[].interpolation_submode, bus.period_us).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "delta/canopen/cia301.hpp"
+#include "delta/canopen/cia402.hpp"
 #include "delta/config/yaml.hpp"
 #include "delta/node/config.hpp"
 #include "delta/sim/drives/csp_interpolator.hpp"
@@ -112,6 +114,15 @@ struct Sink final : sd::FrameSink {
 
 constexpr std::int64_t kT = 4'000'000;  // SYNC period [ns]
 
+/// A drive at a 4 ms SYNC period, its loop at 8 kHz, no following-error fault.
+sd::DriveParams csp_params() {
+  sd::DriveParams p;
+  p.cycle_period_s = 0.004;
+  p.internal_rate_hz = 8000.0;
+  p.following_error_window = 0xFFFFFFFFu;
+  return p;
+}
+
 /// A drive in CSP operation enabled at rest, position 0.
 void enable_csp(sd::SimDrive& d, Sink& s) {
   d.start(0, s);
@@ -123,7 +134,7 @@ void enable_csp(sd::SimDrive& d, Sink& s) {
 
 }  // namespace
 
-TEST(SimDriveInterpolation, SubModeSelectObject) {
+TEST(SimDriveInterpolation, SubModeSelectAndPeriodObjects) {
   sd::DriveParams p;
   p.cycle_period_s = 0.004;
   sd::SimDrive d(p);
@@ -139,6 +150,17 @@ TEST(SimDriveInterpolation, SubModeSelectObject) {
   EXPECT_EQ(static_cast<std::int16_t>(v), -1);
   EXPECT_EQ(d.write_object(0x60C0, 0, 1, 2, 0, s), delta::canopen::kAbortValueRange);
   EXPECT_EQ(d.write_object(0x60C0, 0, 0xFFFC, 2, 0, s), delta::canopen::kAbortValueRange);  // -4
+  // 0x60C2 interpolation time period: starts at the SYNC period, sets the interpolation's
+  ASSERT_EQ(d.read_object(0x60C2, 1, v, size), 0u);
+  EXPECT_EQ(v, 4u);
+  EXPECT_EQ(size, 1u);
+  ASSERT_EQ(d.read_object(0x60C2, 2, v, size), 0u);
+  EXPECT_EQ(static_cast<std::int8_t>(v), -3);
+  EXPECT_DOUBLE_EQ(d.interpolation_period_s(), 0.004);
+  EXPECT_EQ(d.write_object(0x60C2, 1, 8, 1, 0, s), 0u);
+  EXPECT_DOUBLE_EQ(d.interpolation_period_s(), 0.008);
+  EXPECT_EQ(d.write_object(0x60C2, 2, 1, 1, 0, s), delta::canopen::kAbortValueRange) << "index above 0";
+  EXPECT_EQ(d.write_object(0x60C2, 0, 3, 1, 0, s), delta::canopen::kAbortReadOnly);
   p.interpolation = sd::CspInterpolation::Cubic;
   sd::SimDrive c(p);
   ASSERT_EQ(c.read_object(0x60C0, 0, v, size), 0u);
@@ -146,11 +168,7 @@ TEST(SimDriveInterpolation, SubModeSelectObject) {
 }
 
 TEST(SimDriveInterpolation, CubicDemandRunsFromTheLastKnotToTheNewOne) {
-  sd::DriveParams p;
-  p.cycle_period_s = 0.004;
-  p.internal_rate_hz = 8000.0;
-  p.following_error_window = 0xFFFFFFFFu;
-  sd::SimDrive d(p);
+  sd::SimDrive d(csp_params());
   Sink s;
   enable_csp(d, s);
   ASSERT_EQ(d.write_object(0x60C0, 0, 0xFFFF, 2, 0, s), 0u);
@@ -176,9 +194,11 @@ TEST(SimDriveInterpolation, CubicDemandRunsFromTheLastKnotToTheNewOne) {
   EXPECT_EQ(checked, 4 * 32);
 }
 
-TEST(SimDriveInterpolation, NodeConfigSelectsCubicOverTheBootList) {
+TEST(SimDriveInterpolation, NodeConfigWritesSubModeAndPeriodAtBoot) {
+  // The bench file (every drive interpolation: cubic) with one line changed per case.
   const std::string base = std::string(DELTA_CONFIG_YAML);
-  auto load = [&](const std::string& interpolation, const std::string& mode, const std::string& drive_extra) {
+  auto load = [&](const std::string& interpolation, const std::string& mode, const std::string& drive1_extra,
+                  const std::string& period_us = "4000") {
     std::string text = delta::config::read_file_text(base);
     auto put = [&](const std::string& prefix, const std::string& value) {
       const auto at = text.find("\n" + prefix);
@@ -187,42 +207,137 @@ TEST(SimDriveInterpolation, NodeConfigSelectsCubicOverTheBootList) {
       text.replace(at + 1, eol - at - 1, prefix + " " + value);
     };
     put("  mode:", mode);
-    put("  csp_interpolation:", interpolation);
-    if (!drive_extra.empty()) {
-      const auto at = text.find("node_id: 1,");
-      text.insert(at, drive_extra + ", ");
-    }
+    put("  period_us:", period_us);
+    const std::string to = "interpolation: " + interpolation;
+    for (std::size_t at = 0; (at = text.find("interpolation: cubic", at)) != std::string::npos; at += to.size())
+      text.replace(at, 20, to);
+    if (!drive1_extra.empty()) text.insert(text.find("node_id: 1,"), drive1_extra + ", ");
     return delta::node::read_node_config(delta::config::parse_string(text, base));
   };
-  auto submode = [](const delta::node::NodeConfig& c, std::size_t i, bool& found) {
+  // The value written to index:sub at boot, if any.
+  auto written = [](const delta::node::NodeConfig& c, std::size_t i, std::uint16_t index, std::uint8_t sub,
+                    std::uint8_t size, bool& found) {
     found = false;
     const auto& d = c.master.drives[i];
     for (std::size_t k = 0; k < d.extra_write_count; ++k)
-      if (d.extra_writes[k].index == 0x60C0) {
+      if (d.extra_writes[k].index == index && d.extra_writes[k].sub == sub) {
         found = true;
-        EXPECT_EQ(d.extra_writes[k].size, 2u);
-        return static_cast<std::int16_t>(static_cast<std::uint16_t>(d.extra_writes[k].value));
+        EXPECT_EQ(d.extra_writes[k].size, size) << std::hex << index;
+        return d.extra_writes[k].value;
       }
-    return std::int16_t{0};
+    return std::uint32_t{0};
+  };
+  auto submode = [&](const delta::node::NodeConfig& c, std::size_t i, bool& found) {
+    return static_cast<std::int16_t>(static_cast<std::uint16_t>(written(c, i, 0x60C0, 0, 2, found)));
+  };
+  // 0x60C2 = value * 10^index s: the period, on every CSP drive whatever it interpolates
+  auto period = [&](const delta::node::NodeConfig& c, std::size_t i) {
+    bool f1 = false, f2 = false;
+    const auto v = written(c, i, 0x60C2, 1, 1, f1);
+    const auto e = static_cast<std::int8_t>(static_cast<std::uint8_t>(written(c, i, 0x60C2, 2, 1, f2)));
+    EXPECT_TRUE(f1 && f2) << "0x60C2 on drive " << i;
+    return static_cast<double>(v) * std::pow(10.0, e);
   };
   bool found = false;
-  const auto hold = load("hold", "csp_torque", "");
-  EXPECT_EQ(hold.control.csp_interpolation, delta::control::CspInterpolation::Hold);
-  (void)submode(hold, 0, found);
-  EXPECT_FALSE(found);  // nothing written: the drive keeps its own interpolation
+  using delta::control::CspInterpolation;
   const auto cubic = load("cubic", "csp_torque", "");
-  EXPECT_EQ(cubic.control.csp_interpolation, delta::control::CspInterpolation::Cubic);
   for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(cubic.control.interpolation[i], CspInterpolation::Cubic);
     EXPECT_EQ(submode(cubic, i, found), -1);
     EXPECT_TRUE(found);
+    EXPECT_DOUBLE_EQ(period(cubic, i), 0.004);
   }
-  const auto none = load("cubic", "csp_none", "");
-  EXPECT_EQ(submode(none, 0, found), 0);  // no offsets to use as slopes: linear
+  const auto linear = load("linear", "csp_velocity", "");
+  EXPECT_EQ(linear.control.interpolation[2], CspInterpolation::Linear);
+  EXPECT_EQ(submode(linear, 2, found), 0);
   EXPECT_TRUE(found);
+  const auto hold = load("hold", "csp_torque", "");
+  EXPECT_EQ(hold.control.interpolation[0], CspInterpolation::Hold);
+  (void)submode(hold, 0, found);
+  EXPECT_FALSE(found) << "a drive that does not interpolate gets no 0x60C0";
+  EXPECT_DOUBLE_EQ(period(hold, 0), 0.004) << "... but its interpolation period";
+  const auto hold_vendor = load("hold", "csp_torque", "interpolation_submode: -3");
+  EXPECT_EQ(submode(hold_vendor, 0, found), -3);
+  EXPECT_TRUE(found);
+  (void)submode(hold_vendor, 1, found);
+  EXPECT_FALSE(found);
+  const auto none = load("cubic", "csp_none", "");
+  EXPECT_EQ(submode(none, 0, found), 0) << "no offsets to use as slopes: linear";
+  EXPECT_EQ(none.control.interpolation[0], CspInterpolation::Linear) << "and timed as linear";
   const auto vendor = load("cubic", "csp_velocity", "interpolation_submode: -7");
   EXPECT_EQ(submode(vendor, 0, found), -7);
   EXPECT_EQ(submode(vendor, 1, found), -1);
+  const auto fast = load("cubic", "csp_torque", "", "2500");  // a classic bus at 400 Hz still fits
+  EXPECT_DOUBLE_EQ(period(fast, 3), 0.0025);
   const auto cst = load("cubic", "cst_computed_torque", "");
   (void)submode(cst, 0, found);
-  EXPECT_FALSE(found);  // CST drives do not interpolate a position
+  EXPECT_FALSE(found) << "CST drives do not interpolate a position";
+  (void)written(cst, 0, 0x60C2, 1, 1, found);
+  EXPECT_FALSE(found);
+}
+
+TEST(SimDriveInterpolation, NodeConfigRefusesWhatNoDriveCanBeTold) {
+  const std::string base = std::string(DELTA_CONFIG_YAML);
+  auto error_of = [&](const std::string& from, const std::string& to) {
+    std::string text = delta::config::read_file_text(base);
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+    try {
+      (void)delta::node::read_node_config(delta::config::parse_string(text, base));
+    } catch (const delta::config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of("interpolation: cubic}", "interpolation: linear, interpolation_submode: -1}")
+                .find("drives[0].interpolation_submode: given with interpolation: linear"),
+            std::string::npos);
+  EXPECT_NE(error_of("interpolation: cubic}", "interpolation: spline}").find("drives[0].interpolation"),
+            std::string::npos);
+  EXPECT_NE(error_of("interpolation: cubic}", "interpolation: cubic, interpolation_submode: 2}")
+                .find("drives[0].interpolation_submode"),
+            std::string::npos)
+      << "a vendor's value is negative (0 is linear, positive values are reserved)";
+  // 1234 us: no whole number 1..255 times a power of ten seconds (classic CAN fits it)
+  EXPECT_NE(error_of("  period_us: 4000", "  period_us: 4321").find("bus.period_us: 4321 us is no whole number"),
+            std::string::npos);
+  EXPECT_NE(error_of("  feedback_timeout_cycles: 3", "  feedback_timeout_cycles: 3\n  csp_interpolation: cubic")
+                .find("control.csp_interpolation: moved to the drives: drives[].interpolation"),
+            std::string::npos);
+}
+
+TEST(SimDriveInterpolation, InterpolationPeriodEncoding) {
+  std::uint8_t v = 0;
+  std::int8_t e = 0;
+  ASSERT_TRUE(delta::canopen::cia402::interpolation_period(4'000'000, v, e));
+  EXPECT_EQ(v, 4);
+  EXPECT_EQ(e, -3);
+  ASSERT_TRUE(delta::canopen::cia402::interpolation_period(250'000, v, e));
+  EXPECT_EQ(v, 25);
+  EXPECT_EQ(e, -5);
+  ASSERT_TRUE(delta::canopen::cia402::interpolation_period(100'000'000, v, e));
+  EXPECT_EQ(v, 1);
+  EXPECT_EQ(e, -1);
+  EXPECT_FALSE(delta::canopen::cia402::interpolation_period(4'321'000, v, e));
+  EXPECT_FALSE(delta::canopen::cia402::interpolation_period(0, v, e));
+  EXPECT_EQ(delta::canopen::cia402::interpolation_period_ns(125, -5), 1'250'000);
+  EXPECT_EQ(delta::canopen::cia402::interpolation_period_ns(1, 1), 0);
+}
+
+TEST(SimDriveInterpolation, LinearDemandRunsOverTheInterpolationPeriod) {
+  // A drive told a period twice the SYNC period (a wrong 0x60C2) takes two SYNC periods
+  // for each line: what the node's write at boot prevents.
+  for (const double period : {0.004, 0.008}) {
+    sd::SimDrive d(csp_params());
+    Sink s;
+    enable_csp(d, s);
+    ASSERT_EQ(d.write_object(0x60C0, 0, 0, 2, 0, s), 0u);
+    ASSERT_EQ(d.write_object(0x60C2, 1, static_cast<std::uint32_t>(std::lround(period * 1000)), 1, 0, s), 0u);
+    ASSERT_EQ(d.write_object(0x607A, 0, 1000, 4, 0, s), 0u);
+    d.handle(delta::canopen::make_sync(), 0, s);
+    // the 16th substep's demand is that of its start, 15 substeps after the SYNC
+    for (int i = 0; i < 16; ++i) (void)d.substep(1.0 / 8000.0, s);
+    EXPECT_NEAR(d.position_demand_counts(), 1000.0 * (15.0 / 8000.0) / period, 1e-9) << period;
+  }
 }

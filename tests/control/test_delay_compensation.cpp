@@ -250,9 +250,13 @@ TEST(DelayCompensation, DefaultGainsFollowTheLoopDelay) {
 // CSP: the target position is for the act time (the pose), the offsets for the middle of
 // the hold interval: the pose advanced by T/2 at constant jerk.
 TEST(DelayCompensation, CspOffsetsAtTheMiddleOfTheHold) {
+  // Drives that hold (no interpolation), the pose advanced at constant jerk (no look-ahead:
+  // as for poses from the bus): target and offsets for the middle of the period they hold.
   Rig r;
   r.cfg.mode = ControlMode::CspTorque;
   r.cfg.payload = kPayload;
+  r.cfg.interpolation.fill(CspInterpolation::Hold);
+  r.cfg.pose_lookahead = false;
   r.make();
   const double T = r.cfg.period;
   const TestTrajectorySource src(T, 1.0, 1.0);
@@ -285,7 +289,7 @@ TEST(DelayCompensation, CspOffsetsAtTheMiddleOfTheHold) {
     ASSERT_EQ(r.out.state, SupervisorState::Running);
     for (std::size_t i = 0; i < kDrives; ++i) {
       const auto ii = static_cast<Eigen::Index>(i);
-      EXPECT_EQ(r.out.drives[i].position, at.q[ii]) << j;
+      EXPECT_NEAR(r.out.drives[i].position, mid.q[ii], 1e-12) << j;
       EXPECT_NEAR(r.out.drives[i].velocity_offset, mid.qd[ii], 1e-12) << j;
       EXPECT_NEAR(r.out.drives[i].torque_offset, mid.tau_ff[ii], 1e-9) << j;
     }

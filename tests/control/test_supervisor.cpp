@@ -173,33 +173,63 @@ TEST(Supervisor, NaNInAPoseFrameStops) {
   for (const auto& d : r.out.drives) EXPECT_TRUE(std::isfinite(d.position));
 }
 
-TEST(Supervisor, UnreachableTargetStops) {
-  Rig r;
-  r.cfg.limits.workspace.box_min.z() = -3.0;  // let the stream reach beyond the rods
-  r.cfg.limits.joint.q_max = Vec4(3.0, 3.0, 3.0, 100.0);
-  r.cfg.stop.decel = 200.0;
-  r.make();
+namespace {
+
+/// A stream straight down at `speed` [m/s] beyond the rods' reach, into the controller
+/// until it leaves Running and a little longer; whether a target was reported unreachable.
+bool descend_beyond_reach(Rig& r, double speed) {
   CartesianSample s0;
   s0.p = Vec3(0.0, 0.0, -0.7556);
-  r.cfg.start_speed_max = 1.0;
   r.bring_up(joints_at(r.P, s0));
   bool unreachable = false;
   for (std::uint64_t j = 0; j < 1000 && r.out.state == SupervisorState::Running; ++j) {
     PoseMessage m;
     m.counter = static_cast<std::uint16_t>(j % 256);
     m.has_velocity = true;
-    m.sample.p = s0.p - Vec3(0, 0, 0.5 * kDt * static_cast<double>(j));  // down at 0.5 m/s
-    m.sample.pd = Vec3(0, 0, -0.5);
+    m.sample.p = s0.p - Vec3(0, 0, speed * kDt * static_cast<double>(j));
+    m.sample.pd = Vec3(0, 0, -speed);
     r.in.pose = m;
     r.in.has_pose = true;
     r.step();
     r.plant_follows();
     unreachable |= has_event(r.out, EventCode::TargetUnreachable) || has_event(r.out, EventCode::TargetSingular);
   }
-  EXPECT_TRUE(unreachable);
-  // The stop path continues downwards, so it cannot be followed either: quick stop.
+  for (int k = 0; k < 100 && r.out.state == SupervisorState::Stopping; ++k) {
+    r.step();
+    r.plant_follows();
+  }
+  return unreachable;
+}
+
+}  // namespace
+
+TEST(Supervisor, UnreachableTargetStops) {
+  Rig r;
+  r.cfg.limits.workspace.box_min.z() = -3.0;  // let the stream reach beyond the rods
+  r.cfg.limits.joint.q_max = Vec4(3.0, 3.0, 3.0, 100.0);
+  r.cfg.stop.decel = 200.0;
+  r.make();
+  // down at 5 m/s: the stop path from the last reachable target runs 62 mm further down
+  // (v^2 / 2 decel), so it cannot be followed either: quick stop.
+  EXPECT_TRUE(descend_beyond_reach(r, 5.0));
   EXPECT_TRUE(faulted(r.out, EventCode::StopFallback, DriveCommand::QuickStop));
   for (const auto& d : r.out.drives) EXPECT_TRUE(std::isfinite(d.position));
+}
+
+TEST(Supervisor, UnreachableTargetAheadStopsAlongThePath) {
+  // Drives that interpolate (linear, the default) get targets a period ahead of the pose:
+  // at 0.5 m/s the unreachable pose is seen a period (1 mm) before the robot would be
+  // there, and the stop from the last reachable target (0.6 mm at 200 m/s^2) stays within
+  // reach: a controlled stop, no quick stop.
+  Rig r;
+  r.cfg.limits.workspace.box_min.z() = -3.0;
+  r.cfg.limits.joint.q_max = Vec4(3.0, 3.0, 3.0, 100.0);
+  r.cfg.stop.decel = 200.0;
+  r.make();
+  EXPECT_TRUE(descend_beyond_reach(r, 0.5));
+  EXPECT_EQ(r.out.state, SupervisorState::Stopped);
+  EXPECT_EQ(r.event_count(EventCode::StopFallback), 0u);
+  expect_all_commands(r.out, DriveCommand::Enable);
 }
 
 TEST(Supervisor, TargetOutsideJointLimitsStopsBeforeTheLimit) {

@@ -105,10 +105,6 @@ control:
                              #   take feedforward at the middle of the hold; default true
   feedback_age_cycles: 1     # feedback read in cycle k was sampled at SYNC k - this, 0..4; default 1
   setpoint_lead_cycles: 1    # a setpoint computed in cycle k acts at SYNC k + this, 1..4; default 1
-  csp_interpolation: hold    # CSP drives between SYNCs: hold (they hold or extrapolate; offsets at the
-                             #   middle of the hold) or cubic (they interpolate between knots one period
-                             #   late, 0x60C0 written at boot: drives[].interpolation_submode, default -1,
-                             #   0 in csp_none; target and offsets for the knot's instant); default hold
   stop:                      # controlled stop along the path
     decel: 250.0             # [m/s^2] > 0; default 250
     phi_decel: 500.0         # [rad/s^2] > 0; default 500

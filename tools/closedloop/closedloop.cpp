@@ -8,6 +8,7 @@
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "delta/config/robot.hpp"
 #include "delta/config/trajectory_csv.hpp"
@@ -44,6 +45,16 @@ CartesianSample lissajous(double t) {
   s.pdd = Vec3(-0.25 * w1 * w1 * std::sin(w1 * t), -0.25 * w2 * w2 * std::sin(w2 * t),
                -0.1 * w3 * w3 * std::sin(w3 * t + std::numbers::pi / 2));
   return s;
+}
+
+/// "250 Hz", "1 kHz".
+std::string fmt_rate(double hz) {
+  char b[32];
+  if (hz >= 1000.0 && std::fmod(hz, 1000.0) == 0.0)
+    std::snprintf(b, sizeof b, "%.0f kHz", hz / 1000.0);
+  else
+    std::snprintf(b, sizeof b, "%.0f Hz", hz);
+  return b;
 }
 
 double to_double(const std::string& s, const std::string& where) {
@@ -294,6 +305,40 @@ Metrics evaluate(const std::vector<Row>& rows, const std::vector<CartesianSample
   return m;
 }
 
+ContinuousMetrics evaluate_continuous(const model::Params& P, const std::vector<Row>& rows,
+                                      const std::vector<std::size_t>& row_iteration,
+                                      const std::vector<PlantSample>& plant,
+                                      const std::vector<CartesianSample>& traj, double period, double t_from) {
+  if (row_iteration.size() != rows.size()) throw std::runtime_error("evaluate_continuous: one iteration per row needed");
+  if (traj.size() < 2) throw std::runtime_error("evaluate_continuous: no trajectory");
+  const std::vector<double> t_row = row_times(rows, traj);
+  // the trajectory time of each iteration's SYNC: that of the row of the iteration before
+  std::vector<double> t_sync(row_iteration.empty() ? 0 : row_iteration.back() + 2,
+                             std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t n = 0; n < rows.size(); ++n)
+    if (row_iteration[n] + 1 < t_sync.size()) t_sync[row_iteration[n] + 1] = t_row[n];
+  ContinuousMetrics m;
+  double s2 = 0.0;
+  const double t0 = traj.front().t;
+  for (const PlantSample& x : plant) {
+    if (x.iteration >= t_sync.size() || !(t_sync[x.iteration] >= t_from)) continue;
+    const double t = t_sync[x.iteration] + x.since_sync;
+    const auto j = static_cast<std::size_t>(std::floor((t - t0) / period + 1e-9));
+    if (j + 1 >= traj.size()) continue;
+    const CartesianSample d = model::hermite5(traj[j], traj[j + 1], period, (t - traj[j].t) / period);
+    model::Vec3 p;
+    if (!model::forward_kinematics(P, model::Vec3(x.q[0], x.q[1], x.q[2]), p).ok())
+      throw std::runtime_error("evaluate_continuous: forward kinematics failed between SYNCs");
+    const double e = (p - d.p).norm();
+    s2 += e * e;
+    m.max_m = std::max(m.max_m, e);
+    ++m.samples;
+  }
+  if (m.samples == 0) throw std::runtime_error("evaluate_continuous: no substep in the window");
+  m.rms_m = std::sqrt(s2 / static_cast<double>(m.samples));
+  return m;
+}
+
 // ---------------------------------------------------------------- capture
 
 namespace {
@@ -515,6 +560,101 @@ Table make_table(const std::vector<Result>& runs) {
                   met ? "yes" : "NO");
     t.text += buf;
   }
+  return t;
+}
+
+Table make_grid(const std::vector<Result>& runs) {
+  Table t;
+  auto text = [](const Result& r, const char* k, const char* dflt) {
+    const auto it = r.find(k);
+    return it == r.end() ? std::string(dflt) : it->second;
+  };
+  auto num = [](const Result& r, const char* k) {
+    const auto it = r.find(k);
+    return it == r.end() ? std::numeric_limits<double>::quiet_NaN() : std::strtod(it->second.c_str(), nullptr);
+  };
+  // (motion, rate, interpolation) -> the three runs
+  struct Cell {
+    const Result* none = nullptr;
+    const Result* velocity = nullptr;
+    const Result* ct = nullptr;
+    std::string bus, pdo_ct, pdo_velocity;
+  };
+  struct Key {
+    int motion;  // report first
+    double rate;
+    int interpolation;  // linear, cubic, hold
+    bool operator<(const Key& o) const {
+      return std::tie(motion, rate, interpolation) < std::tie(o.motion, o.rate, o.interpolation);
+    }
+  };
+  static const char* const kInterp[] = {"linear", "cubic", "hold"};
+  std::map<Key, Cell> cells;
+  for (const Result& r : runs) {
+    const std::string mode = text(r, "mode", ""), motion = text(r, "motion", "report"), ip = text(r, "interpolation", "");
+    const double period = num(r, "period_s");
+    int k = -1;
+    for (int i = 0; i < 3; ++i)
+      if (ip == kInterp[i]) k = i;
+    if (k < 0 || !(period > 0.0)) continue;
+    Cell& c = cells[Key{motion == "report" ? 0 : 1, std::round(1.0 / period), k}];
+    c.bus = text(r, "bus", "?");
+    if (mode == "csp_none") c.none = &r;
+    if (mode == "csp_velocity") {
+      c.velocity = &r;
+      c.pdo_velocity = text(r, "pdo", "");
+    }
+    if (mode == "csp_torque" && text(r, "reduction", "0") == "0") {
+      c.ct = &r;
+      c.pdo_ct = text(r, "pdo", "");
+    }
+  }
+  char buf[640];
+  t.text +=
+      "| trajectory | rate, bus (PDO layout) | drive interpolation | none [mm] | velocity FF [mm] | CT-FF [mm] | "
+      "none / CT-FF | velocity FF / CT-FF | between SYNCs: velocity FF / CT-FF [mm] | target |\n"
+      "|---|---|---|---:|---:|---:|---:|---:|---:|---|\n";
+  std::string misses;
+  for (const auto& [key, c] : cells) {
+    const std::string motion = key.motion == 0 ? "report (50)-(52)" : "pick-and-place";
+    std::string bus = fmt_rate(key.rate) + " " + (c.bus == "fd" ? "CAN FD" : "classic");
+    if (!c.pdo_ct.empty() || !c.pdo_velocity.empty())
+      bus += " (" + (c.pdo_ct == c.pdo_velocity ? c.pdo_ct : c.pdo_velocity + " / " + c.pdo_ct) + ")";
+    auto mm = [&](const Result* r, const char* k) {
+      if (r == nullptr) return std::string("(missing)");
+      char b[32];
+      std::snprintf(b, sizeof b, "%.4f", 1e3 * num(*r, k));
+      return std::string(b);
+    };
+    auto ratio = [&](const Result* a, const Result* b) {
+      if (a == nullptr || b == nullptr) return std::numeric_limits<double>::quiet_NaN();
+      return num(*a, "rms_m") / num(*b, "rms_m");
+    };
+    const double rn = ratio(c.none, c.ct), rv = ratio(c.velocity, c.ct);
+    if (c.none == nullptr || c.velocity == nullptr || c.ct == nullptr) t.ok = false;
+    // the target: pick-and-place, cubic drives, 500 Hz classic and 1 kHz FD
+    std::string target = "-";
+    const bool targeted = key.motion == 1 && key.interpolation == 1 &&
+                          ((key.rate == 500.0 && c.bus == "classic") || (key.rate == 1000.0 && c.bus == "fd"));
+    if (targeted) {
+      const bool met = rv >= 5.0;
+      target = met ? ">= 5: met" : ">= 5: MISSED";
+      if (!met) {
+        t.ok = false;
+        misses += " " + fmt_rate(key.rate);
+      }
+    }
+    std::snprintf(buf, sizeof buf, "| %s | %s | %s | %s | %s | %s | %.1f | %.2f | %s / %s | %s |\n", motion.c_str(),
+                  bus.c_str(), kInterp[key.interpolation], mm(c.none, "rms_m").c_str(), mm(c.velocity, "rms_m").c_str(),
+                  mm(c.ct, "rms_m").c_str(), rn, rv, mm(c.velocity, "rms_cont_m").c_str(), mm(c.ct, "rms_cont_m").c_str(),
+                  target.c_str());
+    t.text += buf;
+  }
+  if (cells.empty()) {
+    t.text += "(no runs)\n";
+    t.ok = false;
+  }
+  if (!misses.empty()) t.text += "\nTarget missed (pick-and-place, cubic drives) at" + misses + ".\n";
   return t;
 }
 

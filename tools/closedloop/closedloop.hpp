@@ -117,6 +117,29 @@ std::vector<PayloadFollow> payload_follow(const std::vector<Row>& rows, const st
                                           const std::vector<model::CartesianSample>& traj,
                                           const std::vector<PayloadChange>& schedule);
 
+/// The robot's crank angles at one drive substep of an in-process run.
+struct PlantSample {
+  std::size_t iteration = 0;  ///< the loop iteration (node cycle k, SYNC k) the substep follows
+  double since_sync = 0.0;    ///< [s] after that SYNC, at the end of the substep
+  std::array<double, 3> q{};  ///< [rad]
+};
+
+/// The path error between the SYNCs too: |p_d(t) - FK(q(t))| at every substep, with p_d
+/// the quintic Hermite of the trajectory samples around t (model::hermite5; the samples
+/// must carry derivatives). Alignment (producer mode): iteration k's node cycle sends
+/// SYNC k, after which the drives move the robot for one period on the setpoints of cycle
+/// k - 1, whose pose is for SYNC k: a substep s after SYNC k is at trajectory time
+/// t(row of iteration k - 1) + s. `row_iteration[n]` is the iteration of telemetry row n.
+/// The window: substeps after a Running row with trajectory time >= t_from.
+struct ContinuousMetrics {
+  std::size_t samples = 0;
+  double rms_m = 0.0, max_m = 0.0;
+};
+ContinuousMetrics evaluate_continuous(const model::Params& P, const std::vector<Row>& rows,
+                                      const std::vector<std::size_t>& row_iteration,
+                                      const std::vector<PlantSample>& plant,
+                                      const std::vector<model::CartesianSample>& traj, double period, double t_from);
+
 // ---------------------------------------------------------------- capture
 
 struct CaptureCheck {
@@ -155,5 +178,13 @@ struct Table {
   bool ok = true;
 };
 Table make_table(const std::vector<Result>& runs);
+
+/// The interpolation bench's one table (tools/closedloop/interpolation-bench.sh): a row per
+/// trajectory (motion), rate (period_s, bus, pdo) and drive interpolation, the RMS path
+/// error of its runs none (csp_none), velocity FF (csp_velocity) and CT-FF (csp_torque,
+/// model level 0), at the SYNCs and between them (rms_cont_m), and the ratios. `ok` false
+/// when a cell is missing, or where CT-FF is not at least 5x below velocity FF on the
+/// pick-and-place cycle with cubic drives at 500 Hz on classic CAN or 1 kHz on CAN FD.
+Table make_grid(const std::vector<Result>& runs);
 
 }  // namespace delta::closedloop

@@ -14,6 +14,9 @@
 //       the figures of a run from the node's telemetry (and the check of its candump log)
 //   delta-closedloop table RESULT...
 //       the table over the runs and the issue's ratios (exit 1 if a target is missed)
+//   delta-closedloop grid RESULT...
+//       the interpolation bench's table (trajectory x rate x drive interpolation: none,
+//       velocity FF, CT-FF; exit 1 if a cell is missing or the target is missed)
 //   delta-closedloop rt --rate HZ --seconds S [--plant inertia|mujoco] [--cyclictest [--slices N]]
 //       the same node loop without a bus, in real time: SCHED_FIFO, absolute-time sleeps,
 //       wake-up latency and compute time of Node::cycle, allocations counted
@@ -88,6 +91,63 @@ std::string substitute(const std::string& text, const std::string& prefix, const
   return out;
 }
 
+/// Sets every "interpolation: X" of the drives section to VALUE (the bench file carries the
+/// key on each drive); refused if there is none to set.
+std::string set_interpolation(const std::string& text, const std::string& value) {
+  if (value != "linear" && value != "cubic" && value != "hold")
+    throw std::runtime_error("--interpolation: '" + value + "' (expected linear, cubic or hold)");
+  const std::string key = "interpolation:";
+  std::istringstream in(text);
+  std::string line, out;
+  bool in_drives = false;
+  int set = 0;
+  while (std::getline(in, line)) {
+    if (line.rfind("drives:", 0) == 0) in_drives = true;
+    else if (!line.empty() && line[0] != ' ' && line[0] != '#') in_drives = false;
+    const auto at = line.find(key);
+    if (in_drives && at != std::string::npos && (at == 0 || line[at - 1] == ' ' || line[at - 1] == '{')) {
+      auto end = line.find_first_of(",}#", at);
+      if (end == std::string::npos) end = line.size();
+      line = line.substr(0, at) + key + " " + value + line.substr(end);
+      ++set;
+    }
+    out += line + "\n";
+  }
+  if (set == 0) throw std::runtime_error("--interpolation: the configuration's drives carry no 'interpolation:' key");
+  return out;
+}
+
+/// The plant as the drives see it, recording the crank angles after every substep for the
+/// path error between SYNCs (closedloop.hpp, evaluate_continuous).
+class RecordingPlant final : public sim::drives::Plant {
+ public:
+  explicit RecordingPlant(sim::drives::Plant& p) : p_(p) {}
+  [[nodiscard]] std::size_t axes() const noexcept override { return p_.axes(); }
+  void step(double dt, const double* tau) noexcept override {
+    p_.step(dt, tau);
+    since_ += dt;
+    cl::PlantSample x;
+    x.iteration = iteration_;
+    x.since_sync = since_;
+    for (std::size_t i = 0; i < 3; ++i) x.q[i] = p_.joint(i).q;
+    samples_.push_back(x);
+  }
+  [[nodiscard]] sim::drives::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
+  /// The substeps from here on follow SYNC `k`.
+  void set_iteration(std::size_t k) noexcept {
+    iteration_ = k;
+    since_ = 0.0;
+  }
+  void reserve(std::size_t n) { samples_.reserve(n); }
+  [[nodiscard]] const std::vector<cl::PlantSample>& samples() const { return samples_; }
+
+ private:
+  sim::drives::Plant& p_;
+  std::size_t iteration_ = 0;
+  double since_ = 0.0;
+  std::vector<cl::PlantSample> samples_;
+};
+
 struct RunSpec {
   std::string config = "config/closedloop/closedloop.yaml";
   std::string name = "ct_r0";
@@ -102,8 +162,8 @@ struct RunSpec {
   double bandwidth = 1000.0;          ///< diagnostic: velocity loop bandwidth of the drives [rad/s]
   bool consumer = false;              ///< the node as SYNC consumer behind a lock-step SYNC source
   int lead = 0;                       ///< diagnostic: sample j is the pose lead periods later
-  std::string interpolation = "extrapolate";  ///< diagnostic: the drives' initial CSP interpolation
-  std::string csp_interpolation;      ///< diagnostic: control.csp_interpolation (empty: the file's)
+  std::string interpolation;          ///< every drive's drives[].interpolation (empty: the file's)
+  bool lookahead = true;              ///< control.pose_lookahead
   std::string trajectory;
   std::string trajectory_in;  ///< sim: run this trajectory CSV instead of the built-in one
   std::string plant_config;   ///< sim: the simulated robot's `robot` section (default: --config)
@@ -121,8 +181,10 @@ node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory
   text = substitute(text, "  mode:", s.mode);
   text = substitute(text, "  payload:", fmt::format("{:.17g}", s.belief));
   text = substitute(text, "  file:", "\"" + trajectory_path + "\"");
-  if (!s.csp_interpolation.empty()) text = substitute(text, "  csp_interpolation:", s.csp_interpolation);
-  return node::read_node_config(config::parse_string(text, s.config));
+  if (!s.interpolation.empty()) text = set_interpolation(text, s.interpolation);
+  node::NodeConfig cfg = node::read_node_config(config::parse_string(text, s.config));
+  cfg.control.pose_lookahead = s.lookahead;
+  return cfg;
 }
 
 std::string states_text(const std::vector<SupervisorState>& v) {
@@ -237,16 +299,21 @@ int cmd_sim(RunSpec s) {
   auto robot = sim::mujoco::DeltaPlant::create(truth, po, err);
   if (!robot) throw std::runtime_error("plant: " + err);
   BrakedPlant plant(*robot);
+  RecordingPlant recorder(plant);
 
   io::LoopbackBus bus(3, 1024);
   auto params = bench_drives(cfg, truth, s.drive_rate, s.payload, traj.front().p, robot->phi_inertia(), s.bandwidth);
-  for (auto& p : params) {
-    if (s.interpolation == "hold") p.interpolation = sim::drives::CspInterpolation::Hold;
-    else if (s.interpolation == "linear") p.interpolation = sim::drives::CspInterpolation::Linear;
-    else if (s.interpolation == "cubic") p.interpolation = sim::drives::CspInterpolation::Cubic;
-    else if (s.interpolation != "extrapolate") throw std::runtime_error("--interpolation: hold, linear, extrapolate or cubic");
+  // The simulated drives are of the kind the configuration names: a hold drive does not
+  // interpolate (the node writes no 0x60C0 for it), linear and cubic ones are set at boot.
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    switch (cfg.control.interpolation[i]) {
+      case control::CspInterpolation::Linear: params[i].interpolation = sim::drives::CspInterpolation::Linear; break;
+      case control::CspInterpolation::Cubic: params[i].interpolation = sim::drives::CspInterpolation::Cubic; break;
+      case control::CspInterpolation::Hold: params[i].interpolation = sim::drives::CspInterpolation::Hold; break;
+    }
   }
-  sim::drives::DriveSet set(bus.port(1), plant, params.data(), 4, sim::drives::Advance::LockStep);
+  sim::drives::DriveSet set(bus.port(1), recorder, params.data(), 4, sim::drives::Advance::LockStep);
+  recorder.reserve((traj.size() + 200) * set.substeps_per_cycle());
   node::TelemetryRing ring(64);
   auto nd = std::make_unique<node::Node>(cfg, bus.port(0), nullptr, &ring);
   if (!nd->configure(err)) throw std::runtime_error("node: " + err);
@@ -256,6 +323,7 @@ int cmd_sim(RunSpec s) {
   set.start(static_cast<std::int64_t>(t));
   std::vector<SupervisorState> states{nd->state()};
   std::vector<node::TelemetryRecord> rec;
+  std::vector<std::size_t> rec_iteration;  // the loop iteration of each record
   rec.reserve(traj.size() + 4096);
   nd->request(node::kRequestStart);
   bool shutdown_sent = false;
@@ -282,13 +350,17 @@ int cmd_sim(RunSpec s) {
       if (!r.control_cycle) ++missed_cycles;
     } else {
       r = nd->cycle(t);
+      recorder.set_iteration(k);
       set.poll(static_cast<std::int64_t>(t));
     }
     std::array<canopen::CanFrame, 64> sink_rx{};  // the SYNC port reads nothing: keep its queue empty
     while (bus.port(2).receive(sink_rx.data(), sink_rx.size()) == sink_rx.size()) {
     }
     node::TelemetryRecord x;
-    while (ring.pop(x)) rec.push_back(x);
+    while (ring.pop(x)) {
+      rec.push_back(x);
+      rec_iteration.push_back(k);
+    }
     if (r.state != states.back()) states.push_back(r.state);
     if (first_running < 0 && r.state == SupervisorState::Running) first_running = static_cast<std::int64_t>(k);
     t += period;
@@ -309,9 +381,9 @@ int cmd_sim(RunSpec s) {
     for (const auto& x : rec) node::write_telemetry_csv(f, x, rec.front().t_ns);
     std::fclose(f);
   }
-  const bool knots = cfg.control.csp_interpolation == control::CspInterpolation::Cubic && !control::is_cst(cfg.control.mode);
   const std::vector<cl::Row> rows = cl::read_telemetry(s.telemetry);
-  const cl::Metrics m = cl::evaluate(rows, traj, s.ramp, s.lag, knots ? 1 : 0);
+  const cl::Metrics m =
+      cl::evaluate(rows, traj, s.ramp, s.lag, static_cast<int>(control::knot_lead_cycles(cfg.control, 0)));
   cl::Result res = result_of(s, m);
   res["payload_estimation"] = control::payload_estimation_name(cfg.control.payload_estimation.mode);
   if (!schedule.empty() && cfg.control.payload_estimation.mode != control::PayloadEstimation::Off) {
@@ -324,12 +396,21 @@ int cmd_sim(RunSpec s) {
       res["payload_end_err" + n + "_kg"] = fmt::format("{:.6g}", follow[i].end_err_kg);
     }
   }
+  if (!s.consumer) {  // between the SYNCs too (the alignment is the producer's order)
+    const cl::ContinuousMetrics c =
+        cl::evaluate_continuous(cfg.robot.params, rows, rec_iteration, recorder.samples(), traj, T, s.ramp);
+    res["rms_cont_m"] = fmt::format("{:.17g}", c.rms_m);
+    res["max_cont_m"] = fmt::format("{:.17g}", c.max_m);
+    res["substeps"] = std::to_string(c.samples);
+  }
+  res["period_s"] = fmt::format("{:g}", T);
+  res["bus"] = cfg.master.fd ? "fd" : "classic";
   res["states"] = states_text(states);
   res["cycles"] = std::to_string(k);
   res["constraint_drift_m"] = fmt::format("{:.3g}", robot->constraint_drift());
   res["where"] = "in-process";
-  res["interpolation"] = s.interpolation;
-  res["csp_interpolation"] = control::CspInterpolation::Cubic == cfg.control.csp_interpolation ? "cubic" : "hold";
+  res["interpolation"] = control::interpolation_name(cfg.control.interpolation[0]);
+  res["lookahead"] = cfg.control.pose_lookahead ? "1" : "0";
   res["sync"] = s.consumer ? "consumer" : "producer";
   if (s.consumer) res["syncs_without_cycle"] = std::to_string(missed_cycles);
   res["lead"] = std::to_string(s.lead);
@@ -378,11 +459,11 @@ int cmd_analyze(const RunSpec& s, const std::string& capture, const std::string&
   return rc;
 }
 
-int cmd_table(const std::vector<std::string>& files, const std::string& out) {
+int cmd_table(const std::vector<std::string>& files, const std::string& out, bool grid) {
   std::vector<cl::Result> runs;
   runs.reserve(files.size());
   for (const auto& f : files) runs.push_back(cl::parse_result(read_text(f)));
-  const cl::Table t = cl::make_table(runs);
+  const cl::Table t = grid ? cl::make_grid(runs) : cl::make_table(runs);
   std::fputs(t.text.c_str(), stdout);
   if (!out.empty()) {
     std::ofstream f(out);
@@ -720,11 +801,10 @@ int main(int argc, char** argv) {
   sim->add_option("--drive-rate", run.drive_rate, "drive loop and plant substep rate [Hz]")->capture_default_str();
   sim->add_flag("--consumer", run.consumer, "the node as SYNC consumer (lock-step SYNC source, drives answer first)");
   sim->add_option("--interpolation", run.interpolation,
-                  "diagnostic: drives' initial CSP interpolation (hold, linear, extrapolate, cubic); "
-                  "control.csp_interpolation cubic overrides it at boot (0x60C0)")
-      ->capture_default_str();
-  sim->add_option("--csp-interpolation", run.csp_interpolation,
-                  "diagnostic: control.csp_interpolation (hold: the drives keep --interpolation; cubic)");
+                  "every drive's drives[].interpolation: linear, cubic or hold (default: the file's); the simulated "
+                  "drives are of that kind");
+  sim->add_flag("--no-lookahead", [&](std::int64_t) { run.lookahead = false; },
+                "diagnostic: control.pose_lookahead false (advance the pose as for a stream from the bus)");
   sim->add_option("--velocity-bandwidth", run.bandwidth, "diagnostic: drives' velocity loop kv = bandwidth J / G^2 [rad/s]")
       ->capture_default_str();
   sim->add_option("--lead", run.lead, "diagnostic: the node's targets this many periods later")->capture_default_str();
@@ -751,6 +831,9 @@ int main(int argc, char** argv) {
   std::vector<std::string> files;
   tab->add_option("results", files, "result files")->required();
   tab->add_option("--out", out, "also write the table here");
+  auto* grid = app.add_subcommand("grid", "the interpolation bench's table: trajectory x rate x drive interpolation");
+  grid->add_option("results", files, "result files")->required();
+  grid->add_option("--out", out, "also write the table here");
   auto* rtc = app.add_subcommand("rt", "the node loop without a bus in real time, beside cyclictest");
   RtSpec rs;
   rtc->add_option("--config", rs.config, "bench configuration")->capture_default_str();
@@ -769,7 +852,8 @@ int main(int argc, char** argv) {
     if (traj->parsed()) return cmd_trajectory(out, period, ramp, duration, liss, motion);
     if (sim->parsed()) return cmd_sim(run);
     if (an->parsed()) return cmd_analyze(run, capture, states);
-    if (tab->parsed()) return cmd_table(files, out);
+    if (tab->parsed()) return cmd_table(files, out, false);
+    if (grid->parsed()) return cmd_table(files, out, true);
     if (rtc->parsed()) return cmd_rt(rs);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "delta-closedloop: %s\n", e.what());

@@ -4,17 +4,16 @@
 # The in-process closed-loop bench (every run of tools/closedloop/runs.txt with
 # delta-closedloop sim) at another SYNC rate than the bench file's 250 Hz, then the table.
 # The configuration is config/closedloop/closedloop.yaml with the bus changed so the rate
-# fits: period_us = 1e6 / HZ, CAN FD with an 8 Mbit/s data phase and a bus-load ceiling of
-# 0.9 (at 1 kHz four CSP drives with offsets load it to about 80 %; a classic 1 Mbit/s bus
-# fits 250 Hz only). Everything else, the drive gains and csp_interpolation: cubic in
-# particular, is the bench's. Leaves OUTDIR/closedloop-HZ.yaml, OUTDIR/NAME.txt (figures),
+# fits (tools/closedloop/bench-config.sh): period_us = 1e6 / HZ, above 250 Hz CAN FD with an
+# 8 Mbit/s data phase and a bus-load ceiling of 0.9 (at 1 kHz four CSP drives with offsets
+# load it to about 80 %; a classic 1 Mbit/s bus fits 250 Hz only with them). Everything
+# else, the drive gains and interpolation: cubic in particular, is the bench's. Leaves OUTDIR/closedloop-HZ.yaml, OUTDIR/NAME.txt (figures),
 # NAME-trajectory.csv, NAME-telemetry.csv, NAME.log and OUTDIR/table.md.
 #   defaults: --rate 1000 --duration 4 --ramp 1 --drive-rate 8000 (the full bench),
 #             --build build
 # Exit status: that of `delta-closedloop table` (1 when a ratio target is missed or a run
 # is missing), 1 when a run fails.
 set -euo pipefail
-START=$(pwd)
 RATE=1000 DUR=4 RAMP=1 DRATE=8000 BUILD=${DELTA_BUILD_DIR:-} OUT=
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -29,22 +28,13 @@ while [ $# -gt 0 ]; do
 done
 [ -n "$OUT" ] || { echo "usage: rate-bench.sh [--rate HZ] [--duration S] [--ramp S] [--drive-rate HZ] OUTDIR" >&2; exit 2; }
 # OUTDIR and --build relative to where the script was started; the default build/ is the tree's.
-absolute() { case "$1" in /*) echo "$1" ;; *) echo "$START/$1" ;; esac; }
-OUT=$(absolute "$OUT")
-cd "$(dirname "$0")/../.."
-BUILD=$( [ -n "$BUILD" ] && absolute "$BUILD" || echo "$(pwd)/build")
-CL=$BUILD/tools/closedloop/delta-closedloop
-[ -x "$CL" ] || { echo "rate-bench.sh: $CL not built (cmake --build $BUILD --target delta-closedloop)" >&2; exit 1; }
-PERIOD_US=$(awk -v r="$RATE" 'BEGIN { p = 1e6 / r; if (p != int(p)) exit 1; printf "%d", p }') ||
-  { echo "rate-bench.sh: 1e6 / $RATE is not a whole number of microseconds" >&2; exit 2; }
-mkdir -p "$OUT"
+. "$(dirname "$0")/bench-lib.sh"
+bench_locate "$0"
 CFG=$OUT/closedloop-$RATE.yaml
-# period_us and fd replaced; data_bitrate and bus_load_ceiling added after fd.
-sed -e "s|^  period_us: .*|  period_us: $PERIOD_US|" \
-    -e "s|^  fd: .*|  fd: true\n  data_bitrate: 8000000\n  bus_load_ceiling: 0.9|" \
-    config/closedloop/closedloop.yaml >"$CFG"
-for k in "period_us: $PERIOD_US" "fd: true" "csp_interpolation: cubic"; do
-  grep -q "^  $k" "$CFG" || { echo "rate-bench.sh: '$k' missing in $CFG" >&2; exit 1; }
+sh tools/closedloop/bench-config.sh "$RATE" >"$CFG" || exit 2
+PERIOD_US=$((1000000 / RATE))
+for k in "  period_us: $PERIOD_US" "     interpolation: cubic}"; do
+  grep -q "^$k" "$CFG" || { echo "rate-bench.sh: '$k' missing in $CFG" >&2; exit 1; }
 done
 rc=0 files=()
 while read -r name mode red belief; do

@@ -101,9 +101,10 @@ states=$(sed -n 's/.*state \([0-9]\) -> \([0-9]\).*/\1 \2/p' "$OUT/$NAME-deltact
   awk 'BEGIN { n = split("idle booting enabling running stopping stopped fault", nm, " ") }
        NR == 1 { s = nm[$1 + 1] } { s = s ">" nm[$2 + 1] } END { print s }')
 [ "$states" = "idle>booting>enabling>running>stopping>stopped>idle" ] || fail "state sequence '$states'"
-# CSP drives interpolating between knots: the node's q_d is one period further on
+# CSP drives interpolating towards the latched target (linear, the default, or cubic): the
+# node's q_d is one period further on; hold drives' half a period (counted as none)
 QLEAD=0
-case "$MODE" in csp_*) grep -q '^  csp_interpolation: cubic' "$OUT/$NAME.yaml" && QLEAD=1 ;; esac
+case "$MODE" in csp_*) grep -q 'interpolation: hold' "$OUT/$NAME.yaml" || QLEAD=1 ;; esac
 "$CL" analyze --name "$NAME" --mode "$MODE" --reduction "$RED" --belief "$BELIEF" --ramp "$RAMP" --q-lead "$QLEAD" \
   --trajectory "$OUT/$NAME-trajectory.csv" --telemetry "$OUT/$NAME-telemetry.csv" \
   --capture "$OUT/$NAME-bus.log" --states "$states" --result "$OUT/$NAME.txt" || fail "analysis or capture check"

@@ -220,10 +220,7 @@ class Soak {
     if (cycle_.empty()) throw std::runtime_error("repetition: invalid shape (ramp, t-end, ramp-out, dwell)");
     source_ = std::make_unique<control::LoopingPoseSource>(cycle_);
     n_ = cycle_.size();
-    q_lead_ = cfg_.control.csp_interpolation == control::CspInterpolation::Cubic &&
-                      cfg_.control.mode != control::ControlMode::CstComputedTorque
-                  ? 1
-                  : 0;
+    q_lead_ = control::knot_lead_cycles(cfg_.control, 0);
     n_motion_ = n_ - static_cast<std::uint64_t>(std::llround(o.shape.dwell / period_s_));
     ramp_start_ = o.shape.dwell_first ? static_cast<std::uint64_t>(std::llround(o.shape.dwell / period_s_)) : 0;
     home_ = cycle_.front();

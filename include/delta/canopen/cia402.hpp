@@ -19,6 +19,8 @@ inline constexpr std::uint16_t kTorqueActual = 0x6077;
 inline constexpr std::uint16_t kTargetPosition = 0x607A;
 inline constexpr std::uint16_t kVelocityOffset = 0x60B1;
 inline constexpr std::uint16_t kTorqueOffset = 0x60B2;
+inline constexpr std::uint16_t kInterpolationSubMode = 0x60C0;  ///< INTEGER16: 0 linear, < 0 vendor's
+inline constexpr std::uint16_t kInterpolationPeriod = 0x60C2;   ///< :1 UNSIGNED8 value, :2 INTEGER8 index
 inline constexpr std::uint16_t kSupportedModes = 0x6502;
 inline constexpr std::uint16_t kErrorCode = 0x603F;
 
@@ -87,5 +89,27 @@ inline constexpr std::uint16_t kSwInternalLimit = 1u << 11;
 inline constexpr std::uint16_t kSwFollowingError = 1u << 13;  ///< CSP: following error
 
 const char* state_name(State s);
+
+/// 0x60C2 interpolation time period: value (sub 1) * 10^index (sub 2) seconds. The pair
+/// for `period_ns` exactly, value 1..255 with the largest index in -9..0; false if there is none.
+constexpr bool interpolation_period(std::int64_t period_ns, std::uint8_t& value, std::int8_t& index) {
+  std::int64_t unit = 1'000'000'000;  // 10^(9 + index) ns
+  for (int i = 0; i >= -9; --i, unit /= 10) {
+    if (period_ns > 0 && period_ns % unit == 0 && period_ns / unit <= 255) {
+      value = static_cast<std::uint8_t>(period_ns / unit);
+      index = static_cast<std::int8_t>(i);
+      return true;
+    }
+  }
+  return false;
+}
+
+/// The period [ns] of a 0x60C2 pair; 0 for value 0 or an index outside -9..0.
+constexpr std::int64_t interpolation_period_ns(std::uint8_t value, std::int8_t index) {
+  if (index > 0 || index < -9) return 0;
+  std::int64_t unit = 1'000'000'000;
+  for (int i = 0; i > index; --i) unit /= 10;
+  return static_cast<std::int64_t>(value) * unit;
+}
 
 }  // namespace delta::canopen::cia402

@@ -18,14 +18,11 @@
 //                 pose for t(k+1) (kPoseLeadCycles; the interpolator's contract).
 //   act time      a setpoint computed in cycle k takes effect at SYNC
 //                 k + setpoint_lead_cycles (default 1: synchronous RPDOs sent after
-//                 SYNC k are applied by the drives at SYNC k+1). CSP targets are
-//                 computed for that instant: the pose advanced by
-//                 (setpoint_lead_cycles - kPoseLeadCycles) T, zero by default.
-//   hold interval a CST torque (and a CSP velocity or torque offset) is held by the drive
-//                 from t(k + lead) to t(k + lead + 1); its feedforward is evaluated at
-//                 the middle of that interval, the pose advanced by
-//                 (setpoint_lead_cycles - kPoseLeadCycles + 1/2) T at constant jerk
-//                 (the jerk from the last two poses of the stream, else zero).
+//                 SYNC k are applied by the drives at SYNC k+1), t_L below.
+//   hold interval a CST torque is held by the drive from t(k + lead) to t(k + lead + 1);
+//                 its feedforward is evaluated at the middle of that interval, the pose
+//                 advanced by (setpoint_lead_cycles - kPoseLeadCycles + 1/2) T (see
+//                 look-ahead below). CSP setpoints: see CSP timing below.
 //   prediction    between the feedback instant t(k - age) and the act time lie
 //                 H = feedback_age_cycles + setpoint_lead_cycles periods, and over each
 //                 of them the drives hold a torque this controller already sent (cycles
@@ -36,13 +33,45 @@
 //   gains         entries < 0 (the default) follow the rule of control_law.hpp,
 //                 w = 1 / (6 tau_d), with tau_d = T / 2 (the hold) when the delay is
 //                 compensated and tau_d = (H + 1/2) T when it is not.
-//   CSP knots     csp_interpolation = Cubic: the drives interpolate from the last target
-//                 to the one just latched over the following period (a cubic with the
-//                 velocity offsets as slopes, 0x60C0), so a target latched at SYNC
-//                 k + lead is reached one period later: target, velocity offset and
-//                 torque offset are all computed for that instant, t(k + lead + 1), the
-//                 pose advanced by (setpoint_lead_cycles + 1 - kPoseLeadCycles) T at
-//                 constant jerk (no half-period hold). CST modes are not affected.
+//   CSP timing    per drive, by what the drive does between two SYNCs (its interpolation,
+//                 0x60C0; drives[].interpolation). With t_L = t(k + lead) the SYNC that
+//                 latches the setpoints of cycle k, T the period and s in [0, T) the time
+//                 since t_L, the drive's position demand and the setpoints are
+//                   cubic   d(t_L + s) = the Hermite cubic from the last knot (target,
+//                           velocity offset) to this one, the velocity feed-forward its
+//                           slope, the torque offset ramped linearly from the last value
+//                           to this one: this knot is reached at t_L + T, so target,
+//                           velocity offset and torque offset are all for t_L + T.
+//                           Residual: d - q <= T^4 max|q''''| / 384 (no lag). The torque
+//                           ramp is the chord of tau, off by tau'' s (T - s) / 2 (at most
+//                           tau'' T^2 / 8): with torque_ramp_correction (default) each
+//                           torque knot is lowered by tau'' T^2 / 12 (tau'' from the last,
+//                           this and the next knot of the stream), so the ramp's mean over
+//                           each period is that of tau to O(T^4).
+//                   linear  d(t_L + s) = the straight line from the last target to this one
+//                           (0x60C0 = 0, CiA 402's own): the target for t_L + T; the
+//                           velocity offset, held over the period, is the line's slope
+//                           (q(t_L + T) - q_sent(t_L)) / T, with the target sent the cycle
+//                           before (so velocity feed-forward and position demand agree);
+//                           the held torque offset is tau at the middle, t_L + T/2.
+//                           Residual: the chord, d - q = q'' s (T - s) / 2 (zero at the
+//                           SYNCs, at most q'' T^2 / 8, RMS q'' T^2 / (2 sqrt 30)), no lag.
+//                   hold    d(t_L + s) = the target (no interpolation): target and offsets
+//                           all for the middle, t_L + T/2, so the staircase is centred on
+//                           the path: d - q = q' (T/2 - s), RMS |q'| T / sqrt 12, no lag (a
+//                           target for t_L would lag by T/2, q' T / 2 on average).
+//                 The node's pose of cycle k is for t(k+1), so these instants lie
+//                 (lead - kPoseLeadCycles) T + T or + T/2 after it. CST modes: the torque
+//                 for the middle of its hold, as above.
+//   look-ahead    with a file or built-in pose source (and pose_lookahead, the default)
+//                 the poses for those later instants are read from the source itself:
+//                 the samples a whole number of periods on, exactly; half a period on, the
+//                 quintic Hermite between two samples' positions, velocities and
+//                 accelerations (error O(T^6)). With poses from the bus, or where the source
+//                 has no such sample (its end, a stop, a gap), the pose is advanced at
+//                 constant jerk, the jerk from the last two poses: error of an advance by
+//                 dt about snap dt^4 / 8 in position and snap dt^2 in acceleration (the
+//                 backward difference is the jerk of half a period before).
 // delay_compensation = false restores the uncompensated laws (target for t(k+1), offsets
 // and feedforward at the pose, measured state as read).
 #include <array>
@@ -70,13 +99,16 @@ inline constexpr std::uint32_t kPoseLeadCycles = 1;
 /// Longest prediction horizon feedback_age_cycles + setpoint_lead_cycles [cycles].
 inline constexpr std::uint32_t kMaxPredictionCycles = 8;
 
-/// What the CSP drives do with the target and the offsets between two SYNCs (their
-/// interpolation sub-mode 0x60C0); decides the instant the offsets are computed for.
+/// What a CSP drive does with its target and offsets between two SYNCs (its interpolation,
+/// 0x60C0); decides the instants the node computes them for (see CSP timing above).
 enum class CspInterpolation : std::uint8_t {
-  Hold,   ///< offsets held over the period (target held or extrapolated): offsets at the
-          ///< middle of the hold interval (the default)
-  Cubic,  ///< knots interpolated one period late: target and offsets for the same instant
+  Linear,  ///< 0x60C0 = 0: a line from the last target to the latched one over the next
+           ///< period; offsets held (the default)
+  Cubic,   ///< a vendor's sub-mode: a Hermite cubic between (target, velocity offset) knots
+           ///< over the next period, the torque offset ramped between them
+  Hold,    ///< no interpolation: the latched target and offsets held over the period
 };
+const char* interpolation_name(CspInterpolation m);
 
 struct ControllerConfig {
   double period = 2e-3;  ///< cycle period [s]
@@ -89,8 +121,14 @@ struct ControllerConfig {
   /// Align targets, offsets and feedforward with their act time and hold interval, and
   /// predict the measured state in CST (see Timing above).
   bool delay_compensation = true;
-  /// The CSP drives' interpolation (see CSP knots above).
-  CspInterpolation csp_interpolation = CspInterpolation::Hold;
+  /// Per drive: its CSP interpolation (see CSP timing above); CST drives ignore it.
+  std::array<CspInterpolation, kDrives> interpolation{CspInterpolation::Linear, CspInterpolation::Linear,
+                                                      CspInterpolation::Linear, CspInterpolation::Linear};
+  /// File and built-in sources: read the poses of later instants from the source instead
+  /// of advancing the pose (see look-ahead above).
+  bool pose_lookahead = true;
+  /// Cubic drives: lower each torque-offset knot by tau'' T^2 / 12 (see CSP timing).
+  bool torque_ramp_correction = true;
   ControlMode mode = ControlMode::CspTorque;
   model::Reduction reduction = model::Reduction::Full;
   double payload = 0.0;  ///< initial payload belief [kg]; set_payload() changes it
@@ -112,6 +150,11 @@ struct ControllerConfig {
   /// the drives' measured torque; its instant is that of the feedback (see Timing).
   PayloadEstimatorConfig payload_estimation;
 };
+
+/// Whole periods by which a cycle's CSP target for `drive` lies after its act time
+/// (CSP timing): 1 where the drive interpolates towards the latched target (linear,
+/// cubic), 0 for hold (half a period) and in CST. For aligning telemetry.
+std::uint32_t knot_lead_cycles(const ControllerConfig& c, std::size_t drive);
 
 /// Checks a configuration (finite, positive values, consistent ranges). Returns a
 /// static description of the first problem, or nullptr if fine.
@@ -239,6 +282,7 @@ class Controller {
               LawOutput& law);
   model::Status predict(const JointState& a, double payload, double theta_phi, const Vec4& qdd_d,
                         JointState& out);
+  [[nodiscard]] model::CartesianSample ahead(const model::CartesianSample& s, double dt) const;
   void derive_gains();
   void estimate_payload(const CycleInput& in, const JointState& a);
   void disabled_outputs(const JointState& a, CycleOutput& out);
@@ -278,9 +322,12 @@ class Controller {
   std::array<Vec4, kMaxPredictionCycles> sent_torque_{};  ///< ring: torques the drives hold
   std::uint64_t sent_count_ = 0;  ///< cycles recorded into sent_torque_
   bool got_pose_ = false;          ///< this cycle's target is a pose of the stream
+  bool from_source_ = false;       ///< ... and sample source_index_ - 1 of the pose source
   bool prev_from_stream_ = false;  ///< so was the last cycle's
   model::CartesianSample prev_stream_{};
   Vec3 jerk_{Vec3::Zero()};  ///< of the stream [m/s^3]; zero when not known
+  Vec4 prev_knot_tau_{Vec4::Zero()};  ///< the last cycle's feedforward at its knot [N m]
+  bool knot_tau_valid_ = false;       ///< ... computed for the knot before this one
   double phi_jerk_ = 0.0;    ///< [rad/s^3]
 
   // payload estimation: the model's torque without payload (tau0) and per kg (y) at the

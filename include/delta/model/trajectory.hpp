@@ -15,6 +15,12 @@ struct CartesianSample {
 /// Two chirps in x and y (0.1 -> 5 Hz and 5 -> 0.1 Hz over 10 s) and 5 Hz in z.
 CartesianSample test_trajectory(double t);
 
+/// The quintic Hermite between two samples a (at a.t) and b (at a.t + h): positions,
+/// velocities and accelerations of both met exactly, evaluated u h after a (u in [0, 1],
+/// clamped), with its first and second derivatives; t = a.t + u h. Exact for polynomials
+/// of degree 5; for a smooth path the error is O(h^6). Pure, no allocation.
+CartesianSample hermite5(const CartesianSample& a, const CartesianSample& b, double h, double u) noexcept;
+
 /// Duration of the test trajectory as the report shows it [s].
 inline constexpr double kTestTrajectoryDuration = 10.0;
 

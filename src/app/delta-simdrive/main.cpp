@@ -244,7 +244,10 @@ int main(int argc, char** argv) {
   app.add_option("--viscous", viscous, "viscous friction per axis [N m s/rad]")->capture_default_str();
   app.add_option("--gravity", gravity, "gravity torque amplitude G cos(q) [N m]")->capture_default_str();
   app.add_option("--sync-timeout", sync_timeout, "fault 0x8700 after this many missing SYNC periods (0 off)");
-  app.add_option("--interpolation", interp, "CSP interpolation: hold, linear, extrapolate")->capture_default_str();
+  app.add_option("--interpolation", interp,
+                 "initial CSP interpolation 0x60C0: hold, linear, extrapolate, cubic (with --node-config: hold "
+                 "for the drives it configures as hold, which get no 0x60C0)")
+      ->capture_default_str();
   app.add_option("--duration", duration, "exit after this many seconds (0: run until SIGTERM)");
   app.add_option("--plant", plant_s, "inertia: one inertia per axis; delta: the rigid MuJoCo robot (4 nodes)")
       ->check(CLI::IsMember({"inertia", "delta"}))->capture_default_str();
@@ -305,7 +308,8 @@ int main(int argc, char** argv) {
     sd::CspInterpolation ip = sd::CspInterpolation::Extrapolate;
     if (interp == "hold") ip = sd::CspInterpolation::Hold;
     else if (interp == "linear") ip = sd::CspInterpolation::Linear;
-    else if (interp != "extrapolate") throw CLI::ValidationError("--interpolation", "hold, linear or extrapolate");
+    else if (interp == "cubic") ip = sd::CspInterpolation::Cubic;
+    else if (interp != "extrapolate") throw CLI::ValidationError("--interpolation", "hold, linear, extrapolate or cubic");
     if (!(period_us > 0) || !(rate > 0) || !(gear > 0) || !(cpr > 0) || !(inertia > 0) || rated == 0)
       throw CLI::ValidationError("parameters", "period, rate, gear, counts, inertia and rated torque must be > 0");
     std::map<unsigned, std::size_t> by_node;
@@ -410,6 +414,10 @@ int main(int argc, char** argv) {
                                                           ": the simulated drives report velocity in counts/s "
                                                           "(velocity_units_per_count_s 1)");
         p.kv_velocity = 1000.0 * inertia / (p.gear_ratio * p.gear_ratio);
+        // a drive the node treats as not interpolating is one: the node writes it no 0x60C0
+        if (app.count("--interpolation") == 0 && i < delta::control::kDrives &&
+            nc.control.interpolation[i] == delta::control::CspInterpolation::Hold)
+          p.interpolation = sd::CspInterpolation::Hold;
         from_file.push_back(p);
       }
       // fault options were matched to --nodes' defaults above: carry them over by node id

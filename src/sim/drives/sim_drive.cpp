@@ -119,6 +119,9 @@ Table build_table() {
   add(t, p, c4::kVelocityOffset, 0, p.velocity_offset, A::ReadWrite, kRxPdo);
   add(t, p, c4::kTorqueOffset, 0, p.torque_offset, A::ReadWrite, kRxPdo);
   add(t, p, 0x60C0, 0, p.interpolation_submode, A::ReadWrite, kNoPdo, -3, 0);
+  add(t, p, 0x60C2, 0, p.ip_period_count, A::Const);
+  add(t, p, 0x60C2, 1, p.ip_period_value, A::ReadWrite);
+  add(t, p, 0x60C2, 2, p.ip_period_index, A::ReadWrite, kNoPdo, -9, 0);
   add(t, p, 0x60F4, 0, p.following_error_actual, A::ReadOnly, kTxPdo);
   add(t, p, c4::kSupportedModes, 0, p.supported_modes, A::ReadOnly);
   return t;
@@ -289,6 +292,11 @@ void SimDrive::reset_application() noexcept {
   od_.torque_offset = 0;
   od_.interpolation_submode = interpolation_submode(p_.interpolation);
   interp_ = p_.interpolation;
+  // 0x60C2: the SYNC period where it has such a form, else 0 (then 0x1006 serves)
+  if (!c4::interpolation_period(std::llround(p_.cycle_period_s * 1e9), od_.ip_period_value, od_.ip_period_index)) {
+    od_.ip_period_value = 0;
+    od_.ip_period_index = 0;
+  }
   od_.supported_modes = p_.supported_modes;
   state_ = State::SwitchOnDisabled;  // transition 1 follows initialisation at once
   integ_ = 0.0;
@@ -319,6 +327,11 @@ void SimDrive::start(std::int64_t now_ns, FrameSink& out) noexcept {
 
 double SimDrive::cycle_period_s() const noexcept {
   return od_.cycle_period_us > 0 ? static_cast<double>(od_.cycle_period_us) * 1e-6 : p_.cycle_period_s;
+}
+
+double SimDrive::interpolation_period_s() const noexcept {
+  const std::int64_t ns = c4::interpolation_period_ns(od_.ip_period_value, od_.ip_period_index);
+  return ns > 0 ? static_cast<double>(ns) * 1e-9 : cycle_period_s();
 }
 
 double SimDrive::max_torque_Nm() const noexcept {
@@ -980,7 +993,7 @@ double SimDrive::velocity_loop(double v_cmd, double ff_Nm, double dt) noexcept {
 }
 
 double SimDrive::csp_torque(double dt, FrameSink& out) noexcept {
-  const double T = cycle_period_s();
+  const double T = interpolation_period_s();
   const double ts = static_cast<double>(substeps_since_sync_) * dt;
   double d = target_cur_;
   double v_ff = v_ff_;                // velocity feed-forward [counts/s]

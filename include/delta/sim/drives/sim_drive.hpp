@@ -32,7 +32,8 @@
 //    -> fault, EMCY 0x8611. CST (10): 0x6071 + 0x60B2. Both limited by 0x6072.
 //    The position demand between SYNCs: 0x60C0 interpolation sub-mode (drive_params.hpp,
 //    csp_interpolator.hpp): 0 linear, -1 cubic with the velocity offsets as slopes,
-//    -2 extrapolation with the velocity offset (default), -3 hold.
+//    -2 extrapolation with the velocity offset (default), -3 hold; over the interpolation
+//    time period 0x60C2 (:1 value, :2 power of ten; the SYNC period until written).
 //  - Heartbeat producer (0x1017) and consumer (0x1016, up to 2 nodes): a monitored node
 //    that goes silent (after its first heartbeat) -> EMCY 0x8130, in operation enabled the
 //    reaction of 0x6007 (0 none, 1 fault, 2 disable voltage, 3 quick stop), NMT reaction
@@ -115,6 +116,9 @@ struct ObjectStore {
   std::int32_t velocity_offset = 0;         ///< 0x60B1 [counts/s]
   std::int16_t torque_offset = 0;           ///< 0x60B2 [per mille of the offset reference]
   std::int16_t interpolation_submode = -2;  ///< 0x60C0 (drive_params.hpp: 0, -1, -2, -3)
+  std::uint8_t ip_period_count = 2;         ///< 0x60C2:00
+  std::uint8_t ip_period_value = 0;         ///< 0x60C2:01 interpolation time period value
+  std::int8_t ip_period_index = 0;          ///< 0x60C2:02 its power of ten [s], -9..0
   std::int32_t following_error_actual = 0;  ///< 0x60F4 [counts]
   std::uint32_t supported_modes = 0;        ///< 0x6502
   std::array<char, 32> axis_name{};         ///< 0x2010 (vendor), length in axis_name_len
@@ -147,6 +151,9 @@ class SimDrive final : private canopen::SdoObjectAccess {
   [[nodiscard]] std::uint16_t statusword() const noexcept;
   [[nodiscard]] std::int8_t mode_display() const noexcept { return od_.mode_display; }
   [[nodiscard]] double cycle_period_s() const noexcept;
+  /// The period the CSP interpolation runs over: 0x60C2 when it holds a period, else the
+  /// communication cycle period (0x1006, or the parameter).
+  [[nodiscard]] double interpolation_period_s() const noexcept;
   [[nodiscard]] double position_counts() const noexcept { return pos_counts_; }     ///< unwrapped
   [[nodiscard]] double velocity_counts_s() const noexcept { return vel_counts_s_; }
   [[nodiscard]] double position_demand_counts() const noexcept { return demand_counts_; }
