@@ -13,5 +13,5 @@ if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
   add_executable(delta-closedloop main.cpp)
   target_link_libraries(delta-closedloop PRIVATE delta_closedloop delta_closedloop_rig delta_node delta_sim_drives delta_sim_mujoco
                         delta_rt delta_rt_alloc_hooks CLI11::CLI11 delta_warnings)
-  install(TARGETS delta-closedloop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS delta-closedloop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT sim)
 endif()

@@ -591,7 +591,9 @@ Table make_grid(const std::vector<Result>& runs) {
   static const char* const kInterp[] = {"linear", "cubic", "hold"};
   std::map<Key, Cell> cells;
   for (const Result& r : runs) {
-    const std::string mode = text(r, "mode", ""), motion = text(r, "motion", "report"), ip = text(r, "interpolation", "");
+    // the drives' kind as configured (csp_none runs cubic drives linearly: the row's "none")
+    const std::string mode = text(r, "mode", ""), motion = text(r, "motion", "report"),
+                      ip = text(r, "drives", text(r, "interpolation", "").c_str());
     const double period = num(r, "period_s");
     int k = -1;
     for (int i = 0; i < 3; ++i)

@@ -180,7 +180,8 @@ struct Table {
 Table make_table(const std::vector<Result>& runs);
 
 /// The interpolation bench's one table (tools/closedloop/interpolation-bench.sh): a row per
-/// trajectory (motion), rate (period_s, bus, pdo) and drive interpolation, the RMS path
+/// trajectory (motion), rate (period_s, bus, pdo) and drive interpolation as configured
+/// (drives; csp_none runs cubic drives linearly, having no offsets for slopes), the RMS path
 /// error of its runs none (csp_none), velocity FF (csp_velocity) and CT-FF (csp_torque,
 /// model level 0), at the SYNCs and between them (rms_cont_m), and the ratios. `ok` false
 /// when a cell is missing, or where CT-FF is not at least 5x below velocity FF on the

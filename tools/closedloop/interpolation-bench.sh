@@ -10,8 +10,8 @@
 # their buses (tools/closedloop/bench-config.sh):
 #   250 Hz   classic CAN 1 Mbit/s, the bench file's PDO layout (csp_offsets)
 #   500 Hz   classic CAN with the 8-byte PDO presets: csp_velocity8 for velocity FF,
-#            csp_torque8 for none and CT-FF (left out, with a note, while the node has no
-#            such presets)
+#            csp_torque8 for none and CT-FF (not run, with a note and exit status 1, where
+#            the node has no such presets)
 #   1 kHz    CAN FD 1/8 Mbit/s, the bench file's PDO layout
 # Trajectories: the report's (50)-(52) entered with a 1 s ramp (window from 1 s), and the
 # pick-and-place cycle (model/pick_place.hpp; window from 0.4 s, the second cycle on).
@@ -90,7 +90,8 @@ for motion in $MOTIONS; do
     done
   done
 done
-[ ${#skipped[@]} -eq 0 ] || echo "not run (the node has no configuration for them): ${skipped[*]}"
+# a cell the node cannot run (no such PDO preset) is not run, said so, and fails the command
+[ ${#skipped[@]} -eq 0 ] || { echo "not run (the node has no PDO preset for them): ${skipped[*]}"; rc=1; }
 echo "$n runs in $(( $(date +%s) - t_all )) s"
 echo
 "$CL" grid --out "$OUT/table.md" "$OUT"/*.txt || rc=1

@@ -164,6 +164,7 @@ struct RunSpec {
   int lead = 0;                       ///< diagnostic: sample j is the pose lead periods later
   std::string interpolation;          ///< every drive's drives[].interpolation (empty: the file's)
   bool lookahead = true;              ///< control.pose_lookahead
+  bool ramp_correction = true;        ///< the controller's torque_ramp_correction
   std::string trajectory;
   std::string trajectory_in;  ///< sim: run this trajectory CSV instead of the built-in one
   std::string plant_config;   ///< sim: the simulated robot's `robot` section (default: --config)
@@ -184,6 +185,7 @@ node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory
   if (!s.interpolation.empty()) text = set_interpolation(text, s.interpolation);
   node::NodeConfig cfg = node::read_node_config(config::parse_string(text, s.config));
   cfg.control.pose_lookahead = s.lookahead;
+  cfg.control.torque_ramp_correction = s.ramp_correction;
   return cfg;
 }
 
@@ -409,8 +411,10 @@ int cmd_sim(RunSpec s) {
   res["cycles"] = std::to_string(k);
   res["constraint_drift_m"] = fmt::format("{:.3g}", robot->constraint_drift());
   res["where"] = "in-process";
-  res["interpolation"] = control::interpolation_name(cfg.control.interpolation[0]);
+  res["interpolation"] = control::interpolation_name(cfg.control.interpolation[0]);  // in effect
+  res["drives"] = s.interpolation.empty() ? res["interpolation"] : s.interpolation;   // as configured
   res["lookahead"] = cfg.control.pose_lookahead ? "1" : "0";
+  res["ramp_correction"] = cfg.control.torque_ramp_correction ? "1" : "0";
   res["sync"] = s.consumer ? "consumer" : "producer";
   if (s.consumer) res["syncs_without_cycle"] = std::to_string(missed_cycles);
   res["lead"] = std::to_string(s.lead);
@@ -805,6 +809,8 @@ int main(int argc, char** argv) {
                   "drives are of that kind");
   sim->add_flag("--no-lookahead", [&](std::int64_t) { run.lookahead = false; },
                 "diagnostic: control.pose_lookahead false (advance the pose as for a stream from the bus)");
+  sim->add_flag("--no-ramp-correction", [&](std::int64_t) { run.ramp_correction = false; },
+                "diagnostic: cubic drives' torque knots at tau(t), not lowered by tau'' T^2 / 12");
   sim->add_option("--velocity-bandwidth", run.bandwidth, "diagnostic: drives' velocity loop kv = bandwidth J / G^2 [rad/s]")
       ->capture_default_str();
   sim->add_option("--lead", run.lead, "diagnostic: the node's targets this many periods later")->capture_default_str();
