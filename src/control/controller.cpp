@@ -59,7 +59,12 @@ const char* interpolation_name(CspInterpolation m) {
 
 std::uint32_t knot_lead_cycles(const ControllerConfig& c, std::size_t drive) {
   if (is_cst(c.mode) || drive >= kDrives || !c.delay_compensation) return 0;
-  return c.interpolation[drive] == CspInterpolation::Hold ? 0 : 1;
+  switch (c.interpolation[drive]) {
+    case CspInterpolation::Hold: return 0;
+    case CspInterpolation::Linear: return 1;
+    case CspInterpolation::Cubic: return c.velocity_offset_mapped[drive] ? 1 : 2;
+  }
+  return 1;
 }
 
 const char* validate(const ControllerConfig& c) {
@@ -365,41 +370,35 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
   const double payload = payload_.value();
   const bool comp = cfg_.delay_compensation;
   const bool cst = is_cst(cfg_.mode);
-  const bool knot_before = knot_tau_valid_;  // the last cycle computed its knot (one period back)
-  knot_tau_valid_ = false;
   const double T = cfg_.period;
-  // From the pose's instant t(k+1) to the act time t_L (see Timing in the header), and
-  // the two instants the setpoints belong to: the knot (CSP: t_L + T, the end of the
-  // period the drive interpolates over; CST: t_L) and the middle of the period, t_L + T/2.
+  // The instants the setpoints belong to, as shifts after the pose's instant t(k+1) (see
+  // Timing and CSP timing in the header): the act time t_L, the middle of the period after
+  // it, and the knots one, two and three periods on (kAct .. kKnot3 one period apart).
+  // Each is evaluated once, when needed.
+  enum : std::size_t { kMid, kAct, kKnot, kKnot2, kKnot3, kInstants };
   const double act = (static_cast<double>(cfg_.setpoint_lead_cycles) - static_cast<double>(kPoseLeadCycles)) * T;
-  const double knot_shift = comp ? act + (cst ? 0.0 : T) : 0.0;
-  const double mid_shift = comp ? act + 0.5 * T : 0.0;
-  bool need_knot = cst, need_mid = true, hold_any = false;
-  if (!cst) {
-    need_mid = false;
-    for (const CspInterpolation m : cfg_.interpolation) {
-      need_knot = need_knot || m != CspInterpolation::Hold;
-      need_mid = need_mid || m != CspInterpolation::Cubic;
-      hold_any = hold_any || m == CspInterpolation::Hold;
+  const std::array<double, kInstants> shift =
+      comp ? std::array<double, kInstants>{act + 0.5 * T, act, act + T, act + 2.0 * T, act + 3.0 * T}
+           : std::array<double, kInstants>{};
+  std::array<JointTarget, kInstants> jx;
+  std::array<model::Status, kInstants> sx;
+  std::uint32_t done = 0;
+  auto at = [&](std::size_t i) {
+    if ((done & (1u << i)) == 0) {
+      sx[i] = joint_target(P_, cfg_.reduction, payload, shift[i] != 0.0 ? ahead(s, shift[i]) : s, kd_des_, jx[i]);
+      done |= 1u << i;
     }
-  }
-  auto target_at = [&](double shift, JointTarget& jt) {
-    return joint_target(P_, cfg_.reduction, payload, shift != 0.0 ? ahead(s, shift) : s, kd_des_, jt);
+    return sx[i].ok();
   };
-  // The instants positions are sent for must be valid; should the middle serve only the
-  // offsets and not be valid (the pose at the edge of reach), the knot's values serve.
-  JointTarget jk, jm;  // at the knot, at the middle
+  // Per drive the instant of its position; it must be valid (the other instants, should
+  // they not be, the pose at the edge of reach, fall back to it).
+  std::array<std::size_t, kDrives> pos_at{};
   model::Status st{};
-  if (need_knot) st = target_at(knot_shift, jk);
-  if (st.ok() && need_mid) {
-    if (need_knot && knot_shift == mid_shift) {
-      jm = jk;
-    } else if (const model::Status sm = target_at(mid_shift, jm); !sm.ok()) {
-      if (hold_any || !need_knot) st = sm;
-      jm = jk;
-    }
+  for (std::size_t d = 0; d < kDrives; ++d) {
+    pos_at[d] = kAct + knot_lead_cycles(cfg_, d);  // CST: the act time
+    if (!cst && comp && cfg_.interpolation[d] == CspInterpolation::Hold) pos_at[d] = kMid;
+    if (st.ok() && !at(pos_at[d])) st = sx[pos_at[d]];
   }
-  if (!need_knot) jk = jm;
   if (!st.ok()) {
     const EventCode c = st.code == model::Code::Singular      ? EventCode::TargetSingular
                         : st.code == model::Code::Unreachable ? EventCode::TargetUnreachable
@@ -415,48 +414,43 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
     emit(EventCode::PoseOutOfWorkspace, out, -1, 0.0);
     return false;
   }
-  // The setpoints per drive: CST the knot's position (t_L) and the middle's feedforward;
-  // CSP per its interpolation (CSP timing in the header).
-  JointTarget jt = jk;  // what the drives get: position, velocity offset, torque offset
-  JointTarget jh = jm;  // CST: the feedforward held over the period
-  // Cubic drives ramp the torque offset linearly from knot to knot: the chord of tau, off
-  // by tau'' s (T - s) / 2. Knots lowered by tau'' T^2 / 12 give each period's ramp the
-  // mean of tau over it (to O(T^4)); tau'' from this knot, the last and the next, while
-  // the last and this one are poses of the stream (not the hold before it, not a stop).
-  Vec4 tau_chord = Vec4::Zero();
-  bool have_next = false;
-  if (!cst && comp && cfg_.torque_ramp_correction && need_knot && knot_before) {
-    JointTarget jn;
-    if (target_at(knot_shift + T, jn).ok()) {
-      tau_chord = (jn.tau_ff - 2.0 * jk.tau_ff + prev_knot_tau_) / 12.0;
-      have_next = true;
+  // The setpoints per drive: CST the act time's position and the middle's feedforward;
+  // CSP per its interpolation.
+  const bool stream_knots = stream_knot_before_ && (got_pose_ || from_source_);
+  stream_knot_before_ = got_pose_ || from_source_;
+  JointTarget jt;  // what the drives get: position, velocity offset, torque offset
+  for (std::size_t d = 0; d < kDrives; ++d) {
+    const auto i = static_cast<Eigen::Index>(d);
+    const std::size_t p = pos_at[d];
+    const JointTarget& jp = jx[p];
+    const JointTarget& jm = at(kMid) ? jx[kMid] : jp;
+    jt.q[i] = jp.q[i];
+    jt.qd[i] = jp.qd[i];
+    jt.qdd[i] = jp.qdd[i];
+    jt.tau_ff[i] = jp.tau_ff[i];
+    if (cst) continue;
+    switch (cfg_.interpolation[d]) {
+      case CspInterpolation::Cubic:
+        // Cubic drives ramp the torque offset linearly from knot to knot: the chord of tau,
+        // off by tau'' s (T - s) / 2. A knot lowered by tau'' T^2 / 12 gives each period's
+        // ramp the mean of tau over it (to O(T^4)); tau'' from this knot and its neighbours,
+        // while this knot and the last are poses of the stream (not the hold before it, not
+        // a stop).
+        if (comp && cfg_.torque_ramp_correction && stream_knots && at(p - 1) && at(p + 1))
+          jt.tau_ff[i] -= (jx[p + 1].tau_ff[i] - 2.0 * jp.tau_ff[i] + jx[p - 1].tau_ff[i]) / 12.0;
+        break;
+      case CspInterpolation::Linear:
+        // the line's own slope from the target sent before; the torque offset of the middle
+        if (comp) jt.qd[i] = (jp.q[i] - prev_position_[i]) / T;
+        jt.qdd[i] = jm.qdd[i];
+        jt.tau_ff[i] = jm.tau_ff[i];
+        break;
+      case CspInterpolation::Hold: break;  // all at the middle
     }
   }
-  knot_tau_valid_ = need_knot && comp && (got_pose_ || from_source_);  // knots of the stream only
-  prev_knot_tau_ = jk.tau_ff;
-  if (!cst) {
-    for (std::size_t d = 0; d < kDrives; ++d) {
-      const auto i = static_cast<Eigen::Index>(d);
-      switch (cfg_.interpolation[d]) {
-        case CspInterpolation::Cubic:  // all at the knot
-          if (have_next) jt.tau_ff[i] -= tau_chord[i];
-          break;
-        case CspInterpolation::Linear:
-          // the line's own slope from the target sent before; the torque offset of the middle
-          jt.qd[i] = comp ? (jk.q[i] - prev_position_[i]) / T : jk.qd[i];
-          jt.qdd[i] = jm.qdd[i];
-          jt.tau_ff[i] = jm.tau_ff[i];
-          break;
-        case CspInterpolation::Hold:
-          jt.q[i] = jm.q[i];
-          jt.qd[i] = jm.qd[i];
-          jt.qdd[i] = jm.qdd[i];
-          jt.tau_ff[i] = jm.tau_ff[i];
-          break;
-      }
-    }
-    jh = jt;
-  }
+  // CST: the feedforward held over the period, at its middle; CSP: what is sent.
+  const JointTarget jh = cst ? (at(kMid) ? jx[kMid] : jt) : jt;
+  const JointTarget& jm = at(kMid) ? jx[kMid] : jt;
   const auto& L = cfg_.limits.joint;
   for (int j = 0; j < 4; ++j) {
     if (jt.q[j] < L.q_min[j] || jt.q[j] > L.q_max[j]) {

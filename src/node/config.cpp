@@ -368,9 +368,10 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
   // select at boot: linear 0 (CiA 402's own); cubic the vendor's value, interpolation_submode
   // (default -1, the simulated drives' cubic with the velocity offsets as slopes); hold
   // (no interpolation) written only when interpolation_submode gives the vendor's value.
-  // csp_none sends no velocity offsets, which the cubic takes as its slopes: a cubic drive
-  // interpolates linearly there. 0x60C2 (the interpolation period) is added for every CSP
-  // drive once the period is known (read_node_config).
+  // csp_none sends no velocity offsets, which a cubic drive with 0x60B1 mapped takes as its
+  // slopes: such a drive interpolates linearly there (without 0x60B1 it takes the slopes
+  // from the targets). 0x60C2 (the interpolation period) is added for every CSP drive once
+  // the period is known (read_node_config).
   auto interp = d.get_enum_or<control::CspInterpolation>("interpolation", control::CspInterpolation::Linear,
                                                         {{"linear", control::CspInterpolation::Linear},
                                                          {"cubic", control::CspInterpolation::Cubic},
@@ -378,8 +379,11 @@ void read_drive(const Node& d, std::size_t i, NodeConfig& out, std::int8_t mode_
   if (interp == control::CspInterpolation::Linear && d.has("interpolation_submode"))
     fail_at(d, "interpolation_submode",
             "given with interpolation: linear (0x60C0 = 0, the standard's; the key is the vendor's value of cubic or hold)");
+  const bool velocity_offset = canopen::pdo_maps(c.rpdo, canopen::cia402::kVelocityOffset);
+  out.control.velocity_offset_mapped[i] = velocity_offset;
   if (mode == canopen::cia402::kModeCsp) {
-    if (interp == control::CspInterpolation::Cubic && out.control.mode == control::ControlMode::CspPosition)
+    if (interp == control::CspInterpolation::Cubic && velocity_offset &&
+        out.control.mode == control::ControlMode::CspPosition)
       interp = control::CspInterpolation::Linear;
     int sub = 0;  // linear
     if (interp == control::CspInterpolation::Cubic)

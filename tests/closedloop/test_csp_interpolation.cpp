@@ -15,6 +15,7 @@
 #include "delta/node/config.hpp"
 #include "delta/sim/drives/csp_interpolator.hpp"
 #include "delta/sim/drives/sim_drive.hpp"
+#include "sim_drive_util.hpp"
 
 namespace sd = delta::sim::drives;
 
@@ -107,10 +108,9 @@ TEST(CspInterpolator, ClampsOutsideTheIntervalAndLinearIsTheChord) {
 
 namespace {
 
-struct Sink final : sd::FrameSink {
-  std::vector<delta::canopen::CanFrame> frames;
-  void emit(const delta::canopen::CanFrame& f) noexcept override { frames.push_back(f); }
-};
+using sd::test::enable_csp;
+using sd::test::map_velocity_offset;
+using sd::test::Sink;
 
 constexpr std::int64_t kT = 4'000'000;  // SYNC period [ns]
 
@@ -121,15 +121,6 @@ sd::DriveParams csp_params() {
   p.internal_rate_hz = 8000.0;
   p.following_error_window = 0xFFFFFFFFu;
   return p;
-}
-
-/// A drive in CSP operation enabled at rest, position 0.
-void enable_csp(sd::SimDrive& d, Sink& s) {
-  d.start(0, s);
-  d.sense({0.0, 0.0});
-  ASSERT_EQ(d.write_object(0x6060, 0, 8, 1, 0, s), 0u);
-  for (std::uint32_t cw : {0x06u, 0x07u, 0x0Fu}) ASSERT_EQ(d.write_object(0x6040, 0, cw, 2, 0, s), 0u);
-  ASSERT_EQ(d.state(), delta::canopen::cia402::State::OperationEnabled);
 }
 
 }  // namespace
@@ -170,6 +161,7 @@ TEST(SimDriveInterpolation, SubModeSelectAndPeriodObjects) {
 TEST(SimDriveInterpolation, CubicDemandRunsFromTheLastKnotToTheNewOne) {
   sd::SimDrive d(csp_params());
   Sink s;
+  map_velocity_offset(d, s);
   enable_csp(d, s);
   ASSERT_EQ(d.write_object(0x60C0, 0, 0xFFFF, 2, 0, s), 0u);
   // knots of a cubic path (counts): the demand must follow it exactly, one period late
@@ -264,6 +256,18 @@ TEST(SimDriveInterpolation, NodeConfigWritesSubModeAndPeriodAtBoot) {
   const auto none = load("cubic", "csp_none", "");
   EXPECT_EQ(submode(none, 0, found), 0) << "no offsets to use as slopes: linear";
   EXPECT_EQ(none.control.interpolation[0], CspInterpolation::Linear) << "and timed as linear";
+  // without 0x60B1 in its RPDOs a cubic drive takes its slopes from the targets: still
+  // cubic (timed two periods ahead), in csp_none too
+  const auto torque8 = load("cubic", "csp_torque", "pdo: csp_torque8");
+  EXPECT_FALSE(torque8.control.velocity_offset_mapped[0]);
+  EXPECT_TRUE(torque8.control.velocity_offset_mapped[1]);
+  EXPECT_EQ(torque8.control.interpolation[0], CspInterpolation::Cubic);
+  EXPECT_EQ(submode(torque8, 0, found), -1);
+  EXPECT_EQ(delta::control::knot_lead_cycles(torque8.control, 0), 2u);
+  EXPECT_EQ(delta::control::knot_lead_cycles(torque8.control, 1), 1u);
+  const auto none8 = load("cubic", "csp_none", "pdo: csp_torque8");
+  EXPECT_EQ(none8.control.interpolation[0], CspInterpolation::Cubic);
+  EXPECT_EQ(none8.control.interpolation[1], CspInterpolation::Linear);
   const auto vendor = load("cubic", "csp_velocity", "interpolation_submode: -7");
   EXPECT_EQ(submode(vendor, 0, found), -7);
   EXPECT_EQ(submode(vendor, 1, found), -1);

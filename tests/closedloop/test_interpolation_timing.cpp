@@ -22,6 +22,7 @@
 #include "delta/canopen/cia301.hpp"
 #include "delta/control/ramp_in.hpp"
 #include "delta/sim/drives/sim_drive.hpp"
+#include "sim_drive_util.hpp"
 
 namespace sd = delta::sim::drives;
 using namespace delta::control;
@@ -51,9 +52,8 @@ CartesianSample wave(double t) {
 
 CartesianSample path(double t) { return ramp_in(wave(t), wave(0.0), t, kRamp); }
 
-struct Sink final : sd::FrameSink {
-  void emit(const delta::canopen::CanFrame&) noexcept override {}
-};
+using sd::test::map_velocity_offset;
+using sd::test::Sink;
 
 struct Measured {
   double lag_s = 0.0;     ///< best-fitting shift of the demand against q(t)
@@ -66,12 +66,14 @@ struct Measured {
 std::int32_t counts(double rad) { return static_cast<std::int32_t>(std::lround(rad * kCountsPerRad)); }
 std::uint32_t u32(std::int32_t v) { return static_cast<std::uint32_t>(v); }
 
-/// Runs the controller with four drives of kind `drive` and its timing for `node`.
-Measured run(sd::CspInterpolation drive, CspInterpolation node) {
+/// Runs the controller with four drives of kind `drive` and its timing for `node`;
+/// `offsets`: 0x60B1 mapped in the drives and known so to the node (`node_offsets`).
+Measured run(sd::CspInterpolation drive, CspInterpolation node, bool offsets = true, bool node_offsets = true) {
   Rig r;
   r.cfg.period = kT;
   r.cfg.mode = ControlMode::CspVelocity;
   r.cfg.interpolation.fill(node);
+  r.cfg.velocity_offset_mapped.fill(node_offsets);
   r.make();
   std::vector<CartesianSample> v;
   for (int j = 0; j < kSamples; ++j) v.push_back(path(j * kT));
@@ -92,6 +94,7 @@ Measured run(sd::CspInterpolation drive, CspInterpolation node) {
   for (std::size_t i = 0; i < 4; ++i) {
     auto& d = drives[i];
     d.start(0, sink);
+    if (offsets) map_velocity_offset(d, sink);
     d.sense({q0[static_cast<Eigen::Index>(i)], 0.0});
     EXPECT_EQ(d.write_object(0x6060, 0, 8, 1, 0, sink), 0u);
     EXPECT_EQ(d.write_object(0x607A, 0, u32(counts(q0[static_cast<Eigen::Index>(i)])), 4, 0, sink), 0u);
@@ -198,4 +201,18 @@ TEST(InterpolationTiming, InterpolatingDrivesTimedAsHoldLagHalfAPeriod) {
   const Measured m = run(sd::CspInterpolation::Cubic, CspInterpolation::Hold);
   print("cubic drives, hold timing", m);
   EXPECT_NEAR(m.lag_s, 0.5 * kT, 0.02 * kT);
+}
+
+TEST(InterpolationTiming, CubicDrivesWithoutVelocityOffsetsTimedTwoPeriodsAhead) {
+  // Without 0x60B1 the cubic's slopes are the targets' central differences, and it runs a
+  // period later: the node's targets for t_L + 2T. Left is the slope error q''' T^2 / 6,
+  // a position error of about 0.016 q''' T^3 (here 1e-6 rad, against 7e-3 rad of lag).
+  const Measured m = run(sd::CspInterpolation::Cubic, CspInterpolation::Cubic, false, false);
+  print("cubic drives from the targets", m);
+  EXPECT_LT(std::abs(m.lag_s), 0.002 * kT);
+  EXPECT_LT(m.max, 2.0 / kCountsPerRad);
+  // timed as if the drives had the offsets: a period late
+  const Measured late = run(sd::CspInterpolation::Cubic, CspInterpolation::Cubic, false, true);
+  print("... timed as with 0x60B1", late);
+  EXPECT_NEAR(late.lag_s, kT, 0.02 * kT);
 }

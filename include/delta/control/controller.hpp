@@ -41,7 +41,12 @@
 //                           velocity offset) to this one, the velocity feed-forward its
 //                           slope, the torque offset ramped linearly from the last value
 //                           to this one: this knot is reached at t_L + T, so target,
-//                           velocity offset and torque offset are all for t_L + T.
+//                           velocity offset and torque offset are all for t_L + T. Without
+//                           0x60B1 in its mapping (velocity_offset_mapped) the drive takes
+//                           each knot's slope from its neighbours, (q_{k+1} - q_{k-1}) / 2T,
+//                           so it interpolates towards a knot once the next one is in, a
+//                           period later: target and torque offset for t_L + 2T (slope
+//                           error q''' T^2 / 6, position error about 0.016 q''' T^3).
 //                           Residual: d - q <= T^4 max|q''''| / 384 (no lag). The torque
 //                           ramp is the chord of tau, off by tau'' s (T - s) / 2 (at most
 //                           tau'' T^2 / 8): with torque_ramp_correction (default) each
@@ -124,6 +129,9 @@ struct ControllerConfig {
   /// Per drive: its CSP interpolation (see CSP timing above); CST drives ignore it.
   std::array<CspInterpolation, kDrives> interpolation{CspInterpolation::Linear, CspInterpolation::Linear,
                                                       CspInterpolation::Linear, CspInterpolation::Linear};
+  /// Per drive: 0x60B1 is in its RPDOs; a cubic drive without it takes its knot slopes from
+  /// the targets (see CSP timing above).
+  std::array<bool, kDrives> velocity_offset_mapped{true, true, true, true};
   /// File and built-in sources: read the poses of later instants from the source instead
   /// of advancing the pose (see look-ahead above).
   bool pose_lookahead = true;
@@ -153,7 +161,9 @@ struct ControllerConfig {
 
 /// Whole periods by which a cycle's CSP target for `drive` lies after its act time
 /// (CSP timing): 1 where the drive interpolates towards the latched target (linear,
-/// cubic), 0 for hold (half a period) and in CST. For aligning telemetry.
+/// cubic with the velocity offsets), 2 for a cubic taking its slopes from the targets,
+/// 0 for hold (half a period) and in CST or without delay compensation. For aligning
+/// telemetry.
 std::uint32_t knot_lead_cycles(const ControllerConfig& c, std::size_t drive);
 
 /// Checks a configuration (finite, positive values, consistent ranges). Returns a
@@ -326,8 +336,7 @@ class Controller {
   bool prev_from_stream_ = false;  ///< so was the last cycle's
   model::CartesianSample prev_stream_{};
   Vec3 jerk_{Vec3::Zero()};  ///< of the stream [m/s^3]; zero when not known
-  Vec4 prev_knot_tau_{Vec4::Zero()};  ///< the last cycle's feedforward at its knot [N m]
-  bool knot_tau_valid_ = false;       ///< ... computed for the knot before this one
+  bool stream_knot_before_ = false;  ///< the last cycle's target was a pose of the stream
   double phi_jerk_ = 0.0;    ///< [rad/s^3]
 
   // payload estimation: the model's torque without payload (tau0) and per kg (y) at the

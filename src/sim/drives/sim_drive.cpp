@@ -306,9 +306,9 @@ void SimDrive::reset_application() noexcept {
   demand_counts_ = pos_counts_;
   follow_err_ = 0.0;
   target_raw_ = wrap32(std::llround(pos_counts_));
-  target_cur_ = target_prev_ = static_cast<double>(std::llround(pos_counts_));
+  target_cur_ = target_prev_ = target_prev2_ = target_prev3_ = static_cast<double>(std::llround(pos_counts_));
   v_ff_ = v_ff_prev_ = 0.0;
-  tau_off_ = tau_off_prev_ = 0.0;
+  tau_off_ = tau_off_prev_ = tau_off_prev2_ = 0.0;
 }
 
 void SimDrive::boot(FrameSink& out) noexcept {
@@ -373,7 +373,11 @@ void SimDrive::refresh() noexcept {
 }
 
 void SimDrive::resolve_maps() noexcept {
+  vel_offset_mapped_ = false;
   for (std::size_t n = 0; n < ObjectStore::kPdos; ++n) {
+    if (pdo_valid(od_.rpdo_cob[n]))
+      for (std::size_t k = 0; k < od_.rpdo_map_count[n] && k < ObjectStore::kMapEntries; ++k)
+        vel_offset_mapped_ = vel_offset_mapped_ || (od_.rpdo_map[n][k] >> 16) == c4::kVelocityOffset;
     for (std::size_t k = 0; k < ObjectStore::kMapEntries; ++k) {
       rmap_[n][k] = static_cast<std::int16_t>(
           k < od_.rpdo_map_count[n] ? resolve_mapping(od_.rpdo_map[n][k], kRxPdo) : -1);
@@ -842,10 +846,10 @@ void SimDrive::enter_operation() noexcept {
   const std::int32_t raw = od_.target_position;
   const std::int64_t d = static_cast<std::int32_t>(static_cast<std::uint32_t>(raw) -
                                                    static_cast<std::uint32_t>(wrap32(a)));
-  target_cur_ = target_prev_ = static_cast<double>(a + d);
+  target_cur_ = target_prev_ = target_prev2_ = target_prev3_ = static_cast<double>(a + d);
   target_raw_ = raw;
   v_ff_ = v_ff_prev_ = static_cast<double>(od_.velocity_offset);
-  tau_off_ = tau_off_prev_ = offset_torque_Nm();
+  tau_off_ = tau_off_prev_ = tau_off_prev2_ = offset_torque_Nm();
 }
 
 void SimDrive::enter_quick_stop() noexcept {
@@ -864,11 +868,14 @@ void SimDrive::latch_setpoints() noexcept {
   const std::int32_t raw = od_.target_position;
   const auto d = static_cast<std::int32_t>(static_cast<std::uint32_t>(raw) -
                                            static_cast<std::uint32_t>(target_raw_));
+  target_prev3_ = target_prev2_;
+  target_prev2_ = target_prev_;
   target_prev_ = target_cur_;
   target_cur_ += static_cast<double>(d);
   target_raw_ = raw;
   v_ff_prev_ = v_ff_;
   v_ff_ = static_cast<double>(od_.velocity_offset);
+  tau_off_prev2_ = tau_off_prev_;
   tau_off_prev_ = tau_off_;
   tau_off_ = offset_torque_Nm();
 }
@@ -1007,10 +1014,18 @@ double SimDrive::csp_torque(double dt, FrameSink& out) noexcept {
       d = target_cur_ + v_ff_ * std::min(ts, 2.0 * T);
       break;
     case CspInterpolation::Cubic: {
-      const CspDemand c = hermite(target_prev_, v_ff_prev_, target_cur_, v_ff_, T, ts);
+      // With 0x60B1 mapped its values are the knots' slopes; without, each knot's slope
+      // comes from its neighbours, so the cubic runs a period later, towards the knot
+      // before the one just latched (and the torque offset with it).
+      const bool from_offsets = vel_offset_mapped_;
+      const CspDemand c =
+          from_offsets ? hermite(target_prev_, v_ff_prev_, target_cur_, v_ff_, T, ts)
+                       : hermite(target_prev2_, (target_prev_ - target_prev3_) / (2.0 * T), target_prev_,
+                                 (target_cur_ - target_prev2_) / (2.0 * T), T, ts);
       d = c.position;
       v_ff = c.velocity;  // the demand's own slope: the cascade follows the cubic without lag
-      t_ff = tau_off_prev_ + (tau_off_ - tau_off_prev_) * std::min(ts / T, 1.0);
+      const double t0 = from_offsets ? tau_off_prev_ : tau_off_prev2_, t1 = from_offsets ? tau_off_ : tau_off_prev_;
+      t_ff = t0 + (t1 - t0) * std::min(ts / T, 1.0);
       break;
     }
   }

@@ -35,7 +35,10 @@ enum class CspInterpolation : std::uint8_t {
   Cubic,        ///< [-1] Hermite cubic from the previous (0x607A, 0x60B1) pair to this one
                 ///< over one period (one period late, like Linear): position and velocity
                 ///< continuous across SYNCs; velocity feed-forward = the cubic's slope; the
-                ///< torque offset 0x60B2 runs linearly from the previous value to this one
+                ///< torque offset 0x60B2 runs linearly from the previous value to this one.
+                ///< Without 0x60B1 in an RPDO the slope of knot k is (q_{k+1} - q_{k-1}) / 2T
+                ///< and the interval runs from knot k-2 to k-1 (two periods late), the
+                ///< torque offset likewise
 };
 
 /// 0x60C0 value of an interpolation (see CspInterpolation).

@@ -31,7 +31,8 @@
 //    feed-forward 0x60B1 and torque feed-forward 0x60B2; following error beyond 0x6065
 //    -> fault, EMCY 0x8611. CST (10): 0x6071 + 0x60B2. Both limited by 0x6072.
 //    The position demand between SYNCs: 0x60C0 interpolation sub-mode (drive_params.hpp,
-//    csp_interpolator.hpp): 0 linear, -1 cubic with the velocity offsets as slopes,
+//    csp_interpolator.hpp): 0 linear, -1 cubic with the velocity offsets as slopes (with
+//    0x60B1 not mapped: the slopes from the neighbouring targets, a period later),
 //    -2 extrapolation with the velocity offset (default), -3 hold; over the interpolation
 //    time period 0x60C2 (:1 value, :2 power of ten; the SYNC period until written).
 //  - Heartbeat producer (0x1017) and consumer (0x1016, up to 2 nodes): a monitored node
@@ -251,11 +252,15 @@ class SimDrive final : private canopen::SdoObjectAccess {
   double vel_counts_s_ = 0.0;   ///< actual [counts/s]
   double target_prev_ = 0.0;    ///< unwrapped target of the previous cycle [counts]
   double target_cur_ = 0.0;     ///< unwrapped target of this cycle [counts]
+  double target_prev2_ = 0.0;   ///< ... two cycles back (cubic without 0x60B1)
+  double target_prev3_ = 0.0;   ///< ... three cycles back
   std::int32_t target_raw_ = 0; ///< last latched 0x607A
   double v_ff_ = 0.0;           ///< latched 0x60B1 [counts/s]
   double v_ff_prev_ = 0.0;      ///< 0x60B1 of the previous cycle [counts/s]
   double tau_off_ = 0.0;        ///< latched 0x60B2 [N m, motor]
   double tau_off_prev_ = 0.0;   ///< 0x60B2 of the previous cycle [N m, motor]
+  double tau_off_prev2_ = 0.0;  ///< ... two cycles back
+  bool vel_offset_mapped_ = false;  ///< a valid RPDO maps 0x60B1 (cubic: the slopes' source)
   CspInterpolation interp_ = CspInterpolation::Extrapolate;  ///< from 0x60C0
   std::uint32_t substeps_since_sync_ = 0;
   double demand_counts_ = 0.0;
