@@ -127,7 +127,9 @@ drives:                      # required: exactly 4 entries, in this order: crank
                              #   node computes target and offsets for (include/delta/control/controller.hpp,
                              #   "CSP timing"): linear (0x60C0 = 0, the standard's: a line to the latched
                              #   target over the next period) | cubic (a Hermite cubic between (target,
-                             #   velocity offset) knots, the torque offset ramped; linear in csp_none)
+                             #   velocity offset) knots, the torque offset ramped; linear in csp_none;
+                             #   without 0x60B1 mapped, csp_torque8, the slopes from the targets, a
+                             #   period later, in csp_none too; the node times it so)
                              #   | hold (no interpolation: the target held over the period); default linear.
                              #   0x60C0 and 0x60C2 (interpolation time period = bus.period_us, which must
                              #   be 1..255 times a power of ten seconds) are written at boot

@@ -122,8 +122,9 @@ Controller::Controller(const model::Params& P, const ControllerConfig& cfg) : P_
   payload_est_.store(cfg_.payload_estimation.mode == PayloadEstimation::Off ? std::numeric_limits<double>::quiet_NaN()
                                                                             : estimator_.estimate(),
                      std::memory_order_relaxed);
-  const bool knots = cfg_.csp_interpolation == CspInterpolation::Cubic && !is_cst(cfg_.mode);
-  instant_lead_ = cfg_.delay_compensation ? cfg_.setpoint_lead_cycles + (knots ? 1u : 0u) : kPoseLeadCycles;
+  // The estimate's instant: a SYNC, that at which the cranks' targets are reached (CSP
+  // timing; hold drives and CST: the act time).
+  instant_lead_ = cfg_.delay_compensation ? cfg_.setpoint_lead_cycles + knot_lead_cycles(cfg_, 0) : kPoseLeadCycles;
 }
 
 void Controller::estimate_payload(const CycleInput& in, const JointState& a) {
@@ -375,18 +376,25 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
   // Timing and CSP timing in the header): the act time t_L, the middle of the period after
   // it, and the knots one, two and three periods on (kAct .. kKnot3 one period apart).
   // Each is evaluated once, when needed.
-  enum : std::size_t { kMid, kAct, kKnot, kKnot2, kKnot3, kInstants };
+  enum : std::size_t { kMid, kAct, kKnot, kKnot2, kKnot3, kInstantCount };
   const double act = (static_cast<double>(cfg_.setpoint_lead_cycles) - static_cast<double>(kPoseLeadCycles)) * T;
-  const std::array<double, kInstants> shift =
-      comp ? std::array<double, kInstants>{act + 0.5 * T, act, act + T, act + 2.0 * T, act + 3.0 * T}
-           : std::array<double, kInstants>{};
-  std::array<JointTarget, kInstants> jx;
-  std::array<model::Status, kInstants> sx;
+  const std::array<double, kInstantCount> shift =
+      comp ? std::array<double, kInstantCount>{act + 0.5 * T, act, act + T, act + 2.0 * T, act + 3.0 * T}
+           : std::array<double, kInstantCount>{};
+  std::array<JointTarget, kInstantCount> jx;
+  std::array<model::Status, kInstantCount> sx;
+  // The payload estimate's instant (instant_lead_): the model there without payload and
+  // per kg of it (linear in the payload), for the estimate once the feedback of that
+  // instant comes in; taken while kd_des_ is that instant's.
+  const std::size_t est_at = kAct + knot_lead_cycles(cfg_, 0);
+  Vec3 y_payload;
+  bool have_y = false;
   std::uint32_t done = 0;
   auto at = [&](std::size_t i) {
     if ((done & (1u << i)) == 0) {
       sx[i] = joint_target(P_, cfg_.reduction, payload, shift[i] != 0.0 ? ahead(s, shift[i]) : s, kd_des_, jx[i]);
       done |= 1u << i;
+      if (i == est_at && sx[i].ok()) have_y = model::payload_torques(P_, kd_des_, y_payload).ok();
     }
     return sx[i].ok();
   };
@@ -406,10 +414,7 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
     emit(c, out, st.chain, 0.0);
     return false;
   }
-  // The model at the target's instant without payload and per kg of it (linear in the
-  // payload), for the estimate once the feedback of that instant comes in.
-  Vec3 y_payload;
-  const bool have_y = model::payload_torques(P_, kd_des_, y_payload).ok();
+  if (!at(est_at)) have_y = false;
   if (!in_workspace(cfg_.limits.workspace, s.p, s.phi)) {
     emit(EventCode::PoseOutOfWorkspace, out, -1, 0.0);
     return false;
@@ -498,7 +503,7 @@ bool Controller::follow(const model::CartesianSample& s, const JointState& a, Cy
     e.cycle = stats_.cycles;
     e.valid = true;
     e.y = y_payload;
-    e.tau0 = jt.tau_ff.head<3>() - payload * y_payload;
+    e.tau0 = jx[est_at].tau_ff.head<3>() - payload * y_payload;
   }
   return true;
 }

@@ -93,9 +93,9 @@ struct Metrics {
 /// Rows are matched in order to the trajectory samples (exact values); the window is the
 /// Running rows whose sample time is >= t_from. Throws if no row matched.
 /// The crank error compares the telemetry's q_d (the target for its act time) of row
-/// n - q_lead with the angles of row n + lag: q_lead = 1 when the drives interpolate
-/// between knots (control.csp_interpolation: cubic, CSP modes: the q_d of a row is the
-/// target one period further on, the pose of the next row).
+/// n - q_lead with the angles of row n + lag: q_lead = control::knot_lead_cycles, the
+/// periods by which a row's q_d lies after its act time (1 for linear and cubic CSP
+/// drives: the target of the next row's pose; 2 for a cubic one without 0x60B1).
 Metrics evaluate(const std::vector<Row>& rows, const std::vector<model::CartesianSample>& traj,
                  double t_from, int lag = 2, int q_lead = 0);
 

@@ -347,7 +347,7 @@ class Controller {
     Vec3 tau0{Vec3::Zero()};
     Vec3 y{Vec3::Zero()};
   };
-  static constexpr std::size_t kInstants = 16;  ///< > feedback age + setpoint lead + 1
+  static constexpr std::size_t kInstants = 16;  ///< > feedback age + setpoint lead + knot lead (2) + 1
   std::array<ModelInstant, kInstants> instants_{};
   std::uint64_t instant_lead_ = 1;  ///< cycles from a target's cycle to its instant
   PayloadEstimator estimator_;
