@@ -199,18 +199,22 @@ TEST(NodeConfigBoot, SdoWritesIncludingValuesLongerThanFourBytes) {
       "sdo: [{object: \"0x6065:0/32\", value: 100000}, {object: \"0x2010:0\", string: \"crank one, left side\"}, "
       "{object: \"0x60C2:1/8\", value: 0x02}, {object: \"0x2011:0/16\", value: -2}]"));
   const auto& d = c.master.drives[0];
-  ASSERT_EQ(d.extra_write_count, 4u);
-  EXPECT_EQ(d.extra_writes[0].index, 0x6065u);
-  EXPECT_EQ(d.extra_writes[0].size, 4u);
-  EXPECT_EQ(d.extra_writes[0].value, 100000u);
-  EXPECT_EQ(d.extra_writes[1].index, 0x2010u);
-  EXPECT_EQ(d.extra_writes[1].size, 20u);
-  EXPECT_EQ(std::string(reinterpret_cast<const char*>(d.extra_writes[1].data.data()), 20), "crank one, left side");
-  EXPECT_EQ(d.extra_writes[2].sub, 1u);
-  EXPECT_EQ(d.extra_writes[2].size, 1u);
-  EXPECT_EQ(d.extra_writes[2].value, 2u);
-  EXPECT_EQ(d.extra_writes[3].value, 0xFFFEu);
-  EXPECT_EQ(d.extra_writes[3].size, 2u);
+  // 0x60C0 (interpolation, default linear) first, the interpolation period 0x60C2 last
+  ASSERT_EQ(d.extra_write_count, 7u);
+  EXPECT_EQ(d.extra_writes[0].index, 0x60C0u);
+  EXPECT_EQ(d.extra_writes[5].index, 0x60C2u);
+  EXPECT_EQ(d.extra_writes[6].index, 0x60C2u);
+  EXPECT_EQ(d.extra_writes[1].index, 0x6065u);
+  EXPECT_EQ(d.extra_writes[1].size, 4u);
+  EXPECT_EQ(d.extra_writes[1].value, 100000u);
+  EXPECT_EQ(d.extra_writes[2].index, 0x2010u);
+  EXPECT_EQ(d.extra_writes[2].size, 20u);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(d.extra_writes[2].data.data()), 20), "crank one, left side");
+  EXPECT_EQ(d.extra_writes[3].sub, 1u);
+  EXPECT_EQ(d.extra_writes[3].size, 1u);
+  EXPECT_EQ(d.extra_writes[3].value, 2u);
+  EXPECT_EQ(d.extra_writes[4].value, 0xFFFEu);
+  EXPECT_EQ(d.extra_writes[4].size, 2u);
   expect_refused(with_drive1("sdo: [{object: \"0x6065:0/32\"}]"), "sdo:", "drives[0].sdo[0]",
                  "expected exactly one of value and string");
   expect_refused(with_drive1("sdo: [{object: \"0x6065:0/24\", value: 1}]"), "sdo:", "drives[0].sdo[0].object",
