@@ -208,7 +208,9 @@ TEST(NodeStatus, APeerThatHangsUpRaisesNoSigpipe) {
       const int fd = connect_to(path);
       const int one = 1;
       (void)::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &one, sizeof one);
-      (void)::write(fd, "status json\n", 12);
+      // The peers' own sends must not raise it either: the server closes a peer beyond the
+      // ones it serves after its busy reply, maybe before that peer has written.
+      (void)::send(fd, "status json\n", 12, MSG_NOSIGNAL);
       ::close(fd);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
