@@ -9,8 +9,11 @@
 #                    `ctest --test-dir $DELTA_BUILD_DIR -L vcan`)
 #   --all            also runs the sanitizers, clang-tidy and the soak again (about 1.5 h)
 #   --tables         runs nothing, only rewrites RELIABILITY.md
+#   --section campaign  runs nothing, rewrites only the "Fuzzing campaign" section from
+#                    the last campaign's results (tools/fuzz/run.sh --campaign calls it);
+#                    without them the section in RELIABILITY.md is kept as it is
 #
-#   bash tools/reliability.sh [--tables|--all]
+#   bash tools/reliability.sh [--tables|--all|--section campaign]
 # Environment: DELTA_BUILD_DIR (default build: the test command's tree) and the
 # scripts' own (DELTA_FUZZ_SECONDS, DELTA_JOBS, DELTA_CXX, DELTA_SOAK_MINUTES, default 30);
 # DELTA_SOAK_DIR: the soak's results (default $DELTA_BUILD_DIR/soak).
@@ -24,8 +27,66 @@ TIDY_TSV=$ROOT/build-fuzz/tidy/tidy.tsv
 SAN_TSVS=("$ROOT/build-asan/sanitize.tsv" "$ROOT/build-tsan/sanitize.tsv")
 SOAK_DIR=${DELTA_SOAK_DIR:-$BUILD/soak}
 VCAN_LOGS=$BUILD/vcan-results/tests  # one <name>.log per vcan test (tools/vcan/run-suite.sh)
+CAMPAIGN_DIR=${DELTA_FUZZ_CAMPAIGN_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/delta-ct/fuzz-campaign}
 MODE=${1:-}
 rc=0
+out=$ROOT/RELIABILITY.md
+
+# when FILE: the date a result file was written (UTC).
+when() { date -u -r "$1" +%Y-%m-%d 2>/dev/null || echo "?"; }
+
+# The "Fuzzing campaign" section as RELIABILITY.md has it now (kept when this machine has
+# no campaign results).
+old_campaign=$(awk '/^## Fuzzing campaign/ { p = 1; print; next } p && /^## / { exit } p' "$out" 2>/dev/null)
+
+# campaign_section: the section from CAMPAIGN_DIR/campaign.tsv (tools/fuzz/run.sh --campaign).
+campaign_section() {
+  local tsv=$CAMPAIGN_DIR/campaign.tsv
+  if [ ! -s "$tsv" ]; then
+    if [ -n "$old_campaign" ]; then printf '%s\n' "$old_campaign"; return; fi
+  fi
+  cat <<'CAMPAIGN'
+## Fuzzing campaign
+
+`nice -n 19 bash tools/fuzz/run.sh --campaign` (options `--runs N`, default 1e7,
+`--max-time S` per target, default 7200 s): the same fuzzers, builds and checks as above,
+each run until it has executed N inputs or S seconds have passed, one after the other,
+continuing from the corpus grown by the earlier campaigns (kept out of the repository, in
+~/.cache/delta-ct/fuzz-campaign/corpus/NAME; the committed seeds are added each time).
+Every fuzz_* target of the build takes part, a new one included. Ended by = what stopped the
+run: the executions reached, the time limit, or a finding. Exec/s = inputs run / time.
+
+CAMPAIGN
+  if [ -s "$tsv" ]; then
+    echo "| Fuzz target | Inputs run | Exec/s | Ended by | cov | ft | Corpus | Time [s] | Crashes | Result | Measured |"
+    echo "|---|---:|---:|---|---:|---:|---:|---:|---:|---|---|"
+    awk -F'\t' '{printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", $1, $2, $9, $10, $3, $4, $5, $6, $7, $8, $11}' "$tsv"
+    awk -F'\t' '{n += $2; t += $6} END {printf "\nTotal: %d inputs, %d targets, %.1f h.", n, NR, t / 3600}' "$tsv"
+    [ -s "$CAMPAIGN_DIR/commit" ] && printf ' At commit %s.' "$(cat "$CAMPAIGN_DIR/commit")"
+    echo
+    [ -s "$CAMPAIGN_DIR/notes.md" ] && { echo; cat "$CAMPAIGN_DIR/notes.md"; }
+  else
+    echo "(no campaign yet: run nice -n 19 bash tools/fuzz/run.sh --campaign)"
+  fi
+  echo
+}
+
+if [ "$MODE" = "--section" ]; then
+  [ "${2:-}" = campaign ] || { echo "reliability: --section takes: campaign" >&2; exit 2; }
+  new=$(campaign_section)
+  tmp=$(mktemp)
+  # Replace the section (up to the next "## "), or put it before "## Sanitizers".
+  NEW=$new awk 'BEGIN { new = ENVIRON["NEW"] }
+    /^## Fuzzing campaign/ { print new; print ""; skip = 1; done = 1; next }
+    skip && /^## / { skip = 0 }
+    skip { next }
+    /^## Sanitizers/ && !done { print new; print ""; done = 1 }
+    { print }' "$out" | cat -s >"$tmp"
+  mv "$tmp" "$out"
+  echo "reliability: rewrote the fuzzing campaign section of $out"
+  exit 0
+fi
+
 if [ "$MODE" != "--tables" ]; then
   bash "$ROOT/tools/fuzz/run.sh" || rc=1
 fi
@@ -36,10 +97,6 @@ if [ "$MODE" = "--all" ]; then
   DELTA_BUILD_DIR=$BUILD bash "$ROOT/tools/soak/soak.sh" "${DELTA_SOAK_MINUTES:-30}" --out "$SOAK_DIR" || rc=1
 fi
 
-# when FILE: the date a result file was written (UTC).
-when() { date -u -r "$1" +%Y-%m-%d 2>/dev/null || echo "?"; }
-
-out=$ROOT/RELIABILITY.md
 {
   cat <<'HEAD'
 # Reliability
@@ -71,8 +128,9 @@ HEAD
     echo "(no results yet: run bash tools/fuzz/run.sh)"
   fi
   [ -s "$FUZZ_TSV" ] && echo "Measured $(when "$FUZZ_TSV")."
+  echo
+  campaign_section
   cat <<'MID'
-
 ## Sanitizers
 
 The unit tests built with sanitizers (tools/sanitize.sh, -O1 -g, -fno-sanitize-recover=all,

@@ -5,6 +5,14 @@
 #   bash tools/fuzz/run.sh                 configure + build build-fuzz, run every fuzzer
 #   bash tools/fuzz/run.sh NAME...         the same, only the fuzzers named
 #   bash tools/fuzz/run.sh --run-only BUILD NAME   run one already built fuzzer (CTest)
+#   bash tools/fuzz/run.sh --campaign [--runs N] [--max-time S] [--dir DIR] [NAME...]
+#        the long campaign: each fuzzer (every fuzz_* binary the build makes, so a new
+#        target joins by itself) runs until N executions (default 1e7) or S seconds
+#        (default 7200) have passed, whichever comes first, continuing from the corpus
+#        grown by earlier campaigns in DIR (default ~/.cache/delta-ct/fuzz-campaign, out
+#        of the repository); its table goes into RELIABILITY.md ("Fuzzing campaign",
+#        tools/reliability.sh --section campaign). Meant to run in the background:
+#        `nice -n 19 bash tools/fuzz/run.sh --campaign`.
 #
 # Environment: DELTA_FUZZ_SECONDS (default 20) per fuzzer, DELTA_FUZZ_BUILD (default
 # build-fuzz), DELTA_JOBS (default 2).
@@ -18,22 +26,26 @@ ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 SECS=${DELTA_FUZZ_SECONDS:-20}
 JOBS=${DELTA_JOBS:-2}
 
-# run_one BUILD NAME: runs BUILD/tests/fuzz/fuzz_NAME, appends a line to results.tsv.
+# run_one BUILD NAME [WORKDIR RUNS]: runs BUILD/tests/fuzz/fuzz_NAME for $SECS seconds (or
+# RUNS executions, if given, whichever ends first), appends a line to WORKDIR/results.tsv
+# (default BUILD/fuzz). With a WORKDIR the grown corpus there is kept from the last run.
 run_one() {
-  local build=$1 name=$2
+  local build=$1 name=$2 dir=${3:-$1/fuzz} maxruns=${4:-}
   local bin=$build/tests/fuzz/fuzz_$name
   local seeds=$ROOT/tests/fuzz/corpus/$name
-  local work=$build/fuzz/corpus/$name art=$build/fuzz/artifacts/$name log=$build/fuzz/logs/$name.log
+  local work=$dir/corpus/$name art=$dir/artifacts/$name log=$dir/logs/$name.log
   [ -x "$bin" ] || { echo "fuzz: $bin not built" >&2; return 1; }
   [ -d "$seeds" ] || { echo "fuzz: no seed corpus $seeds" >&2; return 1; }
-  rm -rf "$work" "$art"
+  [ -n "$maxruns" ] || rm -rf "$work"
+  rm -rf "$art"
   mkdir -p "$work" "$art" "$(dirname "$log")"
-  local rc=0 t0 t1
+  local rc=0 t0 t1 limits=(-max_total_time="$SECS")
+  [ -z "$maxruns" ] || limits+=(-runs="$maxruns")
   t0=$(date +%s)
   # LeakSanitizer runs at exit and on each input libFuzzer suspects; UBSan aborts.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:symbolize=1 \
   UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-    "$bin" -max_total_time="$SECS" -timeout=10 -rss_limit_mb=2048 -max_len=4096 \
+    "$bin" "${limits[@]}" -timeout=10 -rss_limit_mb=2048 -max_len=4096 \
       -error_exitcode=77 -timeout_exitcode=78 -print_final_stats=1 \
       -artifact_prefix="$art/" "$work" "$seeds" >"$log" 2>&1 || rc=$?
   t1=$(date +%s)
@@ -46,13 +58,13 @@ run_one() {
   crashes=$(find "$art" -type f | wc -l)
   if [ "$rc" -eq 0 ] && [ "$crashes" -eq 0 ]; then status=ok; else status="FAILED(rc=$rc)"; fi
   printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$name" "${runs:-0}" "${cov:-0}" "${ft:-0}" \
-    "${corp:-0}" "$((t1 - t0))" "$crashes" "$status" >>"$build/fuzz/results.tsv"
+    "${corp:-0}" "$((t1 - t0))" "$crashes" "$status" >>"$dir/results.tsv"
   if [ "$status" != ok ]; then
     echo "fuzz: $name: $status, log $log, inputs in $art" >&2
     grep -E -m5 'ERROR|SUMMARY|runtime error|property failed|Timeout|leak' "$log" >&2 || true
     return 1
   fi
-  echo "fuzz: $name: $runs runs, cov $cov, ft $ft, ${SECS}s: ok"
+  echo "fuzz: $name: $runs runs, cov $cov, ft $ft, $((t1 - t0)) s: ok"
 }
 
 print_table() {
@@ -61,6 +73,26 @@ print_table() {
   echo "|---|---:|---:|---:|---:|---:|---:|---|"
   awk -F'\t' '{printf "| %s | %s | %s | %s | %s | %s | %s | %s |\n", $1, $2, $3, $4, $5, $6, $7, $8}' "$tsv"
 }
+
+CAMPAIGN=0
+if [ "${1:-}" = "--campaign" ]; then
+  CAMPAIGN=1
+  shift
+  CRUNS=10000000
+  SECS=7200
+  CDIR=${DELTA_FUZZ_CAMPAIGN_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/delta-ct/fuzz-campaign}
+  while [ $# -gt 0 ]; do
+    case $1 in
+      --runs) CRUNS=$2; shift 2 ;;
+      --max-time) SECS=$2; shift 2 ;;
+      --dir) CDIR=$2; shift 2 ;;
+      -*) echo "fuzz: unknown option $1 (--runs N, --max-time S, --dir DIR)" >&2; exit 2 ;;
+      *) break ;;
+    esac
+  done
+  [[ $CRUNS =~ ^[1-9][0-9]*$ && $SECS =~ ^[1-9][0-9]*$ ]] \
+    || { echo "fuzz: --runs and --max-time take a positive whole number" >&2; exit 2; }
+fi
 
 if [ "${1:-}" = "--run-only" ]; then
   build=$2
@@ -89,6 +121,31 @@ if [ ${#names[@]} -eq 0 ]; then
   mapfile -t names < <(find "$BUILD/tests/fuzz" -maxdepth 1 -type f -executable -name 'fuzz_*' \
                          -printf '%f\n' | sed 's/^fuzz_//' | sort)
 fi
+if [ $CAMPAIGN -eq 1 ]; then
+  # One fuzzer after the other (the corpus of each grows in CDIR/corpus/NAME and stays
+  # for the next campaign); campaign.tsv adds the rate and what ended the run.
+  mkdir -p "$CDIR"
+  : >"$CDIR/results.tsv"
+  : >"$CDIR/campaign.tsv.new"
+  rc=0
+  i=0
+  for n in "${names[@]}"; do
+    i=$((i + 1))
+    echo "fuzz campaign: $n ($i of ${#names[@]}): up to $CRUNS runs or $SECS s, corpus $CDIR/corpus/$n"
+    run_one "$BUILD" "$n" "$CDIR" "$CRUNS" || rc=1
+    tail -1 "$CDIR/results.tsv" | awk -F'\t' -v want="$CRUNS" -v secs="$SECS" -v day="$(date -u +%Y-%m-%d)" \
+      'BEGIN { OFS = "\t" } { rate = $6 > 0 ? $2 / $6 : 0
+        ended = $2 >= want ? "runs" : ($8 == "ok" ? "time (" secs " s)" : "finding")
+        print $1, $2, $3, $4, $5, $6, $7, $8, sprintf("%.0f", rate), ended, day }' >>"$CDIR/campaign.tsv.new"
+  done
+  mv "$CDIR/campaign.tsv.new" "$CDIR/campaign.tsv"
+  git -C "$ROOT" rev-parse --short HEAD >"$CDIR/commit" 2>/dev/null || true
+  echo
+  print_table "$CDIR/results.tsv"
+  DELTA_FUZZ_CAMPAIGN_DIR=$CDIR bash "$ROOT/tools/reliability.sh" --section campaign || rc=1
+  exit $rc
+fi
+
 mkdir -p "$BUILD/fuzz"
 : >"$BUILD/fuzz/results.tsv"
 rc=0
