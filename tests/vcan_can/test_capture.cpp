@@ -520,3 +520,52 @@ TEST(Capture, SdoWritesAndReadsExpeditedAndSegmented) {
   EXPECT_TRUE(has(r, "no acknowledged SDO write of 0x605A:00 = 2 (none of that object)"));
   EXPECT_TRUE(has(r, "no completed SDO read of 0x1009:00"));
 }
+
+// candump writes frames in the order its socket received them; with two CPUs a frame can
+// reach the socket after one stamped later. The checks read the frames in the order of
+// their kernel time stamps: a log with lines swapped gives the result of the ordered one.
+TEST(Capture, OutOfOrderLogIsReadInTimeStampOrder) {
+  // Enabled cycles, EMCY at 100.031, the quick stop from the cycle at 100.036 on.
+  std::string ordered = kBoot;
+  for (int k = 0; k < 5; ++k) ordered += cycle(100.010 + 0.004 * k, "0F00E82E0300", "000000000A00", kEnabled);
+  ordered += "(100.030900) vcan0 201#0F00E82E0300\n";  // an enabled setpoint just before the EMCY
+  ordered += "(100.031000) vcan0 081#1023030000000000\n";
+  ordered += cycle(100.032, "0F00E82E0300", "000000000A00", kEnabled);
+  for (int k = 1; k < 10; ++k) ordered += cycle(100.032 + 0.004 * k, "0200E82E0300", "000000000000", "170000000000");
+
+  // The same frames, logged out of order: the setpoint of 100.0309 after the EMCY, and the
+  // SYNC of 100.036 after its own RPDO1.
+  std::string swapped = ordered;
+  auto swap_lines = [&](const std::string& a, const std::string& b) {
+    const std::string both = a + b;
+    const auto at = swapped.find(both);
+    ASSERT_NE(at, std::string::npos) << a << b;
+    swapped.replace(at, both.size(), b + a);
+  };
+  swap_lines("(100.030900) vcan0 201#0F00E82E0300\n", "(100.031000) vcan0 081#1023030000000000\n");
+  swap_lines("(100.036000) vcan0 080#\n", "(100.036100) vcan0 201#0200E82E0300\n");
+  ASSERT_NE(swapped, ordered);
+
+  Expect x;
+  x.stopped_after = parse_event("emcy");
+  x.safe_within = 2;
+  const Result a = run(ordered, x);
+  ASSERT_TRUE(a.violations.empty()) << a.violations.front();
+  EXPECT_EQ(a.reordered, 0u);
+  const Result b = run(swapped, x);
+  EXPECT_TRUE(b.violations.empty()) << b.violations.front();  // in log order: an enabled setpoint after the EMCY
+  EXPECT_EQ(b.reordered, 2u);
+  EXPECT_EQ(b.frames, a.frames);
+  EXPECT_EQ(b.syncs, a.syncs);
+  EXPECT_EQ(b.rpdos, a.rpdos);
+  EXPECT_EQ(b.unsafe_frames, 0u);
+  EXPECT_EQ(b.safe_state_cycles, a.safe_state_cycles);
+  EXPECT_DOUBLE_EQ(b.event_t, a.event_t);
+  EXPECT_DOUBLE_EQ(b.frames_per_cycle, a.frames_per_cycle);
+
+  // The first line is not the earliest frame: the capture starts at the earliest stamp
+  // (100.000000, kBoot's first line, logged second: the one frame out of order).
+  const Result c = run("(100.000500) vcan0 701#00\n" + kBoot);
+  EXPECT_DOUBLE_EQ(c.t0, 100.0);
+  EXPECT_EQ(c.reordered, 1u);
+}

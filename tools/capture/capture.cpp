@@ -547,17 +547,34 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
     r.safe_state_cycles = static_cast<int>(syncs_after_event);
   };
 
-  std::string line, why;
-  Frame f;
-  while (std::getline(in, line)) {
-    ++r.lines;
-    if (!parse_line(line, f, &why)) {
-      if (!why.empty()) {
-        ++r.bad_lines;
-        if (r.bad_lines <= 5) note("line " + std::to_string(r.lines) + ": not a candump frame: " + why);
+  // The frames in the order of their kernel time stamps: candump writes them in the order
+  // its socket received them, and on a machine with more than one CPU two frames sent at
+  // nearly the same time from different CPUs can reach the socket swapped (the later
+  // stamp first). Every check below reads the bus in time order; stable, so frames with
+  // the same stamp keep the log's order.
+  std::vector<Frame> frames;
+  {
+    std::string line, why;
+    Frame pf;
+    std::int64_t latest_us = 0;
+    while (std::getline(in, line)) {
+      ++r.lines;
+      if (!parse_line(line, pf, &why)) {
+        if (!why.empty()) {
+          ++r.bad_lines;
+          if (r.bad_lines <= 5) note("line " + std::to_string(r.lines) + ": not a candump frame: " + why);
+        }
+        continue;
       }
-      continue;
+      if (!frames.empty() && pf.t_us < latest_us) ++r.reordered;
+      latest_us = frames.empty() ? pf.t_us : std::max(latest_us, pf.t_us);
+      frames.push_back(pf);
     }
+    std::stable_sort(frames.begin(), frames.end(), [](const Frame& a, const Frame& b) { return a.t_us < b.t_us; });
+  }
+  if (r.reordered > 0)
+    note(std::to_string(r.reordered) + " frames logged after a frame with a later time stamp (read in time order)");
+  for (const Frame& f : frames) {
     if (first_frame) {
       r.t0 = f.t;
       r.t0_us = f.t_us;
@@ -1312,6 +1329,7 @@ void print_summary(std::ostream& os, const Result& r, const Layout& L) {
 void print_machine(std::ostream& os, const Result& r) {
   auto kv = [&](const char* k, const std::string& v) { os << "CAPTURE\t" << k << "\t" << v << "\n"; };
   kv("frames", std::to_string(r.frames));
+  kv("reordered_frames", std::to_string(r.reordered));
   kv("duration_s", fixed(r.t1 - r.t0, 6));
   kv("syncs", std::to_string(r.syncs));
   kv("event_rpdos", std::to_string(r.event_rpdos));

@@ -216,6 +216,9 @@ struct Seen {
 
 struct Result {
   std::uint64_t lines = 0, frames = 0, bad_lines = 0, error_frames = 0;
+  /// Frames the log has after a frame with a later kernel time stamp; analyze() reads
+  /// the frames sorted by their stamps (stable), so these are checked in time order.
+  std::uint64_t reordered = 0;
   double t0 = 0, t1 = 0;                        ///< first and last frame time
   std::int64_t t0_us = 0, t1_us = 0;
   std::map<std::uint32_t, std::uint64_t> per_id;  ///< frames per COB-ID (ext ids with bit 31)
