@@ -189,4 +189,31 @@ TEST(SyncGate, AFrameSeenTwiceInACycleCountsOnce) {
   EXPECT_EQ(g.poll(kMs), Verdict::Wait);
 }
 
+// Paced: a cycle whose frames are all there after 1 ms is closed only at the minimum
+// cycle (4 ms after its SYNC): never faster than real time. A slower cycle is closed when
+// its last frame comes; the recorded cycle length is the time to the last frame.
+TEST(SyncGate, APacedCycleLastsAtLeastTheMinimumCycle) {
+  GateOptions o = lossy();
+  o.min_cycle_ns = 4 * kMs;
+  CycleGate g(kIds, o);
+  g.start(0);
+  for (const WaitId& w : kIds) g.on_frame(frame(w.id, static_cast<std::uint8_t>(w.len)));
+  EXPECT_EQ(g.poll(1 * kMs), Verdict::Wait);
+  EXPECT_EQ(g.deadline(), 4 * kMs);
+  EXPECT_EQ(g.poll(3 * kMs), Verdict::Wait);
+  EXPECT_EQ(g.poll(4 * kMs), Verdict::Locked);
+  EXPECT_EQ(full_cycle(g, 4 * kMs, 6 * kMs), Verdict::Complete);  // 6 ms > 4 ms: at once
+  g.start(10 * kMs);
+  for (const WaitId& w : kIds) g.on_frame(frame(w.id, static_cast<std::uint8_t>(w.len)));
+  EXPECT_EQ(g.poll(11 * kMs), Verdict::Wait);
+  EXPECT_EQ(g.poll(14 * kMs), Verdict::Complete);
+  EXPECT_EQ(g.counts().longest_ns, 6 * kMs);  // not the paced 4 ms of the last one
+  EXPECT_EQ(g.counts().complete, 2u);
+  // Without pacing the same cycle is closed at once.
+  CycleGate u(kIds, lossy());
+  u.start(0);
+  for (const WaitId& w : kIds) u.on_frame(frame(w.id, static_cast<std::uint8_t>(w.len)));
+  EXPECT_EQ(u.poll(1 * kMs), Verdict::Locked);
+}
+
 }  // namespace

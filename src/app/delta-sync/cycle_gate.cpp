@@ -16,6 +16,7 @@ CycleGate::CycleGate(std::span<const WaitId> ids, const GateOptions& opt) noexce
 void CycleGate::start(std::int64_t now) noexcept {
   ++c_.cycles;
   started_ = now;
+  completed_ = -1;
   seen_.fill(false);
   missing_ = n_;
 }
@@ -44,12 +45,15 @@ std::int64_t CycleGate::bound_ns() const noexcept {
 }
 
 std::int64_t CycleGate::deadline() const noexcept {
+  if (missing_ == 0) return started_ + o_.min_cycle_ns;
   return started_ + (locked_ ? bound_ns() : o_.free_period_ns);
 }
 
 Verdict CycleGate::poll(std::int64_t now) noexcept {
   if (missing_ == 0) {
-    const std::int64_t d = now - started_;
+    if (completed_ < 0) completed_ = now;
+    if (now - started_ < o_.min_cycle_ns) return Verdict::Wait;
+    const std::int64_t d = completed_ - started_;
     recent_[recent_pos_] = d;
     recent_pos_ = (recent_pos_ + 1) % kWindow;
     recent_n_ = std::min(recent_n_ + 1, kWindow);

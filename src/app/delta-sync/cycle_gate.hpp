@@ -16,6 +16,11 @@
 //   clamp(lost_factor x the longest of the last kWindow complete cycles, lost_min_ns, stall_ns)
 // so that a lost frame costs a few normal cycle lengths, however slow the machine is.
 // A frame that is late beyond the bound (not lost) then counts for the next cycle.
+// With min_cycle_ns > 0 a complete cycle is not closed before min_cycle_ns after its SYNC:
+// lock-step then never runs faster than the configured period in wall-clock time, so that
+// everything timed on the wall clock (heartbeats, their time-outs) meets the trajectory no
+// later than on a real bus, however fast the machine is; a slow machine only slows it.
+// The cycle length recorded (longest, the bound's window) is the time to the last frame.
 // Times are CLOCK_MONOTONIC nanoseconds. No allocation after construction, no exceptions.
 #include <array>
 #include <cstddef>
@@ -38,6 +43,7 @@ struct GateOptions {
   std::int64_t lost_min_ns = 0;             ///< shortest bound of a locked cycle; 0: stall_ns always
   double lost_factor = 4.0;                 ///< bound = factor x the longest recent complete cycle
   std::uint32_t stall_cycles = 1;           ///< incomplete locked cycles in a row that make a stall
+  std::int64_t min_cycle_ns = 0;            ///< a complete cycle lasts at least this long; 0: no pacing
 };
 
 enum class Verdict : std::uint8_t {
@@ -98,6 +104,7 @@ class CycleGate {
   bool locked_ = false;
   std::uint32_t lost_in_row_ = 0;
   std::int64_t started_ = 0, recent_max_ = 0;
+  std::int64_t completed_ = -1;  ///< when the cycle's last frame was first seen by poll(); -1: not yet
   GateCounts c_;
 };
 

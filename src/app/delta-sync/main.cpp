@@ -3,7 +3,7 @@
 //
 //   delta-sync --iface vcan0 --wait 0x181:6,0x182:6,...,0x201:6,0x202:6,...
 //              [--period-us 4000] [--stall-ms 3000] [--lost-min-ms 0] [--lost-factor 4]
-//              [--stall-cycles 1] [--fd] [--quiet]
+//              [--stall-cycles 1] [--min-cycle-us 0] [--fd] [--quiet]
 //
 // It sends SYNC k+1 once every identifier of --wait has been seen on the bus after SYNC k:
 // e.g. the four drives' TPDOs of cycle k, the interpolator's pose set and the node's RPDOs.
@@ -21,6 +21,10 @@
 // The bound is --stall-ms, or with --lost-min-ms > 0: --lost-factor times the longest of
 // the last 64 complete cycles, at least --lost-min-ms, at most --stall-ms (cycle_gate.hpp).
 // The defaults keep the first rule: the first incomplete cycle after 3 s is a stall.
+// --min-cycle-us P: a complete cycle is closed no sooner than P after its SYNC, so a fast
+// machine runs lock-step at most at the real rate (what is timed on the wall clock, the
+// heartbeats and their time-outs, then comes no later in the trajectory than on a real
+// bus); 0 (the default): as fast as the frames come.
 // SIGTERM or SIGINT ends it; on exit it prints its counts, and lines
 // "SYNC<TAB>key<TAB>value" (syncs, complete, lost, stalls, wrong_length, complete_ms, lost_ms,
 // missed_0xID).
@@ -85,6 +89,7 @@ int main(int argc, char** argv) {
   long period_us = 4000, stall_ms = 3000;
   double lost_min_ms = 0.0, lost_factor = 4.0;
   unsigned stall_cycles = 1;
+  long min_cycle_us = 0;
   bool fd = false, quiet = false;
   app.add_option("--iface", iface, "CAN interface")->required();
   app.add_option("--wait", wait_s, "ID[:LEN] that must be seen after each SYNC (comma separated)")->required();
@@ -103,6 +108,9 @@ int main(int argc, char** argv) {
   app.add_option("--stall-cycles", stall_cycles, "lost cycles in a row that make a stall (free-running again)")
       ->capture_default_str()
       ->check(CLI::Range(1U, 1000000U));
+  app.add_option("--min-cycle-us", min_cycle_us, "a complete cycle lasts at least this long [us]; 0: no pacing")
+      ->capture_default_str()
+      ->check(CLI::Range(0L, 1000000L));
   app.add_flag("--fd", fd, "CAN FD interface (accept FD frames)");
   app.add_flag("--quiet", quiet, "no message on lock and stall");
   CLI11_PARSE(app, argc, argv);
@@ -132,6 +140,7 @@ int main(int argc, char** argv) {
   go.lost_min_ns = static_cast<std::int64_t>(lost_min_ms * 1e6);
   go.lost_factor = lost_factor;
   go.stall_cycles = stall_cycles;
+  go.min_cycle_ns = min_cycle_us * 1000;
   ls::CycleGate gate(ids, go);
   const delta::canopen::CanFrame sync = delta::canopen::make_sync();
   std::uint64_t send_fail = 0;
