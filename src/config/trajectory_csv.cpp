@@ -51,6 +51,18 @@ std::string all_names() {
   return s;
 }
 
+// PREFIX 'FIELD' SUFFIX, built by appending: a literal prepended to a temporary string
+// (operator+(const char*, std::string&&)) makes GCC 12 at -O3 report a -Wrestrict overlap
+// inside libstdc++ that cannot happen.
+std::string quoted(const char* prefix, std::string_view field, const char* suffix) {
+  std::string s(prefix);
+  s += '\'';
+  s.append(field);
+  s += '\'';
+  s += suffix;
+  return s;
+}
+
 // Parses one field; returns an empty string on success, else the reason.
 std::string parse_field(std::string_view f, double& v) {
   if (f.empty()) return "empty field (expected a number)";
@@ -58,10 +70,9 @@ std::string parse_field(std::string_view f, double& v) {
   const char* e = b + f.size();
   if (*b == '+') ++b;
   auto [p, ec] = std::from_chars(b, e, v, std::chars_format::general);
-  if (ec == std::errc::result_out_of_range) return "'" + std::string(f) + "' overflows (expected a finite number)";
-  if (ec != std::errc() || p != e || b == e)
-    return "malformed number '" + std::string(f) + "' (expected a decimal number)";
-  if (!std::isfinite(v)) return "'" + std::string(f) + "' is not finite (expected a finite number)";
+  if (ec == std::errc::result_out_of_range) return quoted("", f, " overflows (expected a finite number)");
+  if (ec != std::errc() || p != e || b == e) return quoted("malformed number ", f, " (expected a decimal number)");
+  if (!std::isfinite(v)) return quoted("", f, " is not finite (expected a finite number)");
   return {};
 }
 

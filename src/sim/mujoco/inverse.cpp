@@ -138,7 +138,13 @@ bool ConstrainedInverse::init(std::string& err) {
     crank_body_[i] = body_id(m_, Names::crank[i], err);
     if (crank_body_[i] < 0) return false;
     for (int r = 0; r < nrod_; ++r) {
-      const std::string suffix = std::to_string(i) + (rigid ? "_" + std::to_string(r) : "");
+      // appended, not "_" + std::to_string(r): GCC 12 at -O3 reports a false -Wrestrict
+      // overlap for a literal prepended to a temporary string
+      std::string suffix = std::to_string(i);
+      if (rigid) {
+        suffix += '_';
+        suffix += std::to_string(r);
+      }
       const int b = joint_id(m_, "ball" + suffix, err);
       if (b < 0) return false;
       rod_qpos_[i][r] = m_->jnt_qposadr[b];
