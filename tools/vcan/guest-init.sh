@@ -32,6 +32,14 @@ ip link add dev vcan1 type vcan && ip link set vcan1 mtu 72 && ip link set vcan1
   say "@@DELTA-ERROR vcan1 setup failed"
 export VCAN0=vcan0 VCAN1=vcan1 DELTA_VCAN_MODE=guest
 . /delta/env.sh
+# The tests' progress lines (vcan_progress) go to the result port as they come.
+export DELTA_VCAN_PROGRESS=$OUT
+# DELTA_VCAN_HOG: busy loops competing with the tests for the guest's CPUs (a slow guest).
+i=0
+while [ "$i" -lt "${DELTA_VCAN_HOG:-0}" ]; do
+  (while :; do :; done) &
+  i=$((i + 1))
+done
 say "@@DELTA-BOOTED $(cut -d' ' -f1 /proc/uptime)"
 
 RES=/tmp/vcan-results

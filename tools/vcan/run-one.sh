@@ -5,7 +5,8 @@
 # longer than TIMEOUT_S seconds is killed with everything it started (status 124).
 # Every process left behind by the test is killed afterwards. POSIX sh: runs under the
 # host's /bin/sh and busybox ash in the guest. COMMAND ending in .sh runs with sh.
-res=$1 name=$2 to=$3
+# DELTA_VCAN_TIMEOUT_SCALE (a whole number, default 1) multiplies TIMEOUT_S.
+res=$1 name=$2 to=$(($3 * ${DELTA_VCAN_TIMEOUT_SCALE:-1}))
 shift 3
 work="$res/$name.work"
 log="$res/$name.log"

@@ -13,9 +13,16 @@
 # build and source trees at their absolute paths (debug info stripped), the shared libraries
 # they need, can-utils and iproute2's tc. One boot runs all tests.
 #
+# While the tests run it prints which one is under way, the progress lines the tests
+# write (vcan_progress in tools/vcan/lib.sh) with the seconds since that test began, and
+# each result: from the guest's result port as it comes.
+#
 # Environment: DELTA_VCAN_MODE (default for --mode), DELTA_VCAN_MEM (MiB, at least 1024 and
 # twice the initramfs), DELTA_VCAN_SMP (2), DELTA_VCAN_BOOT_TIMEOUT
-# (s added to the sum of the test time-outs, 120).
+# (s added to the sum of the test time-outs, 120), DELTA_VCAN_TIMEOUT_SCALE (1: every
+# test's time-out multiplied by it, for a slow machine), DELTA_VCAN_HOG (0: that many
+# busy loops in the guest for the whole suite, a slower guest to show that no verdict
+# depends on its speed).
 set -uo pipefail
 
 HERE=$(cd "$(dirname "$0")" && pwd)
@@ -53,7 +60,30 @@ vcan_test() { NAMES+=("$1"); TOTAL_TIMEOUT=$((TOTAL_TIMEOUT + $2)); }
 unset -f vcan_test
 if [ ${#NAMES[@]} -eq 0 ]; then log "no vcan tests registered"; echo "tests 0" >"$OUT/summary.txt"; exit 0; fi
 
-ENV_LINES="export DELTA_BUILD_DIR='$BUILD' DELTA_SOURCE_DIR='$SOURCE' DELTA_VCAN_TOOLS='$HERE'"
+SCALE=${DELTA_VCAN_TIMEOUT_SCALE:-1}
+HOG=${DELTA_VCAN_HOG:-0}
+[[ $SCALE =~ ^[1-9][0-9]*$ ]] || { log "DELTA_VCAN_TIMEOUT_SCALE must be a whole number >= 1, not '$SCALE'"; exit 2; }
+[[ $HOG =~ ^[0-9]+$ ]] || { log "DELTA_VCAN_HOG must be a whole number, not '$HOG'"; exit 2; }
+TOTAL_TIMEOUT=$((TOTAL_TIMEOUT * SCALE))
+ENV_LINES="export DELTA_BUILD_DIR='$BUILD' DELTA_SOURCE_DIR='$SOURCE' DELTA_VCAN_TOOLS='$HERE' DELTA_VCAN_TIMEOUT_SCALE='$SCALE' DELTA_VCAN_HOG='$HOG'"
+
+# follow FILE: prints the suite's progress from FILE as it grows (the guest's result port,
+# or the native run's progress file): the test under way, its progress lines, each result.
+follow() {
+  local cur='' t0 line
+  t0=$(date +%s)
+  tail -n +1 -F "$1" 2>/dev/null | while IFS= read -r line; do
+    line=${line%$'\r'}
+    case "$line" in
+      "@@DELTA-START "*) cur=${line#@@DELTA-START }; t0=$(date +%s); log "$cur: running" ;;
+      "@@DELTA-PROGRESS "*) log "$cur [$(( $(date +%s) - t0 )) s]: ${line#@@DELTA-PROGRESS }" ;;
+      "@@DELTA-END "*)
+        set -- ${line#@@DELTA-END }
+        if [ "${2:-}" = 0 ]; then log "$1: passed after ${3:-?} s"; else log "$1: FAILED (status ${2:-?}) after ${3:-?} s"; fi
+        cur= ;;
+    esac
+  done
+}
 
 can_native() {
   local probe="dvt$$"
@@ -72,13 +102,23 @@ run_native() {
   ip link add dev "$b" type vcan && ip link set "$b" mtu 72 && ip link set "$b" up || {
     ip link del "$a"; log "cannot create $b"; return 1; }
   local t0; t0=$(now)
+  local prog=$OUT/progress.txt
+  : >"$prog"
+  follow "$prog" &
+  local fpid=$!
   (
-    export VCAN0=$a VCAN1=$b DELTA_VCAN_MODE=native
+    export VCAN0=$a VCAN1=$b DELTA_VCAN_MODE=native DELTA_VCAN_PROGRESS=$prog
     eval "$ENV_LINES"
-    vcan_test() { "$HERE/run-one.sh" "$OUT/tests" "$@"; }
+    vcan_test() {
+      echo "@@DELTA-START $1" >>"$prog"
+      "$HERE/run-one.sh" "$OUT/tests" "$@"
+      echo "@@DELTA-END $1 $(cat "$OUT/tests/$1.rc")" >>"$prog"
+    }
     # shellcheck disable=SC1090
     . "$MANIFEST"
   )
+  sleep 0.5
+  kill "$fpid" 2>/dev/null; pkill -P "$fpid" 2>/dev/null; wait "$fpid" 2>/dev/null
   ip link del "$a"; ip link del "$b"
   echo "suite_seconds $(elapsed "$t0")" >>"$OUT/summary.txt"
 }
@@ -140,6 +180,20 @@ build_initramfs() {
     if is_elf "$f"; then add_elf "$f"; else mkdir -p "$R$(dirname "$f")"; cp -p "$f" "$R$f"; fi
   done < <(find "$BUILD" \( -name CMakeFiles -o -name Testing -o -name '.ninja*' -o -path "$OUT" -o -name '_deps' \) -prune \
              -o -type f ! -name '*.o' ! -name '*.a' ! -name '*.d' -print0)
+  # The directories' modes as on the host, the trees' own and every one above them: a test
+  # sees the permissions it would see natively (a checkout under a mode-0700 directory, as
+  # mktemp -d makes, is one in the guest too; only a test running as another user notices).
+  local d
+  while IFS= read -r -d '' d; do
+    [ -d "$R$d" ] && chmod --reference="$d" "$R$d"
+  done < <(find "$SOURCE" \( -path "$SOURCE/.git" -o -path "$SOURCE/build*" -o -path "$OUT" \) -prune -o -type d -print0
+           find "$BUILD" \( -name CMakeFiles -o -name Testing -o -path "$OUT" -o -name '_deps' \) -prune -o -type d -print0)
+  for d in "$SOURCE" "$BUILD"; do
+    while [ "$d" != / ]; do
+      d=$(dirname "$d")
+      [ "$d" != / ] && [ -d "$R$d" ] && chmod --reference="$d" "$R$d"
+    done
+  done
   (cd "$R" && find . | busybox cpio -o -H newc 2>/dev/null) >"$OUT/initramfs.cpio"
   rm -rf "$R"
 }
@@ -162,6 +216,7 @@ parse_serial() {
         cur= ;;
       "@@DELTA-BOOTED "*) echo "guest_uptime_at_boot ${line#@@DELTA-BOOTED }" >>"$OUT/summary.txt" ;;
       "@@DELTA-DONE "*) echo "guest_uptime_at_done ${line#@@DELTA-DONE }" >>"$OUT/summary.txt" ;;
+      "@@DELTA-PROGRESS "*) ;;
       "@@DELTA-"*) echo "$line" >>"$OUT/guest-notes.txt" ;;
       *) [ -n "$cur" ] && echo "$line" >>"$OUT/tests/$cur.b64" ;;
     esac
@@ -200,6 +255,8 @@ run_guest() {
     echo "boot_seconds $(elapsed "$t1")" >>"$OUT/summary.txt"
   ) &
   local watcher=$!
+  follow "$OUT/serial.txt" &
+  local fpid=$!
   rm -f "$OUT/.qemu-exited"
   timeout -k 5 "$limit" qemu-system-x86_64 -accel tcg -cpu max -m "$mem" -smp "${DELTA_VCAN_SMP:-2}" \
     -kernel "$kdir/vmlinuz" -initrd "$OUT/initramfs.cpio" \
@@ -208,6 +265,8 @@ run_guest() {
     </dev/null >"$OUT/console.log" 2>&1
   local qrc=$?
   : >"$OUT/.qemu-exited"
+  sleep 0.5
+  kill "$fpid" 2>/dev/null; pkill -P "$fpid" 2>/dev/null; wait "$fpid" 2>/dev/null
   wait "$watcher" 2>/dev/null
   rm -f "$OUT/.qemu-exited"
   echo "qemu_seconds $(elapsed "$t1")" >>"$OUT/summary.txt"
