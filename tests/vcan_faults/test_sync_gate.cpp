@@ -216,4 +216,33 @@ TEST(SyncGate, APacedCycleLastsAtLeastTheMinimumCycle) {
   EXPECT_EQ(u.poll(1 * kMs), Verdict::Locked);
 }
 
+// free_wait: before the lock a free-running cycle waits, after its period, for the
+// identifiers seen in an earlier cycle (up to the stall time); identifiers never seen do
+// not hold it (drives still booting).
+TEST(SyncGate, FreeWaitHoldsTheFreeRunningClockForFramesSeenBefore) {
+  GateOptions o = lossy();
+  o.free_wait = true;
+  CycleGate g(kIds, o);
+  g.start(0);
+  EXPECT_EQ(g.poll(100 * kMs), Verdict::FreeRun);  // nothing seen ever: the period alone
+  g.start(100 * kMs);
+  g.on_frame(frame(0x181, 6));  // drive 1 answers from now on; 0x182, 0x201 not yet
+  EXPECT_EQ(g.poll(200 * kMs), Verdict::FreeRun);
+  g.start(200 * kMs);  // this time drive 1's frame is late
+  EXPECT_EQ(g.poll(300 * kMs), Verdict::Wait);
+  EXPECT_EQ(g.deadline(), 400 * kMs);  // start + stall
+  g.on_frame(frame(0x181, 6));
+  EXPECT_EQ(g.poll(350 * kMs), Verdict::FreeRun);
+  g.start(350 * kMs);  // it never comes: the stall time ends the cycle
+  EXPECT_EQ(g.poll(549 * kMs), Verdict::Wait);
+  EXPECT_EQ(g.poll(550 * kMs), Verdict::FreeRun);
+  // without free_wait the same late frame does not hold the clock
+  CycleGate u(kIds, lossy());
+  u.start(0);
+  u.on_frame(frame(0x181, 6));
+  EXPECT_EQ(u.poll(100 * kMs), Verdict::FreeRun);
+  u.start(100 * kMs);
+  EXPECT_EQ(u.poll(200 * kMs), Verdict::FreeRun);
+}
+
 }  // namespace

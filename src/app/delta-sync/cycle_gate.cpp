@@ -31,6 +31,7 @@ void CycleGate::on_frame(const canopen::CanFrame& f) noexcept {
     }
     if (!seen_[i]) {
       seen_[i] = true;
+      ever_[i] = true;
       --missing_;
     }
   }
@@ -44,9 +45,19 @@ std::int64_t CycleGate::bound_ns() const noexcept {
   return std::clamp(b, std::min(o_.lost_min_ns, o_.stall_ns), o_.stall_ns);
 }
 
+bool CycleGate::free_pending() const noexcept {
+  if (!o_.free_wait) return false;
+  for (std::size_t i = 0; i < n_; ++i)
+    if (ever_[i] && !seen_[i]) return true;
+  return false;
+}
+
 std::int64_t CycleGate::deadline() const noexcept {
   if (missing_ == 0) return started_ + o_.min_cycle_ns;
-  return started_ + (locked_ ? bound_ns() : o_.free_period_ns);
+  if (locked_) return started_ + bound_ns();
+  // free-running: the period, then (free_wait) the identifiers seen before, at most stall_ns
+  const std::int64_t period_end = started_ + o_.free_period_ns;
+  return free_pending() ? std::max(period_end, started_ + o_.stall_ns) : period_end;
 }
 
 Verdict CycleGate::poll(std::int64_t now) noexcept {
@@ -69,8 +80,12 @@ Verdict CycleGate::poll(std::int64_t now) noexcept {
     c_.longest_ns = std::max(c_.longest_ns, d);
     return Verdict::Complete;
   }
+  if (!locked_) {
+    if (now < started_ + o_.free_period_ns) return Verdict::Wait;
+    if (free_pending() && now < started_ + o_.stall_ns) return Verdict::Wait;
+    return Verdict::FreeRun;
+  }
   if (now < deadline()) return Verdict::Wait;
-  if (!locked_) return Verdict::FreeRun;
   ++c_.lost;
   c_.lost_ns += now - started_;
   for (std::size_t i = 0; i < n_; ++i)

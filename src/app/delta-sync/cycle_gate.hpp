@@ -21,6 +21,12 @@
 // everything timed on the wall clock (heartbeats, their time-outs) meets the trajectory no
 // later than on a real bus, however fast the machine is; a slow machine only slows it.
 // The cycle length recorded (longest, the bound's window) is the time to the last frame.
+// With free_wait, a free-running cycle (not locked) also waits for the awaited identifiers
+// that have been seen in an earlier cycle (the drives' TPDOs once they answer SYNC), up to
+// stall_ns: the SYNCs before the lock then come no faster than the drives answer them (a
+// drive that advances its plant one cycle per SYNC never falls behind a queue of them);
+// identifiers never seen yet (drives still booting, the node's RPDOs before enabling)
+// do not hold the clock.
 // Times are CLOCK_MONOTONIC nanoseconds. No allocation after construction, no exceptions.
 #include <array>
 #include <cstddef>
@@ -44,6 +50,7 @@ struct GateOptions {
   double lost_factor = 4.0;                 ///< bound = factor x the longest recent complete cycle
   std::uint32_t stall_cycles = 1;           ///< incomplete locked cycles in a row that make a stall
   std::int64_t min_cycle_ns = 0;            ///< a complete cycle lasts at least this long; 0: no pacing
+  bool free_wait = false;                   ///< free-running: wait for the identifiers seen before
 };
 
 enum class Verdict : std::uint8_t {
@@ -85,6 +92,8 @@ class CycleGate {
   [[nodiscard]] std::int64_t deadline() const noexcept;
   /// The bound of a locked cycle as it stands (see the header).
   [[nodiscard]] std::int64_t bound_ns() const noexcept;
+  /// free_wait: an identifier seen in an earlier cycle is still missing in this one.
+  [[nodiscard]] bool free_pending() const noexcept;
 
   [[nodiscard]] bool locked() const noexcept { return locked_; }
   [[nodiscard]] std::size_t missing() const noexcept { return missing_; }
@@ -97,6 +106,7 @@ class CycleGate {
  private:
   std::array<WaitId, kMaxIds> ids_{};
   std::array<bool, kMaxIds> seen_{};
+  std::array<bool, kMaxIds> ever_{};  ///< seen in some cycle (free_wait)
   std::array<std::uint64_t, kMaxIds> missed_{};
   std::array<std::int64_t, kWindow> recent_{};  ///< durations of the last complete cycles
   std::size_t n_ = 0, missing_ = 0, recent_n_ = 0, recent_pos_ = 0;

@@ -3,7 +3,7 @@
 //
 //   delta-sync --iface vcan0 --wait 0x181:6,0x182:6,...,0x201:6,0x202:6,...
 //              [--period-us 4000] [--stall-ms 3000] [--lost-min-ms 0] [--lost-factor 4]
-//              [--stall-cycles 1] [--min-cycle-us 0] [--fd] [--quiet]
+//              [--stall-cycles 1] [--min-cycle-us 0] [--free-wait] [--fd] [--quiet]
 //
 // It sends SYNC k+1 once every identifier of --wait has been seen on the bus after SYNC k:
 // e.g. the four drives' TPDOs of cycle k, the interpolator's pose set and the node's RPDOs.
@@ -25,6 +25,10 @@
 // machine runs lock-step at most at the real rate (what is timed on the wall clock, the
 // heartbeats and their time-outs, then comes no later in the trajectory than on a real
 // bus); 0 (the default): as fast as the frames come.
+// --free-wait: while free-running, the next SYNC also waits (at most --stall-ms) for the
+// awaited frames that came in an earlier cycle: once the drives answer SYNC, the SYNCs
+// before the lock come no faster than they answer (a lock-step drive set working through
+// a queue of SYNCs would leave the node's SDO requests waiting behind them).
 // SIGTERM or SIGINT ends it; on exit it prints its counts, and lines
 // "SYNC<TAB>key<TAB>value" (syncs, complete, lost, stalls, wrong_length, complete_ms, lost_ms,
 // missed_0xID).
@@ -111,6 +115,9 @@ int main(int argc, char** argv) {
   app.add_option("--min-cycle-us", min_cycle_us, "a complete cycle lasts at least this long [us]; 0: no pacing")
       ->capture_default_str()
       ->check(CLI::Range(0L, 1000000L));
+  bool free_wait = false;
+  app.add_flag("--free-wait", free_wait,
+               "free-running: the next SYNC also waits for the awaited frames seen in earlier cycles (at most --stall-ms)");
   app.add_flag("--fd", fd, "CAN FD interface (accept FD frames)");
   app.add_flag("--quiet", quiet, "no message on lock and stall");
   CLI11_PARSE(app, argc, argv);
@@ -141,6 +148,7 @@ int main(int argc, char** argv) {
   go.lost_factor = lost_factor;
   go.stall_cycles = stall_cycles;
   go.min_cycle_ns = min_cycle_us * 1000;
+  go.free_wait = free_wait;
   ls::CycleGate gate(ids, go);
   const delta::canopen::CanFrame sync = delta::canopen::make_sync();
   std::uint64_t send_fail = 0;
