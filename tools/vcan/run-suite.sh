@@ -140,6 +140,7 @@ is_elf() { [ "$(head -c 4 "$1" 2>/dev/null | od -An -c | tr -d ' \n')" = "177ELF
 
 build_initramfs() {
   local kdir=$1
+  umask 022
   R="$OUT/rootfs"
   rm -rf "$R"
   mkdir -p "$R/bin" "$R/delta/modules" "$R/usr/bin" "$R/usr/sbin"
@@ -183,17 +184,17 @@ build_initramfs() {
   # The directories' modes as on the host, the trees' own and every one above them: a test
   # sees the permissions it would see natively (a checkout under a mode-0700 directory, as
   # mktemp -d makes, is one in the guest too; only a test running as another user notices).
+  # The root's directories were made 0755 (umask 022 above): only the others are changed,
+  # one chmod per mode.
   local d
-  while IFS= read -r -d '' d; do
-    [ -d "$R$d" ] && chmod --reference="$d" "$R$d"
-  done < <(find "$SOURCE" \( -path "$SOURCE/.git" -o -path "$SOURCE/build*" -o -path "$OUT" \) -prune -o -type d -print0
-           find "$BUILD" \( -name CMakeFiles -o -name Testing -o -path "$OUT" -o -name '_deps' \) -prune -o -type d -print0)
-  for d in "$SOURCE" "$BUILD"; do
-    while [ "$d" != / ]; do
-      d=$(dirname "$d")
-      [ "$d" != / ] && [ -d "$R$d" ] && chmod --reference="$d" "$R$d"
+  {
+    find "$SOURCE" \( -path "$SOURCE/.git" -o -path "$SOURCE/build*" -o -path "$OUT" \) -prune -o -type d ! -perm 0755 -printf '%m %p\n'
+    find "$BUILD" \( -name CMakeFiles -o -name Testing -o -path "$OUT" -o -name '_deps' \) -prune -o -type d ! -perm 0755 -printf '%m %p\n'
+    for d in "$SOURCE" "$BUILD"; do
+      while d=$(dirname "$d") && [ "$d" != / ]; do stat -c '%a %n' "$d"; done
     done
-  done
+  } | awk -v r="$R" '{ m = $1; sub(/^[0-7]+ /, ""); if (m != "755") print m " " r $0 }' | sort -u |
+    while read -r m d; do [ -d "$d" ] && chmod "$m" "$d"; done
   (cd "$R" && find . | busybox cpio -o -H newc 2>/dev/null) >"$OUT/initramfs.cpio"
   rm -rf "$R"
 }
@@ -260,7 +261,7 @@ run_guest() {
   rm -f "$OUT/.qemu-exited"
   timeout -k 5 "$limit" qemu-system-x86_64 -accel tcg -cpu max -m "$mem" -smp "${DELTA_VCAN_SMP:-2}" \
     -kernel "$kdir/vmlinuz" -initrd "$OUT/initramfs.cpio" \
-    -append "console=ttyS0 panic=-1 oops=panic loglevel=4 rdinit=/init ${DELTA_VCAN_KERNEL_ARGS:-}" \
+    -append "console=ttyS0 panic=-1 oops=panic loglevel=4 no_timer_check rdinit=/init ${DELTA_VCAN_KERNEL_ARGS:-}" \
     -display none -nodefaults -serial stdio -serial "file:$OUT/serial.txt" -no-reboot \
     </dev/null >"$OUT/console.log" 2>&1
   local qrc=$?
