@@ -21,12 +21,19 @@ RAMP=${3:-0.5}
 ONLY=" $* "
 rm -rf "$OUT"
 mkdir -p "$OUT"
+. "$DELTA_VCAN_TOOLS/lib.sh"
 rc=0
+total=$(awk '$1 !~ /^#/ && NF >= 4' "$S/tools/closedloop/runs.txt" | while read -r n _; do
+  [ "$ONLY" = "  " ] || case "$ONLY" in *" $n "*) ;; *) continue ;; esac; echo "$n"; done | grep -c .)
+k=0
 while read -r name mode red belief; do
   case "$name" in ''|'#'*) continue ;; esac
   [ "$ONLY" = "  " ] || case "$ONLY" in *" $name "*) ;; *) continue ;; esac
+  k=$((k + 1))
+  vcan_progress "closedloop run $k of $total: $name ($mode, level $red, belief $belief kg)"
   t0=$(date +%s)
   sh "$S/tools/closedloop/vcan-run.sh" "$VCAN0" "$name" "$mode" "$red" "$belief" "$OUT" "$DUR" "$RATE" "$RAMP" || rc=1
+  vcan_progress "closedloop $name: $( [ -f "$OUT/$name.txt" ] && awk -F= '$1 == "rms_m" { printf "RMS path error %.4f mm, ", 1e3 * $2 }' "$OUT/$name.txt")$(( $(date +%s) - t0 )) s"
   echo "closedloop $name: $(( $(date +%s) - t0 )) s"
   if [ -f "$OUT/$name.txt" ]; then
     echo "@@CL-RESULT $name"; cat "$OUT/$name.txt"; echo "@@CL-END"

@@ -54,17 +54,22 @@ cat produce.err
 [ $r -eq 0 ] || fail "produce-sync: exit $r"
 "$CHECK" produce.log "$DBC" 50 1 1 20 || fail "produce-sync: capture check"
 
-# SIGTERM before the end: exit 0 with a summary.
+# SIGTERM before the end: exit 0 with a summary. The signal once the answer to the one
+# SYNC is on the bus (a slow machine answers late, not never: at most 60 s).
+vcan_start_candump "$VCAN0" term.log
 before=$(vcan_receivers "$VCAN0")
 "$RP" --iface "$VCAN0" --test-trajectory --rate 100 2>term.err &
 pid=$!
 vcan_wait_receivers "$VCAN0" $((before + 1)) || fail "term: delta-replay does not listen"
 cansend "$VCAN0" 080#
-sleep 0.2
+_e=$(($(cut -d. -f1 /proc/uptime) + 60))
+until grep -q " 1F3#" term.log || [ "$(cut -d. -f1 /proc/uptime)" -ge $_e ]; do sleep 0.1; done
+grep -q " 1F3#" term.log || fail "term: no pose set answering the SYNC within 60 s"
 kill -TERM $pid
 wait $pid
 r=$?
 cat term.err
+vcan_stop_candump
 [ $r -eq 0 ] || fail "SIGTERM: exit $r"
 grep -q "stopped: 1 SYNCs, 1 pose sets" term.err || fail "SIGTERM: summary missing or wrong"
 exit $rc

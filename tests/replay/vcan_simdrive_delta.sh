@@ -23,8 +23,9 @@ run() {
     "$@" 2>"$tag.err" &
   pid=$!
   vcan_wait_receivers "$IF" $((before + 1)) || fail "$tag: delta-simdrive does not listen"
+  # the four boot-ups (MuJoCo's start-up in an emulated guest takes seconds: at most 60)
   i=0
-  while [ "$(grep -c " $IF 70[1-4]#00" "$tag.log")" -lt 4 ] && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
+  while [ "$(grep -c " $IF 70[1-4]#00" "$tag.log")" -lt 4 ] && [ $i -lt 600 ]; do sleep 0.1; i=$((i + 1)); done
   for n in 1 2 3 4; do
     cansend "$IF" 60$n#230018018${n}010080   # 0x1800:1 TPDO1 invalid
     sleep 0.02

@@ -7,18 +7,23 @@
 set -u
 SD=$1
 IF=$VCAN0
+. "$DELTA_VCAN_TOOLS/lib.sh"
 rc=0
 fail() { echo "FAIL: $*"; rc=1; }
+now() { cut -d. -f1 /proc/uptime; }
+# wait_for COND: until the shell command COND succeeds; a bound of 60 s of wall clock (the
+# drives run on it: the fault at 1.5 s of their time, heartbeats every 100 ms).
+wait_for() {
+  _e=$(($(now) + 60))
+  until eval "$1"; do [ "$(now)" -lt $_e ] || return 1; sleep 0.1; done
+}
 
-candump -L "$IF" >bus.log 2>candump.err &
-dump=$!
-sleep 0.5
+vcan_start_candump "$IF" bus.log || fail "candump does not start"
 "$SD" --iface "$IF" --nodes 1,2,3,4 --heartbeat-ms 100 --reject-mode 1:cst \
   --sdo-abort 2:0x6502:0x06060000 --fault-at 3:1.5:0x2310 --stop-heartbeat 4:0.8 2>sim.log &
 sim=$!
 # wait for the injected fault (a guest may be slow to start processes), then talk
-i=0
-while ! grep -q " $IF 083#" bus.log && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
+wait_for "grep -q ' $IF 083#' bus.log" || fail "no EMCY from node 3 within 60 s"
 cansend "$IF" 601#4000100000000000   # upload 0x1000:00 from node 1
 sleep 0.05
 cansend "$IF" 602#4002650000000000   # upload 0x6502:00 from node 2 (injected abort)
@@ -30,13 +35,13 @@ sleep 0.05
 cansend "$IF" 000#0100               # NMT start all
 sleep 0.1
 cansend "$IF" 080#                   # SYNC: TPDO1 (statusword) from every node
-sleep 1.2
+# until the answers to all of it and 15 of node 1's heartbeats are in the capture
+wait_for "grep -q ' $IF 582#6060600000000000' bus.log && grep -q ' $IF 184#' bus.log && [ \$(grep -c ' $IF 701#' bus.log) -ge 15 ]" ||
+  fail "the answers or 15 heartbeats of node 1 are not in the capture within 60 s"
 kill -TERM $sim
 wait $sim
 src=$?
-sleep 0.2
-kill $dump 2>/dev/null
-wait $dump 2>/dev/null
+vcan_stop_candump
 cat sim.log
 
 [ $src -eq 0 ] || fail "delta-simdrive exited with $src after SIGTERM"
@@ -56,8 +61,13 @@ grep -q " $IF 083#1023030000000000" bus.log || fail "EMCY 0x2310 (register 0x03)
 grep -q " $IF 701#05" bus.log || fail "node 1 heartbeat 'operational' missing after NMT start"
 hb1=$(grep -c " $IF 701#" bus.log)
 hb4=$(grep -c " $IF 704#" bus.log)
-echo "candump: node 1 sent $hb1 heartbeat/boot-up frames, node 4 $hb4 (stopped at 0.8 s)"
-[ "$hb1" -ge 15 ] || fail "node 1: only $hb1 heartbeats in about 2.5 s at 100 ms"
+# node 1's heartbeat period from the capture's time stamps: the median spacing (a late
+# wake-up of a loaded machine moves single frames, not the median)
+med=$(grep " $IF 701#05" bus.log | awk '{ t = substr($1, 2, length($1) - 2); if (n++) print 1000 * (t - p); p = t }' | sort -n |
+  awk '{ v[NR] = $1 } END { if (NR) printf "%.1f", v[int((NR + 1) / 2)] }')
+echo "candump: node 1 sent $hb1 heartbeat/boot-up frames (median spacing ${med:-?} ms), node 4 $hb4 (stopped at 0.8 s)"
+[ "$hb1" -ge 15 ] || fail "node 1: only $hb1 heartbeats"
+awk -v m="${med:-0}" 'BEGIN { exit !(m >= 90 && m <= 110) }' || fail "node 1's heartbeats every ${med:-?} ms, not 100"
 [ "$hb4" -le 9 ] || fail "node 4: $hb4 heartbeats, it should have stopped at 0.8 s"
 grep -q " $IF 704#05" bus.log && fail "node 4 sent a heartbeat after it should have stopped"
 if [ $rc -ne 0 ]; then

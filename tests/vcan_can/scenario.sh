@@ -17,6 +17,10 @@
 # hundred). Heartbeats stay on the wall clock, and the node produces its own from its cycle:
 # their time-outs are 2 s where they are not the subject, 250 ms (the node's watch of node 3
 # in heartbeat) and 1 s (the drives' watch of the node in kill) where they are.
+# No verdict depends on the machine's speed: the waits end on what they wait for (a log
+# line, N more SYNCs in the capture), failing only when the bus stalls or at a generous
+# bound; the SYNC clock is paced to the period (--min-cycle-us), so lock-step never runs
+# faster than the wall clock the heartbeats are timed on.
 # Each asserts on the processes' logs and exit codes and on the capture. Names:
 #   csp             boot to operation enabled in CSP (classic CAN, 250 Hz), stream 80
 #                   cycles, controlled stop; the node's bus-load figure against the
@@ -140,74 +144,74 @@ if [ "$NAME" = sdo-timeout ]; then  # node 4: a heartbeat, no SDO server
   hb=$!
 fi
 # shellcheck disable=SC2086
-"$SYNCCLK" --iface "$IF" --period-us "$period" --stall-ms 2000 --wait "$WAIT" $SYNCFD >sync.log 2>&1 &
+"$SYNCCLK" --iface "$IF" --period-us "$period" --stall-ms 2000 --min-cycle-us "$period" --wait "$WAIT" $SYNCFD >sync.log 2>&1 &
 syn=$!
 "$NODE" --config run.yaml --iface "$IF" --lockstep-sync-consumer >node.log 2>&1 &
 node=$!
 
-# Waits with wall-clock deadlines (whole seconds of /proc/uptime): a loop count would
-# stretch with the guest's load.
+# Waits: for a log line (the boot's, where the node's own time-outs decide) until it comes
+# or the node exited, with a last-resort bound of 60 s of wall clock (whole seconds of
+# /proc/uptime); for running cycles, N more SYNCs in the capture (vcan_wait_syncs: fails
+# only on a bus without SYNCs for 60 s).
 now() { cut -d. -f1 /proc/uptime; }
 T0=$(cut -d' ' -f1 /proc/uptime)
 since() { awk -v a="$T0" -v b="$(cut -d' ' -f1 /proc/uptime)" 'BEGIN { printf "%.1f", b - a }'; }
-wait_log() {  # wait_log FILE PATTERN SECONDS
-  _end=$(($(now) + $3))
+wait_log() {  # wait_log FILE PATTERN [SECONDS]
+  _end=$(($(now) + ${3:-60}))
   while ! grep -q "$2" "$1" 2>/dev/null; do
     [ "$(now)" -lt $_end ] || return 1
+    kill -0 $node 2>/dev/null || { grep -q "$2" "$1" 2>/dev/null; return; }
     sleep 0.1
   done
   return 0
 }
-syncs() { grep -c " 080#" bus.log; }
-wait_syncs() {  # wait_syncs N SECONDS: N more SYNCs on the bus (the capture file lags a little)
-  _n=$(($(syncs) + $1)) _end=$(($(now) + $2))
-  while [ "$(syncs)" -lt $_n ]; do
-    [ "$(now)" -lt $_end ] || return 1
-    sleep 0.2
-  done
-  return 0
-}
+wait_syncs() { vcan_wait_syncs bus.log "$1"; }  # wait_syncs N: N more SYNCs on the bus
+# wait_running PATTERN FILE: until FILE has PATTERN, at most 500 SYNC cycles
+wait_running() { vcan_wait_cycles bus.log 500 "grep -q '$1' $2"; }
 ready() {
-  if wait_log node.log "all drives in operation enabled: ready" 15; then say "ready $(since) s after the start"
-  else fail "the node was not ready within 15 s"; fi
+  if wait_log node.log "all drives in operation enabled: ready"; then say "ready $(since) s after the start"
+  else fail "the node was not ready: $(grep -m1 "\[error\]" node.log)"; fi
 }
 
 case "$NAME" in
   csp | cst | csp-fd500 | csp-torque8 | csp-velocity8 | fd1000)
     ready
-    wait_syncs 80 15 || fail "fewer than 80 SYNCs in 15 s after ready"
+    wait_syncs 80 || fail "the bus stalled before 80 SYNCs after ready"
     ;;
   fault)
     ready
-    wait_syncs 30 10
+    wait_syncs 30
     kill -USR1 $sim
-    wait_log node.log "fault: drives" 15 || fail "the node never reported the fault"
-    wait_syncs 10 10
+    wait_running "fault: drives" node.log || fail "the node never reported the fault"
+    wait_syncs 10
     "$CTL" --socket "$PWD/status.sock" reset >ctl.log 2>&1 || fail "deltactl reset failed: $(cat ctl.log)"
-    wait_syncs 20 10
+    wait_syncs 20
     ;;
   heartbeat)
     ready
-    wait_syncs 30 10
+    wait_syncs 30
     cansend "$IF" 603#2B17100000000000  # node 3: producer heartbeat time 0x1017 = 0 ms (off)
-    wait_log node.log "heartbeat lost" 15 || fail "the node did not report the heartbeat loss of node 3"
-    wait_syncs 10 10
+    wait_running "heartbeat lost" node.log || fail "the node did not report the heartbeat loss of node 3"
+    wait_syncs 10
     ;;
   kill)
     ready
-    wait_syncs 30 10
+    wait_syncs 30
     kill -KILL $node $syn
     say "node and its SYNC clock killed"
-    # the drives' consumer time, then each drive's statusword by SDO (expedited upload)
-    wait_log sim.log "node 4: EMCY 0x8130" 10 || fail "node 4 sent no EMCY 0x8130 after the kill"
+    # the drives' consumer time (1 s of wall clock; no SYNC on the bus any more: a bound of
+    # 30 s), then each drive's statusword by SDO (expedited upload)
+    _e=$(($(now) + 30))
+    until grep -q "node 4: EMCY 0x8130" sim.log || [ "$(now)" -ge $_e ]; do sleep 0.1; done
+    grep -q "node 4: EMCY 0x8130" sim.log || fail "node 4 sent no EMCY 0x8130 after the kill"
     for n in 1 2 3 4; do cansend "$IF" 60$n#4041600000000000; done
-    # the last answer on the bus (the capture file may lag: at most 3 s)
-    _i=0
-    while ! grep -q " 584#4B416000" bus.log && [ $_i -lt 15 ]; do sleep 0.2; _i=$((_i + 1)); done
+    # the last answer on the bus (the capture file lags; at most 30 s)
+    _e=$(($(now) + 30))
+    until grep -q " 584#4B416000" bus.log || [ "$(now)" -ge $_e ]; do sleep 0.2; done
     ;;
   garbage)
     ready
-    wait_syncs 20 10
+    wait_syncs 20
     cangen "$IF" -e -g 1 -n 150 &
     g1=$!
     cangen "$IF" -I 6F0 -L r -g 1 -n 50 &
@@ -215,12 +219,12 @@ case "$NAME" in
     for k in 1 2 3 4; do
       cansend "$IF" 20$k#0F00; cansend "$IF" 28$k#01; cansend "$IF" 28$k#37; cansend "$IF" 20$k#R
     done
-    wait_syncs 60 15 || fail "fewer than 60 SYNCs in 15 s since the foreign frames began"
+    wait_syncs 60 || fail "the bus stalled before 60 SYNCs since the foreign frames began"
     wait $g1 $g2
     ;;
-  reject-mode) wait_log node.log "node 2.*mode" 15 || fail "no error naming node 2 and the mode" ;;
-  sdo-abort) wait_log node.log "node 3: SDO .*0x6060.*0x06090030" 15 || fail "no error naming 0x6060 and abort code 0x06090030" ;;
-  sdo-timeout) wait_log node.log "node 4: SDO .*0x1018" 15 || fail "no SDO time-out error naming node 4 and 0x1018" ;;
+  reject-mode) wait_log node.log "node 2.*mode" || fail "no error naming node 2 and the mode" ;;
+  sdo-abort) wait_log node.log "node 3: SDO .*0x6060.*0x06090030" || fail "no error naming 0x6060 and abort code 0x06090030" ;;
+  sdo-timeout) wait_log node.log "node 4: SDO .*0x1018" || fail "no SDO time-out error naming node 4 and 0x1018" ;;
 esac
 nrc=0
 if [ "$NAME" != kill ]; then

@@ -17,8 +17,16 @@
 # around the home pose (0, 0, -0.7556) m, from rest to rest, peak speed about 0.1 m/s:
 # gentle, so that what a test sees is the fault. Shorter ones (make-trajectory.sh 0.8 / 0.4)
 # for the scenarios whose fault comes at once: trajectory-short.csv (0.8 s, 200 cycles: the
-# random losses, the babbling sender, the heartbeat time-out) and trajectory-0.4.csv (0.4 s,
-# 100 cycles: the other bus faults, the pose stream faults at set 50).
+# random losses, the babbling sender) and trajectory-0.4.csv (0.4 s, 100 cycles: the other
+# bus faults, the pose stream faults at set 50); a longer one, trajectory-6.csv (6 s, 1500
+# cycles), where the fault is timed on the wall clock (the heartbeat time-out) and the
+# scenario ends when it came.
+#
+# No verdict depends on how fast the machine runs: a fault is injected once the capture
+# shows the run's own progress (SYNC cycles since the node was ready), and every wait ends
+# on what it waits for or at a bound in SYNC cycles (vcan_wait_cycles), never at a delay.
+# The SYNC clock is paced to the period (--min-cycle-us): lock-step never runs faster than
+# the wall clock the heartbeats and their time-outs are timed on.
 set -u
 . "$DELTA_VCAN_TOOLS/lib.sh"
 FB=${DELTA_BUILD_DIR:?} FS=${DELTA_SOURCE_DIR:?}
@@ -116,11 +124,20 @@ fault_start_node() {
   NODE_T0=$(cut -d' ' -f1 /proc/uptime)
   "$SYNCCLK" --iface "$NIF" --period-us "${FAULT_FREE_US:-100000}" --stall-ms "${FAULT_STALL_MS:-200}" \
     --lost-min-ms "${FAULT_LOST_MIN_MS:-20}" --lost-factor 4 --stall-cycles "${FAULT_STALL_CYCLES:-5}" \
+    --min-cycle-us "${FAULT_MIN_CYCLE_US:-4000}" \
     --wait 0x181:6,0x182:6,0x183:6,0x184:6,0x281:6,0x282:6,0x283:6,0x284:6,0x201:6,0x202:6,0x203:6,0x204:6,0x301:6,0x302:6,0x303:6,0x304:6${FAULT_SYNC_WAIT:-} \
     >sync.log 2>&1 &
   SYNC_PID=$!
   "$NODE" --config "$CFG" --iface "$NIF" --lockstep-sync-consumer "$@" >node.log 2>&1 &
   NODE_PID=$!
+}
+
+# fault_moving_before MARKER LOG: RPDO payload changes (any drive) in the 5 SYNC cycles
+# before the marker frame 1FFFFFF0#MARKER: the robot was moving when the fault came.
+fault_moving_before() {
+  awk -v m="1FFFFFF0#$1" '$3 ~ /^080#/ { c++ } { split($3, f, "#") }
+       f[1] ~ /^[2345]0[1-4]$/ { if ((f[1] in last) && last[f[1]] != f[2]) ch[c]++; last[f[1]] = f[2] }
+       $3 == m { n = 0; for (k = c - 4; k <= c; k++) n += ch[k]; print n + 0; exit }' "$2"
 }
 
 # fault_since T0: seconds since the /proc/uptime value T0.
@@ -142,7 +159,7 @@ fault_stop_all() {
   kill -TERM "$SIMD_PID" 2>/dev/null
   wait "$SIMD_PID"
   vcan_stop_candump
-  [ -n "${DUMP2_PID:-}" ] && { kill "$DUMP2_PID" 2>/dev/null; wait "$DUMP2_PID" 2>/dev/null; }
+  [ -n "${DUMP2_PID:-}" ] && { kill "$DUMP2_PID" 2>/dev/null; wait "$DUMP2_PID" 2>/dev/null; vcan_sort_capture drives-bus.log; }
 }
 
 # fault_setup NAME [SED_EXPR...]: work files for one scenario in ./NAME/, trajectory,

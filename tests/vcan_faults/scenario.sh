@@ -39,32 +39,43 @@ after_marker_t() {
   awk -v re="$2" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t } $3 ~ /^1FFFFFF0#/ { m = 1 }
        m && $3 ~ re { printf "%.6f", t - t0; exit }' "$1"
 }
-# signal_drives: a marker on the bus, then SIGUSR1 to delta-simdrive (--signal-*).
+# under_way N: wait until the trajectory is N SYNC cycles further on than now (the run's
+# own progress, not a delay); a bus that stops ends the scenario.
+under_way() {
+  vcan_wait_syncs bus.log "$1" || { fail "the run does not advance ($1 SYNC cycles awaited)"; fault_stop_all; fault_show; exit 1; }
+}
+# signal_drives: once the trajectory is 50 cycles under way, a marker on the bus, then
+# SIGUSR1 to delta-simdrive (--signal-*).
 signal_drives() {
-  sleep "${FAULT_DELAY_S:-0.5}"
+  under_way 50
   marker 01
   kill -USR1 "$SIMD_PID"
+}
+# check_moving: the robot was moving in the 5 cycles before marker 01 (the fault came
+# mid-trajectory).
+check_moving() {
+  mv=$(fault_moving_before 01 bus.log)
+  say "$NAME: ${mv:-?} RPDO changes in the 5 cycles before the fault"
+  [ "${mv:-0}" -gt 0 ] || fail "the robot was not moving when the fault came (not mid-trajectory)"
 }
 # first_t LOG REGEX: seconds from the first frame to the first frame whose "ID#DATA" matches.
 first_t() {
   awk -v re="$2" '{ t = substr($1, 2, length($1) - 2) } NR == 1 { t0 = t } $3 ~ re { printf "%.6f", t - t0; exit }' "$1"
 }
-# wait_end TIMEOUT_S: until the node's trajectory ends (controlled stop complete), the node
-# faults, or it exits.
+# wait_end: until the node's trajectory ends (controlled stop complete), the node faults,
+# or it exits; 1 after twice the trajectory's cycles and 500 SYNCs more (a bound in bus
+# cycles, the boot's free-running SYNCs included) or a bus without SYNCs for 60 s.
+ended() { grep -q "controlled stop complete\|-> 6 (0 idle" node.log 2>/dev/null || ! kill -0 "$NODE_PID" 2>/dev/null; }
 wait_end() {
-  _end=$(($(fault_now) + $1))
-  while [ "$(fault_now)" -lt "$_end" ]; do
-    grep -q "controlled stop complete\|-> 6 (0 idle" node.log 2>/dev/null && return 0
-    kill -0 "$NODE_PID" 2>/dev/null || return 0
-    sleep 0.1
-  done
-  return 1
+  vcan_wait_cycles bus.log $(($(wc -l <"$TRAJ") * 2 + 500)) ended
 }
 # ready: wait for the node's "ready" (every drive in operation enabled); a node that
-# never gets there ends the scenario (nothing else it checks would mean anything).
+# never gets there (it faults or exits: its own boot and enable time-outs decide, or 1000
+# SYNC cycles pass) ends the scenario (nothing else it checks would mean anything).
 ready() {
-  if ! fault_wait_log node.log ": ready" 20; then
-    fail "node not ready after 20 s"
+  vcan_wait_cycles bus.log 1000 'grep -q ": ready" node.log || ended'
+  if ! grep -q ": ready" node.log; then
+    fail "node not ready: $(grep -m1 "\[error\]" node.log)"
     fault_stop_all
     fault_show
     exit 1
@@ -172,7 +183,7 @@ drive_case() {
   fault_start_node
   ready
   case "$*" in *--signal-*) signal_drives ;; esac
-  wait_end 30 || fail "the node neither finished nor faulted"
+  wait_end || fail "the node neither finished nor faulted"
 }
 
 # Bus faults: node on $VCAN0, drives on a bus of their own behind delta-canbridge.
@@ -187,9 +198,10 @@ bridge_case() {
   fault_start_bridge "$a2b" "$b2a"
   fault_start_node
   ready
+  [ -z "${BRIDGE_ARM_CYCLES:-}" ] || under_way "$BRIDGE_ARM_CYCLES"
   marker 01
   kill -USR1 "$BRIDGE_PID"
-  wait_end "${FAULT_WAIT_S:-30}" || fail "the node neither finished nor faulted"
+  wait_end || fail "the node neither finished nor faulted"
   fault_stop_all
   cat bridge.out | grep -v "^BRIDGE"
   grep "^delta-sync: [0-9]" sync.log
@@ -226,7 +238,7 @@ pose_case() {
   ready
   "$REPLAY" --iface "$NIF" --csv "$TRAJ" --rate 250 "$@" >replay.log 2>&1 &
   RPID=$!
-  wait_end 30 || fail "the node neither finished nor stopped"
+  wait_end || fail "the node neither finished nor stopped"
   sleep 0.3
   marker 02
   fault_stop_all
@@ -287,6 +299,7 @@ case "$NAME" in
     # Crank 2 faults (EMCY 0x2310 over-current) mid-trajectory: the node quick-stops all.
     drive_case --signal-fault 2
     fault_stop_all
+    check_moving
     faulted || fail "the node did not enter fault"
     # stopped (SIGTERM) while in fault: exit status 3, and the log says so
     [ "$NODE_RC" -eq 3 ] || fail "deltactd exited with $NODE_RC after SIGTERM in fault (expected 3)"
@@ -296,6 +309,7 @@ case "$NAME" in
   following_error)
     drive_case --signal-fault 3:0x8611
     fault_stop_all
+    check_moving
     faulted || fail "the node did not enter fault"
     check_safe "$NAME" "drive 3 following error (EMCY 0x8611)" 3 emcy:3 --expect-emcy 3:0x8611
     ;;
@@ -303,6 +317,7 @@ case "$NAME" in
     # Crank 1 power-cycles mid-run: boot-up message, pre-operational, objects reset.
     drive_case --signal-reboot 1
     fault_stop_all
+    check_moving
     faulted || fail "the node did not enter fault"
     ev=$(after_marker_t bus.log '^701#00$')
     [ -n "$ev" ] || { fail "no boot-up of node 1 in the capture"; ev=0; }
@@ -311,10 +326,15 @@ case "$NAME" in
     check_safe "$NAME" "drive 1 reboots (boot-up mid-run)" 3 "t=$ev"
     ;;
   heartbeat_stop)
-    # Drive 4's heartbeats stop reaching the node (the bridge drops 0x704 once armed); the
-    # 0.8 s trajectory, so that the 1 s time-out comes before its end on a fast machine too.
-    BRIDGE_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv
+    # Drive 4's heartbeats stop reaching the node (the bridge drops 0x704 once armed, 25
+    # cycles into the trajectory). The time-out (1 s) is on the wall clock: the 6 s
+    # trajectory (1500 cycles, at least 6 s with the paced SYNC clock) lasts well past it,
+    # and the scenario ends as soon as the node faulted.
+    BRIDGE_TRAJ=$FS/tests/vcan_faults/trajectory-6.csv
+    BRIDGE_ARM_CYCLES=25
     bridge_case "" drop=1,ids=0x704
+    check_moving
+    tracked && fail "the trajectory ended before the heartbeat time-out"
     faulted || fail "the node did not enter fault"
     check_safe "$NAME" "drive 4's heartbeat stops (node time-out 1 s)" 3 hb-loss:4 --expect-hb-loss 4
     ;;
@@ -324,11 +344,11 @@ case "$NAME" in
     fault_setup "$NAME" -e "s|^  boot_timeout_ms: 10000|  boot_timeout_ms: 1000 |" -e "$BOOT_CYCLES"
     fault_start_drives --sdo-abort 3:0x6060:0x06090030
     fault_start_node
-    wait_end 15 || fail "the node neither enabled nor faulted"
+    wait_end || fail "the node neither enabled nor faulted"
     # A failed boot: no drive is started (the healthy ones stay pre-operational), the node
     # leaves them quiet and exits by itself with status 4; the drives run on past their
     # consumer time of its heartbeat.
-    node_exit 10 || fail "the node still ran 10 s after its failed boot"
+    node_exit 30 || fail "the node still ran 30 s after its failed boot"
     [ "$NODE_RC" -eq 4 ] || fail "deltactd exited with $NODE_RC after the failed boot (expected 4)"
     sleep 1.5
     fault_stop_all
@@ -347,7 +367,7 @@ case "$NAME" in
     fault_setup "$NAME"
     fault_start_drives --no-power 2
     fault_start_node
-    wait_end 15 || fail "the node neither enabled nor faulted"
+    wait_end || fail "the node neither enabled nor faulted"
     fault_stop_all
     [ "$NODE_RC" -eq 3 ] || fail "deltactd exited with $NODE_RC after SIGTERM in fault (expected 3)"
     grep -q "all drives in operation enabled: ready" node.log && fail "the node reported ready"
@@ -405,21 +425,28 @@ case "$NAME" in
     bridge_result "$NAME" "10 % of neighbouring frames swapped each way" 3
     ;;
   babble)
-    # A babbling node floods identifier 0x001 (above every CANopen object but NMT) for 1 s,
-    # during the 0.8 s trajectory (200 cycles).
+    # A babbling node floods identifier 0x001 (above every CANopen object but NMT) during
+    # the 0.8 s trajectory (200 cycles): from 25 cycles into it for 50 cycles (or 20000
+    # frames, whichever ends first), the flood interleaved with the node's setpoints.
     FAULT_TRAJ=$FS/tests/vcan_faults/trajectory-short.csv
     fault_setup "$NAME"
     fault_start_drives
     fault_start_node
     ready
+    under_way 25
     marker 01
     cangen "$NIF" -I 001 -L 8 -D r -g 0 -n 20000 >/dev/null 2>&1 &
     GPID=$!
-    sleep 1
+    vcan_wait_cycles bus.log 50 '! kill -0 "$GPID" 2>/dev/null'
     kill "$GPID" 2>/dev/null
-    wait_end 30 || fail "the node neither finished nor faulted"
+    wait_end || fail "the node neither finished nor faulted"
     fault_stop_all
-    say "$(grep -c ' 001#' bus.log) babbling frames on the bus"
+    check_moving
+    # the node's setpoints between the flood's first and last frame
+    nb=$(grep -c ' 001#' bus.log)
+    ni=$(awk '$3 ~ /^001#/ { if (!a) a = NR; z = NR } { l[NR] = $3 } END { for (k = a; k <= z; k++) if (l[k] ~ /^[23]0[1-4]#/) n++; print n + 0 }' bus.log)
+    say "$nb babbling frames on the bus, $ni of the node's setpoints among them"
+    [ "$nb" -gt 0 ] && [ "$ni" -gt 0 ] || fail "the flood did not hit the running node"
     if tracked; then check_tracking "$NAME" "babbling sender floods id 0x001"
     else check_safe "$NAME" "babbling sender floods id 0x001" 3 quick-stop; fi
     ;;
@@ -432,12 +459,16 @@ case "$NAME" in
     fault_start_drives
     fault_start_node
     ready
-    sleep 0.5
+    under_way 50
     marker 01
     kill -KILL "$NODE_PID"
     wait "$NODE_PID" 2>/dev/null
-    sleep 2.5
+    # until every drive quick-stopped (their consumer time, 1 s of wall clock; delta-sync
+    # free-runs at 10 SYNCs a second once the node's RPDOs are gone), at most 300 cycles
+    all_qs() { for n in 1 2 3 4; do grep -q "node $n: quick stop active" simdrive.log || return 1; done; }
+    vcan_wait_cycles bus.log 300 all_qs
     fault_stop_all
+    check_moving
     # The drives go pre-operational with the quick stop (0x1029:01 = 0), so no TPDO shows
     # their state afterwards: the proof is each drive's EMCY 0x8130 (heartbeat error, quick
     # stop) once the master's heartbeat (0x77F) is overdue past their consumer time
@@ -461,7 +492,7 @@ case "$NAME" in
     fault_start_drives
     fault_start_node
     ready
-    sleep 0.5
+    under_way 50
     marker 01
     fault_stop_node
     [ "$NODE_RC" -eq 0 ] || fail "deltactd exited with $NODE_RC after SIGTERM"
@@ -469,6 +500,7 @@ case "$NAME" in
     # quiet, none of them reacts to the node's going (no EMCY 0x8130).
     sleep 1.5
     fault_stop_all
+    check_moving
     sleep 0.2
     quiet_check "1 2 3 4"
     grep -q "drives left quiet: crank1 (node 1): disabled, heartbeat consumer off, pre-operational" node.log ||
@@ -543,9 +575,9 @@ case "$NAME" in
     SIMD_PID=$!
     vcan_wait_receivers "$DIF" $((before + 1)) || fail "delta-simdrive does not listen"
     fault_start_node
-    wait_end 15 || fail "the node neither enabled nor faulted"
+    wait_end || fail "the node neither enabled nor faulted"
     # The failed boot: drives 1-3 configured but never started, left quiet, exit 4.
-    node_exit 10 || fail "the node still ran 10 s after its failed boot"
+    node_exit 30 || fail "the node still ran 30 s after its failed boot"
     [ "$NODE_RC" -eq 4 ] || fail "deltactd exited with $NODE_RC after the failed boot (expected 4)"
     sleep 1.5
     fault_stop_all
@@ -571,8 +603,7 @@ case "$NAME" in
     fault_start_drives
     fault_start_node
     ready
-    wait_end 30 || fail "the node neither finished nor stopped"
-    sleep 0.3
+    wait_end || fail "the node neither finished nor stopped"
     fault_stop_all
     grep -i "unreachable\|singular\|refus" node.log | head -3
     grep -q -i "unreachable\|singular" node.log || fail "no unreachable / singular target reported"

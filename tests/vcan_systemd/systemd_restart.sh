@@ -14,22 +14,37 @@
 # item with the reason). One run, one instance deltactd@vcantest.service:
 #   1. start: READY=1 (ActiveState=active) comes only after every drive shows operation
 #      enabled on the bus (systemd's ActiveEnterTimestamp against the capture);
-#   2. SIGKILL of the main PID mid-trajectory: the drives quick-stop on their own (EMCY
-#      0x8130, heartbeat consumer), systemd restarts the node after RestartSec
-#      (NRestarts=1); the restarted node, its last run not having ended cleanly
-#      (control.start_on_launch: after_clean_exit, the default; its state file in the
-#      unit's StateDirectory=), is READY at once but idle and sends nothing to the drives
-#      until "deltactl start"; then it boots them again (NMT, re-enable);
+#   2. SIGKILL of the main PID mid-trajectory (once the capture shows 50 cycles of it, and
+#      the capture afterwards shows the setpoints still moving just before the kill): the
+#      drives quick-stop on their own (EMCY 0x8130, heartbeat consumer), systemd restarts
+#      the node after RestartSec (NRestarts=1); the restarted node, its last run not having
+#      ended cleanly (control.start_on_launch: after_clean_exit, the default; its state file
+#      in the unit's StateDirectory=), is READY at once but idle and sends nothing to the
+#      drives until "deltactl start"; then it boots them again (NMT, re-enable);
 #   3. SIGSTOP of the main PID (a hung node): no WATCHDOG=1, WatchdogSec expires, systemd
 #      kills it (SIGABRT) and restarts it (NRestarts=2), the drives having quick-stopped
 #      on their own meanwhile; idle again until "deltactl start";
-#   4. SIGTERM of the main PID: controlled stop, the drives left quiet (no EMCY 0x8130
-#      after the exit), exit status 0, Result=success, not restarted (Restart=on-failure);
+#   4. SIGTERM of the main PID once the third life's trajectory is under way (25 cycles
+#      after the operator's start enabled the drives): controlled stop, the drives left
+#      quiet (no EMCY 0x8130 after the exit), exit status 0, Result=success, not restarted
+#      (Restart=on-failure);
 #   5. the capture, cut into the three lives of the node (at the first NMT command after
 #      each fault), checked by delta-capture: nothing non-finite or out of limits, the
 #      quick stops and re-enables, and after the SIGTERM's stop nothing moves.
 # Times are printed (the guest's, emulated: they say what happened, not how fast a real
-# machine is); only orderings are asserted.
+# machine is); only orderings are asserted. Every step waits for what it needs on the bus
+# or from the manager (a bound in SYNC cycles, or a stall of the bus), never for a fixed
+# delay: a slow guest takes longer, a fast one no less cycles. The SYNC clock is paced to
+# the 4 ms period (delta-sync --min-cycle-us): lock-step never outruns the wall clock the
+# heartbeats and the watchdog are timed on.
+#
+# Where the checkout lies does not matter: the service's user (deltact) may not reach the
+# build tree (a clone under a mode-0700 directory such as mktemp -d makes, or under /home,
+# which ProtectHome= hides). What the service runs and reads is copied where a service
+# reaches it: the binary to /usr/local/libexec/delta-ct-vcan/ (mode 0755 on the way), the
+# trajectory beside the configuration in /etc/delta-ct/; before the start every path the
+# service needs is checked for its user (each directory on the way searchable by others),
+# and the test refuses with the path and its mode if one is not.
 #
 # Only in the vcan guest (DELTA_VCAN_MODE=guest): the test writes /etc/delta-ct, creates
 # /run/systemd/system and mounts cgroup2, which is fine in the throw-away guest but not on
@@ -92,12 +107,10 @@ operator_start() {
   case "$st" in "state: idle"*) ;; *) fail "restart $1: deltactl status says '$st', expected idle" ;; esac
   r=$("$DELTACTL" --socket "$SOCK" start)
   case "$r" in "ok starting:"*) ;; *) fail "restart $1: deltactl start answered '$r'" ;; esac
+  # enabled again: a bound in SYNC cycles (the boot's free-running ones included), not a time
   _n=$(($1 + 1))
-  _end=$(($(fault_now) + 40))
-  until [ "$(grep -c "all drives in operation enabled: ready" node.log)" -ge "$_n" ]; do
-    [ "$(fault_now)" -lt "$_end" ] || { fail "restart $1: the drives not enabled 40 s after deltactl start"; return 1; }
-    sleep 0.2
-  done
+  vcan_wait_cycles bus.log 1000 "[ \$(grep -c 'all drives in operation enabled: ready' node.log) -ge $_n ]" ||
+    { fail "restart $1: the drives not enabled 1000 SYNC cycles after deltactl start"; return 1; }
   say "restart $1: idle, nothing sent to the drives, until deltactl start ('$r'); enabled again"
 }
 # marker NN: an extended-id frame on the node's bus at a fault's moment (no CANopen node
@@ -144,7 +157,8 @@ cleanup() {
   vcan_stop_candump
   mlog
   [ -n "$DEVKMSG" ] && echo "$DEVKMSG" >/proc/sys/kernel/printk_devkmsg
-  rm -f "/etc/delta-ct/$INST.yaml"
+  rm -f "/etc/delta-ct/$INST.yaml" "/etc/delta-ct/$INST-trajectory.csv"
+  rm -rf /usr/local/libexec/delta-ct-vcan
   rm -rf "$XDG_RUNTIME_DIR"
   # the unit's StateDirectory= (the node names its state file in its log)
   sf=$(sed -n 's/.*\[info\] state file \(.*\)\/deltactd.state: .*/\1/p' node.log 2>/dev/null | head -n1)
@@ -172,17 +186,47 @@ give_up() {
   exit 1
 }
 
+# reachable_by_others PATH: every directory from / to PATH searchable (x) by a user who is
+# neither owner nor in the group (the service's user deltact), PATH itself readable by
+# them; else prints the first that is not, with its mode, and returns 1.
+reachable_by_others() {
+  _p=$1 _d=
+  for _c in $(echo "${_p#/}" | tr '/' ' '); do
+    _d=$_d/$_c
+    [ "$_d" = "$_p" ] && break
+    _m=$(stat -c %a "$_d") || { echo "$_d: missing"; return 1; }
+    [ $((0$_m & 1)) -eq 1 ] || { echo "$_d (mode $_m) is not searchable by others"; return 1; }
+  done
+  _m=$(stat -c %a "$_p") || { echo "$_p: missing"; return 1; }
+  [ $((0$_m & 4)) -eq 4 ] || { echo "$_p (mode $_m) is not readable by others"; return 1; }
+  return 0
+}
+
+# What the service runs and reads, where its user reaches it whatever the checkout's path
+# and modes: the binary under /usr/local/libexec, the trajectory beside the configuration.
+SVC_DIR=/usr/local/libexec/delta-ct-vcan
+mkdir -p /etc/delta-ct "$SVC_DIR"
+chmod 755 /usr /usr/local /usr/local/libexec "$SVC_DIR" /etc /etc/delta-ct
+cp "$NODE" "$SVC_DIR/deltactd" && chmod 755 "$SVC_DIR/deltactd" || { echo "FAIL: cannot copy $NODE to $SVC_DIR"; exit 1; }
+SVC_TRAJ=/etc/delta-ct/$INST-trajectory.csv
+cp "$FS/tests/vcan_faults/trajectory-6.csv" "$SVC_TRAJ" && chmod 644 "$SVC_TRAJ" || { echo "FAIL: cannot copy the trajectory to $SVC_TRAJ"; exit 1; }
+NODE=$SVC_DIR/deltactd
+
 # Work files, configuration, start angles, candump (tests/vcan_faults/lib.sh). The
-# trajectory: tools/faults/make-trajectory.sh 6 (that of the fault scenarios, 6 s long):
-# in lock-step a guest runs 400 cycles in 2.6-8 s, the kill comes about 2 s after READY.
-FAULT_TRAJ=$HERE/trajectory.csv
+# trajectory: tools/faults/make-trajectory.sh 6 (that of the fault scenarios, 6 s long,
+# 1500 cycles): the kill comes 50 cycles after READY, the SIGTERM 25 after the third
+# life's drives are enabled.
+FAULT_TRAJ=$SVC_TRAJ
 # The status socket in the unit's RuntimeDirectory= (a user manager's is under its
 # $XDG_RUNTIME_DIR; a system manager's, /run/delta-ct/%i).
 SOCK=$XDG_RUNTIME_DIR/delta-ct/$INST/status.sock
 DELTACTL=$FB/src/app/deltactl/deltactl
 fault_setup "$NAME" -e "s|^  socket: \"\" |  socket: \"$SOCK\" |"
-mkdir -p /etc/delta-ct
 cp "$CFG" "/etc/delta-ct/$INST.yaml"  # the unit's --config /etc/delta-ct/%i.yaml; $CFG (same text) stays for the checks
+chmod 644 "/etc/delta-ct/$INST.yaml"
+for f in "$NODE" "/etc/delta-ct/$INST.yaml" "$SVC_TRAJ"; do
+  why=$(reachable_by_others "$f") || give_up "the service's user deltact cannot reach $f: $why"
+done
 : >node.log
 cp "$FS/systemd/deltactd@.service" "$XDG_RUNTIME_DIR/systemd/user/"
 sed -e "s|@NODE@|$NODE|" -e "s|@IFACE@|$NIF|" -e "s|@LOG@|$PWD/node.log|" "$HERE/50-vcan-test.conf.in" \
@@ -218,7 +262,7 @@ say "$UNIT: $(prop FragmentPath) + $(prop DropInPaths); Type=$(prop Type) Watchd
 
 # ---- the drives and the SYNC clock (as tests/vcan_faults/lib.sh's fault_start_node) ----
 fault_start_drives
-"$SYNCCLK" --iface "$NIF" --period-us 100000 --stall-ms 200 \
+"$SYNCCLK" --iface "$NIF" --period-us 100000 --stall-ms 200 --min-cycle-us 4000 \
   --wait 0x181,0x182,0x183,0x184,0x281,0x282,0x283,0x284,0x201,0x202,0x203,0x204,0x301,0x302,0x303,0x304 \
   >sync.log 2>&1 &
 SYNC_PID=$!
@@ -239,13 +283,23 @@ grep -q "\[info\] state file .*/deltactd.state: none yet" node.log ||
 READY1=$(prop_us ActiveEnterTimestamp)
 PID1=$(prop MainPID)
 say "start: active (READY=1) $(fault_since "$T_START") s after systemctl start, main PID $PID1"
+# The watchdog is fed every WatchdogSec/2 (1 s) of wall-clock time while the loop runs;
+# without it systemd would kill the node after 2 s, so 4 s is a bound that cannot pass
+# with the node healthy however slow the guest.
 W1=$(prop WatchdogTimestampMonotonic)
-sleep 1.5
-W2=$(prop WatchdogTimestampMonotonic)
-[ -n "$W1" ] && [ "$W2" != "$W1" ] && [ "$W2" != 0 ] || fail "no WATCHDOG=1 seen in 1.5 s of running (watchdog timestamp $W1 -> $W2)"
+W2=$W1
+_end=$(($(fault_now) + 4))
+while [ "$W2" = "$W1" ] && [ "$(fault_now)" -lt "$_end" ]; do
+  sleep 0.2
+  W2=$(prop WatchdogTimestampMonotonic)
+done
+[ -n "$W1" ] && [ "$W2" != "$W1" ] && [ "$W2" != 0 ] || fail "no WATCHDOG=1 seen in 4 s of running (watchdog timestamp $W1 -> $W2)"
 say "running: WATCHDOG=1 fed (watchdog timestamp $W1 -> $W2 us)"
 
 # ---- 2. SIGKILL mid-trajectory -> drives quick-stop, systemd restarts it ----------
+# From the run's own progress: 50 SYNC cycles of the 1500-cycle trajectory in the capture
+# after READY=1 (the node's first cycle in running came before READY).
+vcan_wait_syncs bus.log 50 || give_up "the trajectory does not advance after READY=1 (no 50 SYNC cycles)"
 grep -q "trajectory end" node.log && fail "the trajectory had already ended at the kill (not mid-trajectory)"
 marker 01
 T_KILL=$(cut -d' ' -f1 /proc/uptime)
@@ -282,9 +336,12 @@ grep -q "Failed with result 'watchdog'" manager.log || fail "the failure is not 
 grep -q "restart counter is at 2" manager.log || fail "no restart scheduled by systemd after the watchdog"
 [ "$(grep -c "quick stop active" simdrive.log)" -ge 8 ] || fail "the drives did not quick-stop again while the node hung"
 operator_start 2
-sleep 0.5
 
 # ---- 4. SIGTERM -> controlled stop, exit 0, not restarted ---------------------------
+# Once the third life's trajectory is under way: 25 SYNC cycles after the operator's start
+# enabled its drives.
+vcan_wait_syncs bus.log 25 || give_up "the third life's trajectory does not advance (no 25 SYNC cycles)"
+grep -q "trajectory end" node.log && fail "the trajectory had already ended at the SIGTERM"
 marker 03
 kill -TERM "$PID3"
 wait_gone 20 || give_up "still $(prop ActiveState) 20 s after SIGTERM"
@@ -321,6 +378,9 @@ ready_after() {
   awk -v r="$2" -v t0="$t0" -v en="$en" 'BEGIN { printf "%.6f", (r - t0) - en }'
 }
 all4() { for n in 1 2 3 4; do printf ' %s %s:%s' "$1" "$n" "$2"; done; }
+MV=$(fault_moving_before 01 bus.log)
+say "SIGKILL: ${MV:-?} RPDO changes in the 5 cycles before it"
+[ "${MV:-0}" -gt 0 ] || fail "the robot was not moving when the node was killed (not mid-trajectory)"
 UNSAFE=0
 # life 1: enabled, READY, killed: every drive's EMCY 0x8130 (heartbeat lost -> quick stop).
 fault_capture life1.log --load-window 0 $(all4 --expect-emcy 0x8130) $(all4 --expect-state operation_enabled)

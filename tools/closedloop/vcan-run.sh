@@ -5,6 +5,7 @@
 #   delta-simdrive --lockstep --brake --plant delta         four CiA 402 drives moving the
 #     --payload 0.5 --node-config RUN.yaml                  rigid MuJoCo robot (true payload),
 #                                                           held by brakes until enabled
+#                                                           (CLOSEDLOOP_SIMDRIVE_ARGS: others)
 #   deltactd --lockstep-sync-consumer                       the node, one cycle per SYNC,
 #                                                           pose input: the ramped-in test
 #                                                           trajectory file (node's own source)
@@ -45,7 +46,10 @@ sh "$S/tools/closedloop/make-config.sh" "$MODE" "$RED" "$BELIEF" "$OUT/$NAME-tra
 # So the free SYNCs are paced slowly enough for each cycle to complete, and the watchdog
 # gets 100 cycles for the free-running stretch (in lock-step every cycle's feedback is
 # fresh: delta-sync waits for the TPDOs). The watchdog is the only key that differs from
-# the in-process run of delta-closedloop sim.
+# the in-process run of delta-closedloop sim. And once the drives answer SYNC, a free SYNC
+# also waits for their TPDOs (--free-wait): a guest whose drives take longer than
+# PRELOCK_US per cycle (MuJoCo's steps in TCG) would otherwise queue SYNCs in them, and the
+# node's SDO requests of the boot behind those, until they time out.
 PRELOCK_US=${CLOSEDLOOP_PRELOCK_US:-50000}
 sed -i 's/^  feedback_timeout_cycles: .*/  feedback_timeout_cycles: 100/' "$OUT/$NAME.yaml"
 grep -q '^  feedback_timeout_cycles: 100$' "$OUT/$NAME.yaml" || { echo "FAIL $NAME: no feedback_timeout_cycles in the bench file"; exit 1; }
@@ -57,29 +61,40 @@ esac
 
 . "$DELTA_VCAN_TOOLS/lib.sh"
 vcan_start_candump "$IF" "$OUT/$NAME-bus.log" || exit 1
-"$SIMD" --iface "$IF" --node-config "$OUT/$NAME.yaml" --lockstep --brake --plant delta --payload 0.5 \
-  --initial-pose "$P0" --rate "$RATE" 2>"$OUT/$NAME-simdrive.log" &
+# CLOSEDLOOP_SIMDRIVE_ARGS: the drives' enabling and brakes (default --brake, the whole
+# robot held until every drive is enabled; e.g. --axis-brakes --enable-delay 3:200).
+# shellcheck disable=SC2086
+"$SIMD" --iface "$IF" --node-config "$OUT/$NAME.yaml" --lockstep ${CLOSEDLOOP_SIMDRIVE_ARGS:---brake} --plant delta \
+  --payload 0.5 --initial-pose "$P0" --rate "$RATE" 2>"$OUT/$NAME-simdrive.log" &
 sim=$!
-"$SYNC" --iface "$IF" --wait "$WAIT" --period-us "$PRELOCK_US" --stall-ms 5000 >"$OUT/$NAME-sync.log" 2>&1 &
+"$SYNC" --iface "$IF" --wait "$WAIT" --period-us "$PRELOCK_US" --stall-ms 5000 --free-wait >"$OUT/$NAME-sync.log" 2>&1 &
 syn=$!
 "$NODE" --config "$OUT/$NAME.yaml" --iface "$IF" --telemetry "$OUT/$NAME-telemetry.csv" \
   --lockstep-sync-consumer >"$OUT/$NAME-deltactd.log" 2>&1 &
 node=$!
 say "drives $sim, SYNC clock $syn, node $node"
 
-# Wait for the end of the controlled stop at the end of the trajectory (a wall-clock guard
-# only against a hung run, LIMIT_S; the cycle itself never waits on the clock). Progress
-# every 10 s: telemetry rows written so far.
-LIMIT_S=${CLOSEDLOOP_LIMIT_S:-300}
-t0=$(date +%s) next=10
+# Wait for the end of the controlled stop at the end of the trajectory. The guards against a
+# hung run are the run's own progress, not a time: it fails when no SYNC came for STALL_S
+# (60 s) of wall clock, or when twice the trajectory's cycles and 1000 more (the boot's
+# free-running SYNCs) have passed without its end; the cycle itself never waits on the
+# clock. Progress every 10 s:
+# the cycles run (SYNCs) of the trajectory's, to the log and to the suite's runner
+# (vcan_progress: tools/run.sh shows it while the guest runs).
+STALL_S=${CLOSEDLOOP_STALL_S:-60}
+CYCLES=$(($(wc -l <"$OUT/$NAME-trajectory.csv") - 1))
+t0=$(date +%s) next=10 last_syncs=0 last_t=$(date +%s)
 while ! grep -q "controlled stop complete" "$OUT/$NAME-deltactd.log" 2>/dev/null; do
   if ! kill -0 $node 2>/dev/null; then fail "deltactd ended early"; break; fi
-  # A fault ends the run at once (the node would wait for a reset until LIMIT_S).
+  # A fault ends the run at once (the node would wait for a reset).
   if grep -q 'state [0-9] -> 6 ' "$OUT/$NAME-deltactd.log" 2>/dev/null; then fail "the node faulted"; break; fi
   el=$(( $(date +%s) - t0 ))
-  if [ $el -ge "$LIMIT_S" ]; then fail "no end of the trajectory after $LIMIT_S s"; break; fi
   if [ $el -ge $next ]; then
-    say "$el s: $(wc -l <"$OUT/$NAME-telemetry.csv" 2>/dev/null || echo 0) telemetry rows, $(grep -c . "$OUT/$NAME-bus.log") frames"
+    n=$(vcan_syncs "$OUT/$NAME-bus.log")
+    [ "$n" -ne "$last_syncs" ] && { last_syncs=$n; last_t=$(date +%s); }
+    if [ $(( $(date +%s) - last_t )) -ge "$STALL_S" ]; then fail "no SYNC for $STALL_S s ($n so far): the run hangs"; break; fi
+    if [ "$n" -gt $((2 * CYCLES + 1000)) ]; then fail "no end of the trajectory after $n SYNC cycles (it has $CYCLES)"; break; fi
+    vcan_progress "closedloop $NAME: $el s, $n SYNC cycles (trajectory $CYCLES), $(wc -l <"$OUT/$NAME-telemetry.csv" 2>/dev/null || echo 0) telemetry rows"
     next=$((next + 10))
   fi
   sleep 0.5
