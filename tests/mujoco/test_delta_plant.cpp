@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -166,6 +167,38 @@ TEST(DeltaPlant, StaticHoldWithTheModelsGravityTorques) {
   const double zero[4] = {0, 0, 0, 0};
   for (int k = 0; k < 800; ++k) falls->step(kDt, zero);
   EXPECT_LT(falls->platform_position().z(), o.initial_pose.z() - 0.01);
+}
+
+// Holding brakes: with every crank braked and no torque the robot stays where it is
+// (0.5 s, 0.5 kg); one crank released and the other two braked, the free crank falls
+// (one degree of freedom left); the fourth axis braked keeps its angle under a torque.
+TEST(DeltaPlant, BrakedCranksHoldTheRobotWithoutTorque) {
+  mj::DeltaPlantOptions o;
+  o.initial_pose = dm::Vec3(0.10, -0.05, -0.80);
+  o.payload = 0.5;
+  auto pl = make_plant(o);
+  ASSERT_TRUE(pl);
+  for (std::size_t a = 0; a < 4; ++a) EXPECT_TRUE(pl->set_brake(a, true));
+  EXPECT_FALSE(pl->set_brake(4, true));
+  const double q0[3] = {pl->joint(0).q, pl->joint(1).q, pl->joint(2).q};
+  const double tau[4] = {0.0, 0.0, 0.0, 0.3};
+  double worst = 0.0;
+  for (int k = 0; k < 4000; ++k) {  // 0.5 s
+    pl->step(kDt, tau);
+    for (std::size_t a = 0; a < 3; ++a) worst = std::fmax(worst, std::fabs(pl->joint(a).q - q0[a]));
+  }
+  RecordProperty("braked_drift_rad", std::to_string(worst));
+  std::printf("braked: largest crank drift in 0.5 s %.3e rad\n", worst);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_EQ(pl->joint(3).q, 0.0);
+  EXPECT_EQ(pl->joint(3).qd, 0.0);
+  EXPECT_LT(pl->constraint_drift(), 1e-6);
+  // crank 1 released: it (and the platform) moves
+  pl->set_brake(0, false);
+  for (int k = 0; k < 800; ++k) pl->step(kDt, tau);
+  EXPECT_GT(std::fabs(pl->joint(0).q - q0[0]), 1e-3);
+  EXPECT_LT(std::fabs(pl->joint(1).q - q0[1]), 1e-5);
+  EXPECT_LT(std::fabs(pl->joint(2).q - q0[2]), 1e-5);
 }
 
 // Open loop along the test trajectory (starting at 7.85 m/s): the exact torques of the

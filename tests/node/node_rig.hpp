@@ -9,9 +9,12 @@
 // semi-implicit Euler at the drives' substep, with a holding brake applied while any
 // drive is neither in operation enabled nor quick-stopping: so computed torque meets the plant it
 // models and tracking errors measure the loop, the bus and the scaling, not model error.
+// Or (Rig::whole_brake false) a holding brake per axis, driven by each drive
+// (DriveParams::brake): a braked axis stands still, the others move with it held.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -50,19 +53,33 @@ class ModelPlant final : public sim::drives::Plant {
       ++failures_;
       return;
     }
-    const model::Vec3 t(tau[0], tau[1], tau[2]);
-    const model::Vec3 qdd = M.ldlt().solve(t - h);
+    model::Vec3 rhs = model::Vec3(tau[0], tau[1], tau[2]) - h;
+    // A braked crank: qdd = 0 (its row and column out of the system, the others as coupled).
+    for (int j = 0; j < 3; ++j)
+      if (axis_brake_[static_cast<std::size_t>(j)]) {
+        M.row(j).setZero();
+        M.col(j).setZero();
+        M(j, j) = 1.0;
+        rhs[j] = 0.0;
+      }
+    const model::Vec3 qdd = M.ldlt().solve(rhs);
     a_.qd.head<3>() += dt * qdd;
     a_.q.head<3>() += dt * a_.qd.head<3>();
-    a_.qd[3] += dt * tau[3] / theta_phi_;
+    a_.qd[3] = axis_brake_[3] ? 0.0 : a_.qd[3] + dt * tau[3] / theta_phi_;
     a_.q[3] += dt * a_.qd[3];
+  }
+  bool set_brake(std::size_t axis, bool engaged) noexcept override {
+    if (axis >= 4) return false;
+    axis_brake_[axis] = engaged;
+    if (engaged) a_.qd[static_cast<Eigen::Index>(axis)] = 0.0;
+    return true;
   }
   [[nodiscard]] sim::drives::JointState joint(std::size_t i) const noexcept override {
     const auto k = static_cast<Eigen::Index>(i);
     return {a_.q[k], a_.qd[k]};
   }
   [[nodiscard]] std::uint64_t failures() const { return failures_; }
-  void set_brake(bool on) { brake_ = on; }
+  void hold(bool on) { brake_ = on; }
 
  private:
   const model::Params& P_;
@@ -72,6 +89,7 @@ class ModelPlant final : public sim::drives::Plant {
   model::KinData kd_{};
   std::uint64_t failures_ = 0;
   bool brake_ = true;
+  std::array<bool, 4> axis_brake_{};
 };
 
 inline model::Vec4 joints_at(const model::Params& P, const model::CartesianSample& s) {
@@ -92,6 +110,7 @@ struct Rig {
   std::uint64_t t = 1'000'000'000;  ///< simulated clock [ns]
   std::uint64_t period = 0;
   std::vector<control::SupervisorState> states;  ///< state sequence (changes only)
+  bool whole_brake = true;  ///< the whole robot held until every drive is powered (else per-axis brakes)
 
   /// `start` = the pose the robot rests at; `tweak` edits the drive parameters.
   template <typename Tweak>
@@ -124,7 +143,7 @@ struct Rig {
       const auto s = set->drive(i).state();
       powered = powered && (s == canopen::cia402::State::OperationEnabled || s == canopen::cia402::State::QuickStopActive);
     }
-    plant->set_brake(!powered);
+    plant->hold(whole_brake && !powered);
     const CycleReport r = node->cycle(t);
     set->poll(static_cast<std::int64_t>(t));
     if (r.state != states.back()) states.push_back(r.state);

@@ -53,7 +53,7 @@ TEST_P(NodeCycleGuard, NoAllocationNoSystemCallOver1000Cycles) {
   node.request(kRequestStart);
   for (int k = 0; k < 1500 && node.state() != control::SupervisorState::Running; ++k) step();
   ASSERT_EQ(node.state(), control::SupervisorState::Running);
-  r.plant->set_brake(false);  // drives enabled: release the holding brake
+  r.plant->hold(false);  // drives enabled: release the holding brake
 
   std::uint64_t cycles = 0;
   const rt::GuardedRun g = rt::run_guarded(std::span<const int>{}, [&] {

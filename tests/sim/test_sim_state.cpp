@@ -159,3 +159,75 @@ TEST(SimCia402, ResetNodeLeavesOperation) {
   EXPECT_EQ(b.set.drive(0).state(), S::SwitchOnDisabled);
   EXPECT_EQ(b.read(1, c4::kModesDisplay, 0), 0u);
 }
+
+// A drive that takes its time to enable (DriveParams::enable_delay_s, motion time): the
+// enable command leaves it switched on (3) until the delay has run in SYNC cycles, then
+// operation enabled (4); a command away from enable on the way cancels it.
+TEST(SimCia402, SlowEnableStaysSwitchedOnForTheDelay) {
+  auto p = default_drive(1);
+  p.cycle_period_s = 0.004;
+  p.enable_delay_s = 0.02;  // 5 cycles
+  StateBench b;
+  Bench slow({p});
+  slow.nmt(co::NmtCommand::Start);
+  ASSERT_EQ(slow.write(1, c4::kModesOfOperation, 0, 8, 1), 0u);
+  ASSERT_EQ(slow.write(1, c4::kControlword, 0, c4::kCwShutdown, 2), 0u);
+  ASSERT_EQ(slow.write(1, c4::kControlword, 0, c4::kCwEnableOperation, 2), 0u);
+  EXPECT_EQ(slow.set.drive(0).state(), S::SwitchedOn);  // 3 at once, 4 after the delay
+  for (int k = 1; k < 5; ++k) {
+    slow.sync();
+    EXPECT_EQ(slow.set.drive(0).state(), S::SwitchedOn) << "cycle " << k;
+  }
+  slow.sync();
+  EXPECT_EQ(slow.set.drive(0).state(), S::OperationEnabled);
+  // Disable and enable again, cancelled half-way by a shutdown: the delay starts anew.
+  ASSERT_EQ(slow.write(1, c4::kControlword, 0, c4::kCwShutdown, 2), 0u);
+  ASSERT_EQ(slow.write(1, c4::kControlword, 0, c4::kCwEnableOperation, 2), 0u);
+  slow.sync();
+  slow.sync();
+  ASSERT_EQ(slow.write(1, c4::kControlword, 0, c4::kCwShutdown, 2), 0u);
+  EXPECT_EQ(slow.set.drive(0).state(), S::ReadyToSwitchOn);
+  ASSERT_EQ(slow.write(1, c4::kControlword, 0, c4::kCwEnableOperation, 2), 0u);
+  for (int k = 1; k < 5; ++k) {
+    slow.sync();
+    EXPECT_EQ(slow.set.drive(0).state(), S::SwitchedOn) << "again, cycle " << k;
+  }
+  slow.sync();
+  EXPECT_EQ(slow.set.drive(0).state(), S::OperationEnabled);
+  // Without a delay the same command enables at once (b: the default drive).
+  b.to_enabled();
+}
+
+// The holding brake (DriveParams::brake): engaged while the drive is off and for
+// brake_release_s after operation enabled; a braked axis does not move under its torque
+// (here gravity of the inertia plant), a released one does.
+TEST(SimCia402, HoldingBrakeReleasesLateAfterEnable) {
+  auto p = default_drive(1);
+  p.cycle_period_s = 0.004;
+  p.brake = true;
+  p.brake_release_s = 0.014;  // 3.5 cycles
+  sd::InertiaAxis ax;
+  ax.gravity_torque = 5.0;  // pulls the crank down from q = 0
+  Bench b({p}, sd::Advance::LockStep, {ax});
+  ASSERT_TRUE(b.set.brakes_supported());
+  EXPECT_TRUE(b.set.drive(0).brake_engaged());
+  b.nmt(co::NmtCommand::Start);
+  for (int k = 0; k < 3; ++k) b.sync();
+  EXPECT_EQ(b.plant.joint(0).q, 0.0) << "braked while switched on disabled: gravity does not move it";
+  ASSERT_EQ(b.write(1, c4::kModesOfOperation, 0, 10, 1), 0u);  // CST with zero torque: only gravity acts
+  ASSERT_EQ(b.write(1, c4::kControlword, 0, c4::kCwShutdown, 2), 0u);
+  ASSERT_EQ(b.write(1, c4::kControlword, 0, c4::kCwEnableOperation, 2), 0u);
+  ASSERT_EQ(b.set.drive(0).state(), S::OperationEnabled);
+  for (int k = 0; k < 3; ++k) {
+    b.sync();
+    EXPECT_EQ(b.plant.joint(0).q, 0.0) << "the brake still holds, cycle " << k;
+  }
+  b.sync();
+  EXPECT_FALSE(b.set.drive(0).brake_engaged());
+  EXPECT_GT(b.plant.joint(0).q, 0.0) << "released: the crank falls";
+  ASSERT_EQ(b.write(1, c4::kControlword, 0, c4::kCwDisableVoltage, 2), 0u);
+  EXPECT_TRUE(b.set.drive(0).brake_engaged());
+  const double q = b.plant.joint(0).q;
+  b.sync();
+  EXPECT_EQ(b.plant.joint(0).q, q) << "engaged again at once when the drive is off";
+}

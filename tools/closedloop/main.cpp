@@ -52,6 +52,7 @@
 #include "delta/rt/setup.hpp"
 #include "delta/rt/stats.hpp"
 #include "delta/sim/drives/drive_set.hpp"
+#include "delta/sim/drives/enable_options.hpp"
 #include "delta/sim/drives/plant.hpp"
 #include "delta/sim/mujoco/delta_plant.hpp"
 
@@ -133,6 +134,7 @@ class RecordingPlant final : public sim::drives::Plant {
     samples_.push_back(x);
   }
   [[nodiscard]] sim::drives::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
+  bool set_brake(std::size_t axis, bool engaged) noexcept override { return p_.set_brake(axis, engaged); }
   /// The substeps from here on follow SYNC `k`.
   void set_iteration(std::size_t k) noexcept {
     iteration_ = k;
@@ -174,6 +176,7 @@ struct RunSpec {
   std::string result;
   int lag = 2;
   int q_lead = 0;  ///< analyze: rows by which q_d leads p_d (1: CSP drives interpolating knots)
+  sim::drives::EnableOptions enabling;  ///< sim: per-axis brakes, slow enables (default: the whole robot held)
 };
 
 node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory_path) {
@@ -314,6 +317,8 @@ int cmd_sim(RunSpec s) {
       case control::CspInterpolation::Hold: params[i].interpolation = sim::drives::CspInterpolation::Hold; break;
     }
   }
+  if (const std::string e = sim::drives::apply_enable_options(s.enabling, params.data(), params.size()); !e.empty())
+    throw std::runtime_error(e);
   sim::drives::DriveSet set(bus.port(1), recorder, params.data(), 4, sim::drives::Advance::LockStep);
   recorder.reserve((traj.size() + 200) * set.substeps_per_cycle());
   node::TelemetryRing ring(64);
@@ -335,7 +340,8 @@ int cmd_sim(RunSpec s) {
   std::size_t next_change = 0;      // schedule entries applied so far
   std::int64_t first_running = -1;  // cycle of the first Running state
   for (; k < max_cycles; ++k) {
-    plant.set_brake(!drives_powered(set));
+    // the whole robot held until every drive is powered, unless each axis has its own brake
+    plant.hold(!s.enabling.axis_brakes && !drives_powered(set));
     // The payload schedule on trajectory time: seconds since the first running cycle.
     if (first_running >= 0) {
       const double t_traj = static_cast<double>(static_cast<std::int64_t>(k) - first_running) * T;
@@ -690,7 +696,7 @@ int cmd_rt(const RtSpec& s) {
           const std::int64_t a = rt::now_ns();
           const node::CycleReport r = nd->cycle(static_cast<std::uint64_t>(v), ct.latency_ns);
           node_compute->record(rt::now_ns() - a);
-          plant.set_brake(!drives_powered(set));
+          plant.hold(!drives_powered(set));
           set.poll(v);
           if (r.state == SupervisorState::Running) ++running_cycles;
           if (r.state == SupervisorState::Fault) ++faults;
@@ -804,6 +810,11 @@ int main(int argc, char** argv) {
   add_run(sim);
   sim->add_option("--drive-rate", run.drive_rate, "drive loop and plant substep rate [Hz]")->capture_default_str();
   sim->add_flag("--consumer", run.consumer, "the node as SYNC consumer (lock-step SYNC source, drives answer first)");
+  sim->add_flag("--axis-brakes", run.enabling.axis_brakes,
+                "a holding brake on each drive's axis, released at that drive's enable (else the whole robot is held)");
+  sim->add_option("--enable-delay", run.enabling.enable_delay, "N:MS drive N enables MS ms after the command");
+  sim->add_option("--brake-release", run.enabling.brake_release,
+                  "N:MS with --axis-brakes: drive N's brake releases MS ms after its enable");
   sim->add_option("--interpolation", run.interpolation,
                   "every drive's drives[].interpolation: linear, cubic or hold (default: the file's); the simulated "
                   "drives are of that kind");

@@ -31,8 +31,9 @@ std::array<sim::drives::DriveParams, 4> bench_drives(const node::NodeConfig& cfg
 /// viscous, Coulomb, smoothing) acting in the plant; the rest the defaults.
 sim::mujoco::DeltaPlantOptions plant_options(const model::Params& robot);
 
-/// The plant behind a holding brake: it does not move while the brake is set (as a robot
-/// with motor brakes; set it while any drive is neither enabled nor quick-stopping).
+/// The plant behind a holding brake of the whole robot: it does not move while hold(true)
+/// (as a robot with motor brakes; hold it while any drive is neither enabled nor
+/// quick-stopping). Per-axis brakes (DriveParams::brake) go through to the plant.
 class BrakedPlant final : public sim::drives::Plant {
  public:
   explicit BrakedPlant(sim::drives::Plant& p) : p_(p) {}
@@ -41,7 +42,8 @@ class BrakedPlant final : public sim::drives::Plant {
     if (!brake_) p_.step(dt, tau);
   }
   [[nodiscard]] sim::drives::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
-  void set_brake(bool on) noexcept { brake_ = on; }
+  bool set_brake(std::size_t axis, bool engaged) noexcept override { return p_.set_brake(axis, engaged); }
+  void hold(bool on) noexcept { brake_ = on; }
 
  private:
   sim::drives::Plant& p_;

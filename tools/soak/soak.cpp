@@ -260,7 +260,7 @@ class Soak {
   /// One control cycle of node, drives and plant; the telemetry consumed. False once
   /// the node faulted.
   bool cycle() {
-    plant_->set_brake(!closedloop::drives_powered(*set_));
+    plant_->hold(!closedloop::drives_powered(*set_));
     const node::CycleReport r = node_->cycle(t_);
     set_->poll(static_cast<std::int64_t>(t_));
     node::TelemetryRecord x;

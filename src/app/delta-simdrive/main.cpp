@@ -51,6 +51,7 @@
 #include "delta/io/socketcan.hpp"
 #include "delta/model/dynamics.hpp"
 #include "delta/sim/drives/drive_set.hpp"
+#include "delta/sim/drives/enable_options.hpp"
 #if __has_include("delta/node/config.hpp") && defined(DELTA_SIMDRIVE_NODE_CONFIG)
 #include "delta/node/config.hpp"
 #define DELTA_HAVE_NODE_CONFIG 1
@@ -81,6 +82,7 @@ class BrakedPlant final : public sd::Plant {
     p_.step(dt, tau);
   }
   [[nodiscard]] sd::JointState joint(std::size_t a) const noexcept override { return p_.joint(a); }
+  bool set_brake(std::size_t axis, bool engaged) noexcept override { return p_.set_brake(axis, engaged); }
 
  private:
   sd::Plant& p_;
@@ -201,6 +203,7 @@ int main(int argc, char** argv) {
   bool lockstep = false;
   bool fd = false;
   std::vector<std::string> fault_at, stop_hb, reject, sdo_abort, reboot_at, no_power, signal_fault, signal_reboot;
+  sd::EnableOptions enabling;
   double period_us = 2000, rate = 8000, gear = 10, cpr = 131072, inertia = 0.05, viscous = 0,
          gravity = 0, sync_timeout = 0, duration = 0;
   unsigned rated = 3200, hb_ms = 0, window = 65536;
@@ -215,6 +218,13 @@ int main(int argc, char** argv) {
   app.add_flag("--lockstep", lockstep, "advance the motion one cycle per SYNC instead of in real time");
   bool brake = false;
   app.add_flag("--brake", brake, "holding brakes: the plant does not move unless every drive is enabled or quick-stopping");
+  app.add_flag("--axis-brakes", enabling.axis_brakes,
+               "a holding brake on each drive's own axis, released when that drive is enabled (not with --brake)");
+  app.add_option("--brake-release", enabling.brake_release,
+                 "N:MS with --axis-brakes: node N's brake releases MS ms after it entered operation enabled");
+  app.add_option("--enable-delay", enabling.enable_delay,
+                 "N:MS node N takes MS ms of motion time from the enable command to operation enabled "
+                 "(lock-step: MS / period SYNCs)");
   app.add_flag("--fd", fd, "CAN FD bus: accept FD frames, send TPDOs as FD frames");
   app.add_option("--fault-at", fault_at, "N:T[:CODE] node N faults T s after start with EMCY CODE (0x2310)");
   app.add_option("--stop-heartbeat", stop_hb, "N:T node N stops its heartbeat T s after start");
@@ -432,6 +442,11 @@ int main(int argc, char** argv) {
       period_us = static_cast<double>(nc.master.cycle_period_ns) * 1e-3;
     }
 #endif
+    // Enabling and brakes, by node id of the drives as finally set up.
+    if (enabling.axis_brakes && brake)
+      throw CLI::ValidationError("--axis-brakes", "one of --brake (the whole robot) or --axis-brakes");
+    const std::string eerr = sd::apply_enable_options(enabling, params.data(), params.size());
+    if (!eerr.empty()) throw CLI::ValidationError("enabling", eerr);
     if (!robot_file.empty()) robot = delta::config::load_robot_config(robot_file).params;
     if (!initial_q_s.empty()) {
       if (delta_plant) throw CLI::ValidationError("--initial-q", "only with --plant inertia (--initial-pose)");
@@ -523,6 +538,17 @@ int main(int argc, char** argv) {
   sd::DriveSet set(*bus, brake ? static_cast<sd::Plant&>(braked) : *plant, params.data(), params.size(),
                    lockstep ? sd::Advance::LockStep : sd::Advance::RealTime);
   braked.attach(&set);
+  if (!set.brakes_supported()) {
+    spdlog::error("--axis-brakes: this plant has no brakes");
+    return 2;
+  }
+  for (const auto& p : params) {
+    if (p.enable_delay_s > 0.0)
+      spdlog::info("node {}: operation enabled {} ms after the enable command", p.node_id, 1e3 * p.enable_delay_s);
+    if (p.brake)
+      spdlog::info("node {}: holding brake on its axis, released {} ms after operation enabled", p.node_id,
+                   1e3 * p.brake_release_s);
+  }
   std::string list;
   for (const auto& p : params) list += (list.empty() ? "" : ",") + std::to_string(p.node_id);
   spdlog::info("{}: nodes {} ({} substeps of {:.1f} us per {:.0f} us cycle, {})", iface, list,

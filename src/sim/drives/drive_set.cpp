@@ -14,6 +14,12 @@ DriveSet::DriveSet(io::Transport& bus, Plant& plant, const DriveParams* params, 
   drives_.reserve(n);
   for (std::size_t i = 0; i < n; ++i) drives_.emplace_back(params[i]);
   tau_.assign(plant.axes(), 0.0);
+  // Holding brakes engaged from power-on (the drives are off).
+  for (std::size_t i = 0; i < n; ++i)
+    if (params[i].brake) {
+      any_brake_ = true;
+      brakes_ok_ = plant_.set_brake(i, true) && brakes_ok_;
+    }
 }
 
 std::size_t DriveSet::substeps_per_cycle() const noexcept {
@@ -40,6 +46,9 @@ void DriveSet::start(std::int64_t now_ns) noexcept {
 
 void DriveSet::one_substep(double dt) noexcept {
   for (std::size_t i = 0; i < drives_.size(); ++i) tau_[i] = drives_[i].substep(dt, *this);
+  if (any_brake_)
+    for (std::size_t i = 0; i < drives_.size(); ++i)
+      if (drives_[i].params().brake) (void)plant_.set_brake(i, drives_[i].brake_engaged());
   plant_.step(dt, tau_.data());
   for (std::size_t i = 0; i < drives_.size(); ++i) drives_[i].sense(plant_.joint(i));
   ++substeps_;

@@ -21,6 +21,10 @@ void InertiaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     const InertiaAxis& p = par_[i];
     JointState& s = x_[i];
     tau_[i] = joint_torque_Nm[i];
+    if (braked_[i]) {
+      s.qd = 0.0;
+      continue;
+    }
     const double u = joint_torque_Nm[i] + p.gravity_torque * std::cos(s.q);  // [N m]
     if (p.viscous > 0.0) {
       // qd(t) = u/b + (qd0 - u/b) e^{-a t}, a = b/J
@@ -37,6 +41,13 @@ void InertiaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
       s.qd += acc * dt;
     }
   }
+}
+
+bool InertiaPlant::set_brake(std::size_t axis, bool engaged) noexcept {
+  if (axis >= n_) return false;
+  braked_[axis] = engaged;
+  if (engaged) x_[axis].qd = 0.0;
+  return true;
 }
 
 JointState InertiaPlant::joint(std::size_t axis) const noexcept {

@@ -274,6 +274,9 @@ void SimDrive::reset_communication() noexcept {
 }
 
 void SimDrive::reset_application() noexcept {
+  enable_pending_ = false;
+  enable_wait_s_ = 0.0;
+  powered_s_ = 0.0;
   od_.error_code = 0;
   od_.controlword = 0;
   last_cw_ = 0;
@@ -804,12 +807,13 @@ void SimDrive::on_controlword(FrameSink& out) noexcept {
     case State::ReadyToSwitchOn:
       if (disable_voltage || quick_stop) state_ = State::SwitchOnDisabled;  // 7
       else if (switch_on) state_ = State::SwitchedOn;                      // 3
+      else if (enable && p_.enable_delay_s > 0.0) state_ = State::SwitchedOn;  // 3, 4 after the delay
       else if (enable) enter_operation();                                   // 3 + 4
       break;
     case State::SwitchedOn:
       if (disable_voltage || quick_stop) state_ = State::SwitchOnDisabled;  // 10
       else if (shutdown) state_ = State::ReadyToSwitchOn;                  // 6
-      else if (enable) enter_operation();                                   // 4
+      else if (enable && p_.enable_delay_s <= 0.0) enter_operation();      // 4
       break;
     case State::OperationEnabled:
       if (disable_voltage) state_ = State::SwitchOnDisabled;   // 9
@@ -830,6 +834,11 @@ void SimDrive::on_controlword(FrameSink& out) noexcept {
     integ_ = 0.0;
     t_motor_ = 0.0;
   }
+  // A slow enable: transition 4 once enable operation has been commanded for
+  // enable_delay_s of motion time (substep()); anything else on the way cancels it.
+  const bool waiting = state_ == State::SwitchedOn && enable && p_.enable_delay_s > 0.0;
+  if (waiting && !enable_pending_) enable_wait_s_ = 0.0;
+  enable_pending_ = waiting;
 }
 
 void SimDrive::on_mode() noexcept {
@@ -1058,9 +1067,24 @@ double SimDrive::quick_stop_torque(double dt) noexcept {
   return velocity_loop(qs_vel_ + p_.kp_position * follow_err_, 0.0, dt);
 }
 
+bool SimDrive::brake_engaged() const noexcept {
+  if (!p_.brake) return false;
+  const bool powered = state_ == State::OperationEnabled || state_ == State::QuickStopActive;
+  return !powered || powered_s_ < p_.brake_release_s;
+}
+
 double SimDrive::substep(double dt, FrameSink& out) noexcept {
   double t = 0.0;
   limited_ = false;
+  if (enable_pending_) {
+    enable_wait_s_ += dt;
+    if (enable_wait_s_ >= p_.enable_delay_s - 1e-12) {
+      enable_pending_ = false;
+      enter_operation();  // 4
+    }
+  }
+  const bool powered = state_ == State::OperationEnabled || state_ == State::QuickStopActive;
+  powered_s_ = powered ? powered_s_ + dt : 0.0;
   if (state_ == State::OperationEnabled) {
     if (od_.mode_display == c4::kModeCsp) {
       t = csp_torque(dt, out);

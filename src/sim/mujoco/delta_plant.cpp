@@ -171,6 +171,10 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     tau_[k] = t;
   }
   for (int i = 0; i < 3; ++i) d_->ctrl[i] = tau_[static_cast<std::size_t>(i)];
+  // The brakes: friction loss on the braked cranks' hinges for these steps only (the model
+  // is the inverse's too, which must not see them).
+  for (int i = 0; i < 3; ++i)
+    m->dof_frictionloss[crank_dof_[i]] = braked_[static_cast<std::size_t>(i)] ? kBrakeTorque : 0.0;
 
   // The cranks, platform, rods and shaft: MuJoCo.
   const double h = dt / opt_.substeps;
@@ -178,6 +182,14 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     m->opt.timestep = h;
     const double tc = opt_.constraint_timeconst > 0.0 ? opt_.constraint_timeconst : 2.0 * h;
     for (int e = 0; e < m->neq; ++e) m->eq_solref[mjNREF * e] = tc;
+    // The brakes' friction as stiff as the closing constraints.
+    for (int i = 0; i < 3; ++i) {
+      const int dof = crank_dof_[i];
+      m->dof_solref[mjNREF * dof] = tc;
+      m->dof_solref[mjNREF * dof + 1] = 1.0;
+      if (m->neq > 0)
+        for (int k = 0; k < mjNIMP; ++k) m->dof_solimp[mjNIMP * dof + k] = m->eq_solimp[k];
+    }
     h_ = h;
   }
   auto coulomb = [&](std::size_t j, double qd) {
@@ -194,6 +206,7 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     // efc_pos belongs to the state at the start of this step (RK4's first stage).
     for (int e = 0; e < d_->ne; ++e) drift_ = std::fmax(drift_, std::fabs(d_->efc_pos[e]));
   }
+  for (int i = 0; i < 3; ++i) m->dof_frictionloss[crank_dof_[i]] = 0.0;
   if (bad_state_warnings() != warn0_) {
     // MuJoCo has reset the data to the initial pose: that is not the robot's motion.
     status_ = PlantStatus::Diverged;
@@ -205,7 +218,9 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
   const double b = opt_.viscous[3];
   const double mid = phid_ + 0.5 * dt * (tau_[3] - b * phid_ - coulomb(3, phid_)) / J_phi_;
   const double u = tau_[3] - coulomb(3, mid);
-  if (b > 0.0) {
+  if (braked_[3]) {
+    phid_ = 0.0;
+  } else if (b > 0.0) {
     const double a = b / J_phi_;
     const double v_inf = u / b;
     const double em1 = std::expm1(-a * dt);
@@ -227,6 +242,12 @@ bool DeltaPlant::set_payload(double kg) noexcept {
   m->body_mass[platform_body_] += dm;
   for (int b = platform_body_; b >= 0; b = b == 0 ? -1 : m->body_parentid[b]) m->body_subtreemass[b] += dm;
   payload_ = kg;
+  return true;
+}
+
+bool DeltaPlant::set_brake(std::size_t axis, bool engaged) noexcept {
+  if (axis >= kAxes) return false;
+  braked_[axis] = engaged;
   return true;
 }
 

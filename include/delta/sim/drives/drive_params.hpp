@@ -117,6 +117,16 @@ struct DriveParams {
   std::int16_t abort_connection_option = 3;
   double standstill_velocity = 2000.0;           ///< quick stop completes below this [counts/s]
 
+  // ---- enabling and the holding brake (motion time: in lock-step, periods per SYNC) ----
+  /// From the enable-operation command to operation enabled (commutation, brake release)
+  /// [s]: the statusword shows switched on meanwhile, the motor is off; 0 = at once.
+  double enable_delay_s = 0.0;
+  /// A holding brake on the axis (Plant::set_brake): engaged whenever the drive is neither
+  /// in operation enabled nor in quick stop active, and for brake_release_s after it
+  /// entered operation enabled (a late brake: the loop runs against it until then).
+  bool brake = false;
+  double brake_release_s = 0.0;  ///< [s], >= 0
+
   FaultInjection faults;
 };
 

@@ -69,6 +69,8 @@ class DriveSet final : private FrameSink {
   [[nodiscard]] std::uint64_t substeps() const noexcept { return substeps_; }
   [[nodiscard]] std::uint64_t overruns() const noexcept { return overruns_; }  ///< skipped substeps
   [[nodiscard]] std::uint64_t tx_dropped() const noexcept { return tx_dropped_; }
+  /// False if a drive has a holding brake (DriveParams::brake) and the plant has no brakes.
+  [[nodiscard]] bool brakes_supported() const noexcept { return brakes_ok_; }
   /// Block on the transport until a frame arrives or timeout_ns passes.
   bool bus_wait(std::int64_t timeout_ns) noexcept { return bus_.wait_readable(timeout_ns); }
   /// Next time advance_to() has work (real-time mode).
@@ -89,6 +91,8 @@ class DriveSet final : private FrameSink {
   std::uint64_t substeps_ = 0;
   std::uint64_t overruns_ = 0;
   std::uint64_t tx_dropped_ = 0;
+  bool any_brake_ = false;  ///< a drive has a holding brake
+  bool brakes_ok_ = true;
 };
 
 /// Monotonic clock [ns] (CLOCK_MONOTONIC).

@@ -28,6 +28,14 @@ class Plant {
   virtual void step(double dt, const double* joint_torque_Nm) noexcept = 0;
   /// State of one axis after the last step.
   [[nodiscard]] virtual JointState joint(std::size_t axis) const noexcept = 0;
+  /// Engage (true) or release the holding brake of one axis: an engaged axis does not move
+  /// (at zero speed where it is, whatever the torques), the others do. Returns false if the
+  /// plant has no brakes (the default). Must not allocate.
+  virtual bool set_brake(std::size_t axis, bool engaged) noexcept {
+    (void)axis;
+    (void)engaged;
+    return false;
+  }
 };
 
 /// Parameters of one independent axis: J qdd = tau - b qd + tau_g(q).
@@ -54,6 +62,8 @@ class InertiaPlant final : public Plant {
   [[nodiscard]] std::size_t axes() const noexcept override { return n_; }
   void step(double dt, const double* joint_torque_Nm) noexcept override;
   [[nodiscard]] JointState joint(std::size_t axis) const noexcept override;
+  /// A braked axis keeps its position at zero speed.
+  bool set_brake(std::size_t axis, bool engaged) noexcept override;
 
   /// Overwrite one axis' state (tests, initial poses).
   void set_state(std::size_t axis, JointState s) noexcept;
@@ -65,6 +75,7 @@ class InertiaPlant final : public Plant {
   std::array<InertiaAxis, kMaxAxes> par_{};
   std::array<JointState, kMaxAxes> x_{};
   std::array<double, kMaxAxes> tau_{};
+  std::array<bool, kMaxAxes> braked_{};
 };
 
 }  // namespace delta::sim::drives

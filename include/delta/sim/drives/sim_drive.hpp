@@ -162,6 +162,8 @@ class SimDrive final : private canopen::SdoObjectAccess {
   [[nodiscard]] double motor_torque_Nm() const noexcept { return t_motor_; }
   [[nodiscard]] bool torque_limited() const noexcept { return limited_; }
   [[nodiscard]] std::uint64_t syncs() const noexcept { return syncs_; }
+  /// The axis' holding brake is engaged now (DriveParams::brake; false without one).
+  [[nodiscard]] bool brake_engaged() const noexcept;
   [[nodiscard]] std::uint16_t last_emcy() const noexcept { return od_.error_code; }
   [[nodiscard]] const ObjectStore& objects() const noexcept { return od_; }
 
@@ -271,6 +273,9 @@ class SimDrive final : private canopen::SdoObjectAccess {
   double qs_vel_ = 0.0;         ///< quick stop ramp velocity [counts/s]
   double qs_pos_ = 0.0;         ///< quick stop ramp position [counts]
   bool qs_done_ = false;
+  bool enable_pending_ = false;  ///< enable operation commanded, DriveParams::enable_delay_s running
+  double enable_wait_s_ = 0.0;   ///< motion time since the enable command [s]
+  double powered_s_ = 0.0;       ///< motion time in operation enabled / quick stop active [s]
 
   Counters cnt_;
 };

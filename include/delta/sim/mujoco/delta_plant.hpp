@@ -111,6 +111,11 @@ class DeltaPlant final : public drives::Plant {
   /// Advance by dt [s] with torques [N m] for axes 0..3. No allocation.
   void step(double dt, const double* joint_torque_Nm) noexcept override;
   [[nodiscard]] drives::JointState joint(std::size_t axis) const noexcept override;
+  /// Holding brakes: a braked crank is held by a dry friction of kBrakeTorque on its hinge
+  /// (MuJoCo's friction loss, as stiff as the closing constraints) for the next steps; a
+  /// braked fourth axis keeps its angle at zero speed.
+  bool set_brake(std::size_t axis, bool engaged) noexcept override;
+  static constexpr double kBrakeTorque = 1e4;  ///< [N m], far above any torque of the robot
 
   /// Puts the robot at the state of a platform motion: position s.p, velocity s.pd
   /// (s.pdd is not a state), fourth axis s.phi, s.phid; resets time, drift and status.
@@ -164,6 +169,7 @@ class DeltaPlant final : public drives::Plant {
   int platform_body_ = -1;
   double phi_ = 0.0, phid_ = 0.0;
   std::array<double, kAxes> tau_{};
+  std::array<bool, kAxes> braked_{};
   double time_ = 0.0;
   double drift_ = 0.0;
   std::uint64_t steps_ = 0;
