@@ -178,10 +178,10 @@ TEST(DeltaPlant, BrakedCranksHoldTheRobotWithoutTorque) {
   o.payload = 0.5;
   auto pl = make_plant(o);
   ASSERT_TRUE(pl);
-  for (std::size_t a = 0; a < 4; ++a) EXPECT_TRUE(pl->set_brake(a, true));
+  for (std::size_t a = 0; a < 3; ++a) EXPECT_TRUE(pl->set_brake(a, true));  // the cranks by friction
   EXPECT_FALSE(pl->set_brake(4, true));
   const double q0[3] = {pl->joint(0).q, pl->joint(1).q, pl->joint(2).q};
-  const double tau[4] = {0.0, 0.0, 0.0, 0.3};
+  const double tau[4] = {0.0, 0.0, 0.0, 0.0};
   double worst = 0.0;
   for (int k = 0; k < 4000; ++k) {  // 0.5 s
     pl->step(kDt, tau);
@@ -190,9 +190,16 @@ TEST(DeltaPlant, BrakedCranksHoldTheRobotWithoutTorque) {
   RecordProperty("braked_drift_rad", std::to_string(worst));
   std::printf("braked: largest crank drift in 0.5 s %.3e rad\n", worst);
   EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(pl->constraint_drift(), 1e-6);
+  // all four braked: nothing moves, the fourth axis under a torque neither
+  EXPECT_TRUE(pl->set_brake(3, true));
+  const double q1 = pl->joint(0).q;
+  const double t4[4] = {1.0, -1.0, 2.0, 0.3};
+  for (int k = 0; k < 800; ++k) pl->step(kDt, t4);
+  EXPECT_EQ(pl->joint(0).q, q1);
   EXPECT_EQ(pl->joint(3).q, 0.0);
   EXPECT_EQ(pl->joint(3).qd, 0.0);
-  EXPECT_LT(pl->constraint_drift(), 1e-6);
+  EXPECT_TRUE(pl->set_brake(3, false));
   // crank 1 released: it (and the platform) moves
   pl->set_brake(0, false);
   for (int k = 0; k < 800; ++k) pl->step(kDt, tau);

@@ -67,6 +67,15 @@ vcan_start_candump "$IF" "$OUT/$NAME-bus.log" || exit 1
 "$SIMD" --iface "$IF" --node-config "$OUT/$NAME.yaml" --lockstep ${CLOSEDLOOP_SIMDRIVE_ARGS:---brake} --plant delta \
   --payload 0.5 --initial-pose "$P0" --rate "$RATE" 2>"$OUT/$NAME-simdrive.log" &
 sim=$!
+# The node once the drives are there: delta-simdrive listening and its four boot-up frames
+# on the bus (building the MuJoCo robot takes seconds in a guest; a node started before
+# would meet drives that boot in the middle of its own boot).
+_e=$(($(date +%s) + 120))
+until [ "$(grep -c " $IF 70[1-4]#00" "$OUT/$NAME-bus.log" 2>/dev/null)" -ge 4 ] || [ "$(date +%s)" -ge $_e ]; do
+  kill -0 $sim 2>/dev/null || break
+  sleep 0.2
+done
+[ "$(grep -c " $IF 70[1-4]#00" "$OUT/$NAME-bus.log" 2>/dev/null)" -ge 4 ] || fail "the drives did not boot within 120 s"
 "$SYNC" --iface "$IF" --wait "$WAIT" --period-us "$PRELOCK_US" --stall-ms 5000 --free-wait >"$OUT/$NAME-sync.log" 2>&1 &
 syn=$!
 "$NODE" --config "$OUT/$NAME.yaml" --iface "$IF" --telemetry "$OUT/$NAME-telemetry.csv" \

@@ -171,6 +171,13 @@ void DeltaPlant::step(double dt, const double* joint_torque_Nm) noexcept {
     tau_[k] = t;
   }
   for (int i = 0; i < 3; ++i) d_->ctrl[i] = tau_[static_cast<std::size_t>(i)];
+  if (braked_[0] && braked_[1] && braked_[2] && braked_[3]) {
+    // Every axis braked: the robot stands still (no MuJoCo step to spend on that).
+    for (int k = 0; k < m->nv; ++k) d_->qvel[k] = 0.0;
+    phid_ = 0.0;
+    time_ += dt;
+    return;
+  }
   // The brakes: friction loss on the braked cranks' hinges for these steps only (the model
   // is the inverse's too, which must not see them).
   for (int i = 0; i < 3; ++i)

@@ -113,7 +113,8 @@ class DeltaPlant final : public drives::Plant {
   [[nodiscard]] drives::JointState joint(std::size_t axis) const noexcept override;
   /// Holding brakes: a braked crank is held by a dry friction of kBrakeTorque on its hinge
   /// (MuJoCo's friction loss, as stiff as the closing constraints) for the next steps; a
-  /// braked fourth axis keeps its angle at zero speed.
+  /// braked fourth axis keeps its angle at zero speed. With all four braked the robot stands
+  /// still without a MuJoCo step.
   bool set_brake(std::size_t axis, bool engaged) noexcept override;
   static constexpr double kBrakeTorque = 1e4;  ///< [N m], far above any torque of the robot
 
