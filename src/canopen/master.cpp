@@ -883,14 +883,20 @@ void Master::emit_cycle(std::uint64_t now, FrameSink& out) {
     }
     d.st.dropped_out = d.driver.dropped_out();
     ProcessValues pv = d.pv;
-    if (d.driver.state() != cia402::State::OperationEnabled ||
-        d.driver.request() != cia402::Request::Enabled) {
-      // Not (yet) driving: hold the actual position, no feedforward, no torque.
+    if (d.driver.state() != cia402::State::OperationEnabled || d.driver.request() != cia402::Request::Enabled) {
+      // Not (yet) driving: hold the actual position, no velocity. The torque (CST) and the
+      // torque offset (CSP) go with the controlword that enables operation (transition 4,
+      // or 3 + 4), so the drive has them from the instant it enables: the node's hold
+      // torque against gravity, not nothing for the cycle before it sees the drive enabled.
+      const bool enabling =
+          d.driver.request() == cia402::Request::Enabled && (d.pv.controlword & 0x008F) == cia402::kCwEnableOperation;
       pv.target_position = d.pv.position_actual;
       pv.velocity_offset = 0;
-      pv.torque_offset = 0;
-      pv.target_torque = 0;
       pv.target_velocity = 0;
+      if (!enabling) {
+        pv.torque_offset = 0;
+        pv.target_torque = 0;
+      }
     }
     // Event-driven RPDOs before the synchronous ones: a cycle's frames then end with the
     // frames every cycle has, and whoever waits for those (a lock-step SYNC clock, a drive

@@ -221,6 +221,7 @@ void Controller::enter(SupervisorState s, CycleOutput& out) {
   emit(EventCode::StateChanged, out, static_cast<int>(state_), static_cast<double>(s));
   state_ = s;
   state_cycles_ = 0;
+  if (s == SupervisorState::Enabling) latched_.fill(false);
 }
 
 void Controller::fault(Reaction r, CycleOutput& out) {
@@ -236,14 +237,31 @@ void Controller::begin_stop(CycleOutput& out) {
   enter(SupervisorState::Stopping, out);
 }
 
-bool Controller::hold_here(const JointState& a) {
+bool Controller::rest_at(const Vec4& q, model::CartesianSample& s) const {
   Vec3 p;
-  if (!model::forward_kinematics(P_, a.q.head<3>(), p).ok() || !std::isfinite(a.q[3])) return false;
-  hold_ = model::CartesianSample{};
-  hold_.p = p;
-  hold_.phi = a.q[3];
+  if (!model::forward_kinematics(P_, q.head<3>(), p).ok() || !std::isfinite(q[3])) return false;
+  s = model::CartesianSample{};
+  s.p = p;
+  s.phi = q[3];
+  return true;
+}
+
+bool Controller::hold_here(const Vec4& q) {
+  if (!rest_at(q, hold_)) return false;
   last_cmd_ = hold_;
   return true;
+}
+
+Vec4 Controller::enabling_positions(const JointState& a, bool& any) const {
+  Vec4 q = a.q;
+  any = false;
+  for (std::size_t j = 0; j < kDrives; ++j)
+    if (latched_[j]) {
+      const auto i = static_cast<Eigen::Index>(j);
+      q[i] = latched_q_[i];
+      any = true;
+    }
+  return q;
 }
 
 bool Controller::next_pose(const CycleInput& in, CycleOutput& out, model::CartesianSample& s) {
@@ -609,6 +627,14 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
         enter(SupervisorState::Idle, out);
         break;
       }
+      // A drive's position is latched the first cycle it shows operation enabled (with
+      // fresh feedback); from then on it holds there (the target below), however long the
+      // others take to enable.
+      for (std::size_t j = 0; j < kDrives; ++j)
+        if (!latched_[j] && in.drives[j].state == State::OperationEnabled && stale_feedback_[j] == 0) {
+          latched_[j] = true;
+          latched_q_[static_cast<Eigen::Index>(j)] = a.q[static_cast<Eigen::Index>(j)];
+        }
       int first_off = -1;
       for (std::size_t j = 0; j < kDrives; ++j)
         if (in.drives[j].state != State::OperationEnabled || stale_feedback_[j] != 0) {
@@ -616,7 +642,8 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
           break;
         }
       if (first_off < 0) {
-        if (hold_here(a)) {
+        bool any = false;
+        if (hold_here(enabling_positions(a, any))) {
           have_first_pose_ = false;
           source_index_ = 0;
           pose_history_ = 0;
@@ -735,6 +762,17 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
     active = true;
     target = hold_;
   }
+  // Enabling: the drives already enabled hold the positions latched at their enable; the
+  // others follow their measured position (their enable causes no step). Every drive gets
+  // the feedforward of the robot at rest at these positions (gravity: the torque offset in
+  // CSP, the hold torque in CST) from the first cycle of enabling, so it is there in the
+  // drive from the instant it enables (a drive that is not enabled ignores it).
+  bool enabling_hold = false;
+  if (state_ == SupervisorState::Enabling) {
+    bool any = false;
+    enabling_hold = rest_at(enabling_positions(a, any), target);
+    active = enabling_hold;
+  }
 
   // Jerk of the stream from two consecutive stream poses (the half-period advance to the
   // middle of the hold needs it: at the test trajectory's 7700 m/s^3 a constant
@@ -756,7 +794,20 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
 
   // ---- model, law, limits ----------------------------------------------------------
   LawOutput law;
-  if (active) {
+  if (active && enabling_hold) {
+    if (follow(target, a, out, law)) {
+      for (std::size_t j = 0; j < kDrives; ++j) {
+        const auto i = static_cast<Eigen::Index>(j);
+        if (latched_[j]) continue;
+        // exactly the measured position, not IK(FK(q)); and no step guard on it: it is
+        // where the drive is, whatever the last cycle sent (the boot sent no position)
+        law.position[i] = a.q[i];
+        prev_position_[i] = a.q[i];
+      }
+    } else {
+      active = false;  // no model at this pose: every drive follows its measured position
+    }
+  } else if (active) {
     bool ok = follow(target, a, out, law);
     if (!ok && state_ == SupervisorState::Running) {
       begin_stop(out);

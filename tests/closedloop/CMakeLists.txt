@@ -11,6 +11,10 @@ if(TARGET delta_node AND TARGET delta_sim_drives AND TARGET delta_sim_mujoco)
   # The vcan set takes minutes in a TCG guest (about 7 for the eight runs on a loaded
   # machine, BENCHMARKS.md "Closed loop"), too long for the vcan suite of tools/test.sh:
   # tools/run.sh runs it with its own manifest; CTest only on request.
+  # Drives that enable at their own pace (one in 200 ms, a brake releasing late): the robot
+  # starts and runs, no crank drifts while the others enable (two short runs, in the suite).
+  include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)
+  delta_add_vcan_test(NAME closedloop_enable_hold TIMEOUT 400 COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/enable_hold_vcan.sh)
   option(DELTA_CLOSEDLOOP_VCAN_TEST "Register the closed-loop vcan runs with CTest" OFF)
   if(DELTA_CLOSEDLOOP_VCAN_TEST)
     include(${PROJECT_SOURCE_DIR}/cmake/DeltaVcan.cmake)

@@ -531,8 +531,12 @@ TEST(Supervisor, InvariantNothingUnsafeIsEverEmitted) {
           }
           if (!active) {
             ASSERT_EQ(d.velocity_offset, 0.0);
-            ASSERT_EQ(d.torque_offset, 0.0);
-            ASSERT_EQ(d.torque, 0.0);
+            // Enabling holds at rest: the gravity feedforward (within the limits, above);
+            // every other inactive state sends no torque at all.
+            if (r.out.state != SupervisorState::Enabling) {
+              ASSERT_EQ(d.torque_offset, 0.0);
+              ASSERT_EQ(d.torque, 0.0);
+            }
           }
           prev[ii] = d.position;
         }

@@ -284,7 +284,13 @@ class Controller {
   void fault(Reaction r, CycleOutput& out);
   void begin_stop(CycleOutput& out);
   bool next_pose(const CycleInput& in, CycleOutput& out, model::CartesianSample& s);
-  bool hold_here(const JointState& a);
+  /// The robot at rest at joint positions q (FK); false where FK fails.
+  bool rest_at(const Vec4& q, model::CartesianSample& s) const;
+  /// hold_ (and last_cmd_) at rest at q.
+  bool hold_here(const Vec4& q);
+  /// Enabling: the latched positions of the drives already enabled, the measured ones of
+  /// the others; `any`: at least one latched.
+  Vec4 enabling_positions(const JointState& a, bool& any) const;
   void emit(EventCode c, CycleOutput& out, int index = -1, double value = 0.0);
   void emit_edge(EventCode c, std::uint32_t& active, std::uint32_t bit, bool now,
                  CycleOutput& out, int index, double value);
@@ -308,6 +314,9 @@ class Controller {
   Reaction reaction_ = Reaction::Disable;
   std::uint32_t state_cycles_ = 0;  ///< cycles spent in the current state
   std::array<std::uint32_t, kDrives> stale_feedback_{};
+  /// Enabling: the drive was seen in operation enabled; latched_q_ its position then.
+  std::array<bool, kDrives> latched_{};
+  Vec4 latched_q_{Vec4::Zero()};
   bool shutdown_pending_ = false;
   bool reset_sent_ = false;
 
