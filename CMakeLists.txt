@@ -9,7 +9,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
 endif()
 
-option(DELTA_WERROR "Treat warnings as errors" ON)
+# Warnings are errors in the project's own builds (tools/test.sh, and so CI, turn this on);
+# a plain configure leaves it off, so a compiler's false positive cannot stop a user's build.
+option(DELTA_WERROR "Treat warnings as errors (tools/test.sh sets it)" OFF)
 option(DELTA_BUILD_TESTS "Build the tests" ON)
 option(DELTA_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(DELTA_WITH_MUJOCO "Build the MuJoCo validation and plant" ON)

@@ -194,7 +194,10 @@ node::NodeConfig load_run_config(const RunSpec& s, const std::string& trajectory
 
 std::string states_text(const std::vector<SupervisorState>& v) {
   std::string s;
-  for (const SupervisorState x : v) s += (s.empty() ? "" : ">") + std::string(control::state_name(x));
+  for (const SupervisorState x : v) {
+    if (!s.empty()) s += '>';
+    s += control::state_name(x);  // appended: a literal + a temporary string trips GCC 12's -O3 -Wrestrict
+  }
   return s;
 }
 
