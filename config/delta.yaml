@@ -269,7 +269,8 @@ logging:
 
 telemetry:
   path: ""                   # per-cycle CSV (desired/actual q, p, torques); "" = off; default "";
-                             #   deltactd --telemetry overrides
+                             #   deltactd --telemetry overrides. Columns: include/delta/node/telemetry.hpp;
+                             #   t_s is the node's (wall) clock, trajectory time is cycle x period
   decimation: 1              # record every n-th cycle, >= 1; default 1
   capacity: 8192             # records buffered for the writer thread, >= 16; default 8192
 

@@ -81,7 +81,8 @@ echo
 
 vcan_tel=()
 if [ "$VCAN" = 1 ]; then
-  say "closed loop on vcan, separate processes in lock-step (QEMU guest if this kernel has no vcan; minutes)"
+  say "closed loop on vcan, separate processes in lock-step (QEMU guest if this kernel has no vcan; minutes:"
+  say "  each run and its progress are shown as the guest runs them)"
   man=$BUILD/closedloop-manifest.sh
   printf "vcan_test 'closedloop_vcan' '1500' '%s' '%s' '%s' '%s'\n" "$ROOT/tests/closedloop/closedloop_vcan.sh" "$DUR" "$RATE" "$RAMP" >"$man"
   res=$BUILD/closedloop-vcan-results
@@ -139,8 +140,11 @@ else
     [ -f "$OUT/closedloop/inprocess/$n.txt" ] && specs+=("$n=$t")
   done
 fi
+# On trajectory time (cycle x the bench's period), not the telemetry's t_s: in the guest
+# t_s is the wall clock of a lock-step run, many times longer than the trajectory.
+PERIOD_S=$(awk '$1 == "period_us:" { printf "%.9g", $2 * 1e-6; exit }' config/closedloop/closedloop.yaml)
 if [ ${#specs[@]} -gt 0 ]; then
-  /usr/bin/python3 tools/plots/telemetry.py --ramp "$RAMP" --out "$OUT/plots" "${specs[@]}" | sed 's/^/  /' ||
+  /usr/bin/python3 tools/plots/telemetry.py --ramp "$RAMP" --period "${PERIOD_S:-0.004}" --out "$OUT/plots" "${specs[@]}" | sed 's/^/  /' ||
     { say "the plots failed"; rc=1; }
 fi
 if [ "$FIGS" = 1 ]; then

@@ -4,7 +4,15 @@
 // ring counts a drop); a non-real-time TelemetryWriter thread drains it to CSV.
 //
 // CSV columns (SI units, full double precision, %.17g):
-//   cycle, t_s (cycle time since the first record), state (SupervisorState number),
+//   cycle                           the node's control cycle (SYNC cycles since start; with
+//                                   telemetry.decimation > 1 every n-th is recorded)
+//   t_s                             the cycle's time on the node's clock, seconds since the
+//                                   first record: under deltactd the wall clock (CLOCK_MONOTONIC
+//                                   at the cycle's start), in process (delta-closedloop sim) the
+//                                   simulated clock. Not the trajectory's time: a lock-step run
+//                                   on a slow machine takes much longer than the period per
+//                                   cycle. Trajectory time = (cycle - first cycle) x period.
+//   state (SupervisorState number),
 //   latency_us (wake-up latency of the cycle), pose_flags, guard (bits of the output guard),
 //   x_d, y_d, z_d, phi_d            desired Cartesian pose [m, rad]
 //   x, y, z                         FK of the measured crank angles [m] (NaN if FK failed)
