@@ -49,12 +49,14 @@ campaign_section() {
 ## Fuzzing campaign
 
 `nice -n 19 bash tools/fuzz/run.sh --campaign` (options `--runs N`, default 1e7,
-`--max-time S` per target, default 7200 s): the same fuzzers, builds and checks as above,
-each run until it has executed N inputs or S seconds have passed, one after the other,
-continuing from the corpus grown by the earlier campaigns (kept out of the repository, in
-~/.cache/delta-ct/fuzz-campaign/corpus/NAME; the committed seeds are added each time).
-Every fuzz_* target of the build takes part, a new one included. Ended by = what stopped the
-run: the executions reached, the time limit, or a finding. Exec/s = inputs run / time.
+`--max-time S` per target, default 3600 s, `--timeout S` for one input, default 60 s): the
+same fuzzers, builds and checks as above, each run until it has executed N inputs or S
+seconds have passed, one after the other, continuing from the corpus grown by the earlier
+campaigns (kept out of the repository, in ~/.cache/delta-ct/fuzz-campaign/corpus/NAME; the
+committed seeds are added each time). Every fuzz_* target of the build takes part, a new one
+included; a campaign over named targets replaces their rows only. Ended by = what stopped
+the run: the executions reached, the time limit, or a finding. Exec/s = inputs run / time
+(wall clock, at nice 19 on a shared machine: a lower bound of the targets' speed).
 
 CAMPAIGN
   if [ -s "$tsv" ]; then

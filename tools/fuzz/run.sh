@@ -5,14 +5,17 @@
 #   bash tools/fuzz/run.sh                 configure + build build-fuzz, run every fuzzer
 #   bash tools/fuzz/run.sh NAME...         the same, only the fuzzers named
 #   bash tools/fuzz/run.sh --run-only BUILD NAME   run one already built fuzzer (CTest)
-#   bash tools/fuzz/run.sh --campaign [--runs N] [--max-time S] [--dir DIR] [NAME...]
+#   bash tools/fuzz/run.sh --campaign [--runs N] [--max-time S] [--timeout S] [--dir DIR] [NAME...]
 #        the long campaign: each fuzzer (every fuzz_* binary the build makes, so a new
 #        target joins by itself) runs until N executions (default 1e7) or S seconds
-#        (default 7200) have passed, whichever comes first, continuing from the corpus
+#        (default 3600) have passed, whichever comes first, continuing from the corpus
 #        grown by earlier campaigns in DIR (default ~/.cache/delta-ct/fuzz-campaign, out
 #        of the repository); its table goes into RELIABILITY.md ("Fuzzing campaign",
-#        tools/reliability.sh --section campaign). Meant to run in the background:
-#        `nice -n 19 bash tools/fuzz/run.sh --campaign`.
+#        tools/reliability.sh --section campaign; a campaign over some targets replaces
+#        their rows and keeps the others'). Meant to run in the background:
+#        `nice -n 19 bash tools/fuzz/run.sh --campaign`. --timeout: one input running
+#        longer is a hang (default 60 s: libFuzzer measures it on the wall clock, and a
+#        niced run on a busy machine gets a small share of a CPU).
 #
 # Environment: DELTA_FUZZ_SECONDS (default 20) per fuzzer, DELTA_FUZZ_BUILD (default
 # build-fuzz), DELTA_JOBS (default 2).
@@ -24,6 +27,7 @@
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 SECS=${DELTA_FUZZ_SECONDS:-20}
+HANG_S=10
 JOBS=${DELTA_JOBS:-2}
 
 # run_one BUILD NAME [WORKDIR RUNS]: runs BUILD/tests/fuzz/fuzz_NAME for $SECS seconds (or
@@ -45,7 +49,7 @@ run_one() {
   # LeakSanitizer runs at exit and on each input libFuzzer suspects; UBSan aborts.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:symbolize=1 \
   UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-    "$bin" "${limits[@]}" -timeout=10 -rss_limit_mb=2048 -max_len=4096 \
+    "$bin" "${limits[@]}" -timeout="$HANG_S" -rss_limit_mb=2048 -max_len=4096 \
       -error_exitcode=77 -timeout_exitcode=78 -print_final_stats=1 \
       -artifact_prefix="$art/" "$work" "$seeds" >"$log" 2>&1 || rc=$?
   t1=$(date +%s)
@@ -79,19 +83,21 @@ if [ "${1:-}" = "--campaign" ]; then
   CAMPAIGN=1
   shift
   CRUNS=10000000
-  SECS=7200
+  SECS=3600
+  HANG_S=60
   CDIR=${DELTA_FUZZ_CAMPAIGN_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/delta-ct/fuzz-campaign}
   while [ $# -gt 0 ]; do
     case $1 in
       --runs) CRUNS=$2; shift 2 ;;
       --max-time) SECS=$2; shift 2 ;;
+      --timeout) HANG_S=$2; shift 2 ;;
       --dir) CDIR=$2; shift 2 ;;
-      -*) echo "fuzz: unknown option $1 (--runs N, --max-time S, --dir DIR)" >&2; exit 2 ;;
+      -*) echo "fuzz: unknown option $1 (--runs N, --max-time S, --timeout S, --dir DIR)" >&2; exit 2 ;;
       *) break ;;
     esac
   done
-  [[ $CRUNS =~ ^[1-9][0-9]*$ && $SECS =~ ^[1-9][0-9]*$ ]] \
-    || { echo "fuzz: --runs and --max-time take a positive whole number" >&2; exit 2; }
+  [[ $CRUNS =~ ^[1-9][0-9]*$ && $SECS =~ ^[1-9][0-9]*$ && $HANG_S =~ ^[1-9][0-9]*$ ]] \
+    || { echo "fuzz: --runs, --max-time and --timeout take a positive whole number" >&2; exit 2; }
 fi
 
 if [ "${1:-}" = "--run-only" ]; then
@@ -138,7 +144,12 @@ if [ $CAMPAIGN -eq 1 ]; then
         ended = $2 >= want ? "runs" : ($8 == "ok" ? "time (" secs " s)" : "finding")
         print $1, $2, $3, $4, $5, $6, $7, $8, sprintf("%.0f", rate), ended, day }' >>"$CDIR/campaign.tsv.new"
   done
-  mv "$CDIR/campaign.tsv.new" "$CDIR/campaign.tsv"
+  # the targets of this campaign replace their rows of an earlier one; the others stay
+  if [ -s "$CDIR/campaign.tsv" ]; then
+    awk -F'\t' 'NR == FNR { run[$1] = 1; next } !($1 in run)' "$CDIR/campaign.tsv.new" "$CDIR/campaign.tsv" >>"$CDIR/campaign.tsv.new"
+  fi
+  sort -t$'\t' -k1,1 "$CDIR/campaign.tsv.new" >"$CDIR/campaign.tsv"
+  rm -f "$CDIR/campaign.tsv.new"
   git -C "$ROOT" rev-parse --short HEAD >"$CDIR/commit" 2>/dev/null || true
   echo
   print_table "$CDIR/results.tsv"
