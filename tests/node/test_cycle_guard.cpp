@@ -113,7 +113,7 @@ TEST(NodeCycleGuard, CommandsPayloadRampShutdownAndQuiesceAllocateNothing) {
   node.request(kRequestStart);
   for (int k = 0; k < 1500 && node.state() != control::SupervisorState::Running; ++k) step();
   ASSERT_EQ(node.state(), control::SupervisorState::Running);
-  r.plant->set_brake(false);
+  r.plant->hold(false);
   bool quiet = false;
   CommandResult stop{}, start{};
   const rt::GuardedRun g = rt::run_guarded(std::span<const int>{}, [&] {
