@@ -30,3 +30,7 @@ endforeach()
 add_test(NAME vcan_harness.run_one COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/harness_selftest.sh
          ${PROJECT_SOURCE_DIR}/tools/vcan/run-one.sh)
 set_tests_properties(vcan_harness.run_one PROPERTIES LABELS native TIMEOUT 60)
+# The waits bounded in SYNC cycles, natively on a capture file.
+add_test(NAME vcan_harness.waits COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/wait_selftest.sh
+         ${PROJECT_SOURCE_DIR}/tools/vcan/lib.sh)
+set_tests_properties(vcan_harness.waits PROPERTIES LABELS native TIMEOUT 60)

@@ -74,8 +74,12 @@ vcan_wait_cycles() {
   _wc_start=$(vcan_syncs "$_wc_f")
   _wc_last=$_wc_start
   _wc_t=$(cut -d. -f1 /proc/uptime)
-  while ! eval "$_wc_c"; do
+  while :; do
+    # The SYNCs counted before COND is checked: a bound reached means COND was still false
+    # after N cycles (SYNCs that come while COND runs count for the next round, never
+    # against a COND that they made true).
     _wc_now=$(vcan_syncs "$_wc_f")
+    eval "$_wc_c" && return 0
     if [ "$_wc_now" -ne "$_wc_last" ]; then
       _wc_last=$_wc_now
       _wc_t=$(cut -d. -f1 /proc/uptime)
