@@ -111,6 +111,9 @@ if [ "${1:-}" = "--run-only" ]; then
 fi
 
 BUILD=${DELTA_FUZZ_BUILD:-$ROOT/build-fuzz}
+# The commit the fuzzers are built from (a long campaign outlives the checkout's HEAD).
+SRC_COMMIT=$(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || true)
+[ -z "$SRC_COMMIT" ] || [ -z "$(git -C "$ROOT" status --porcelain --untracked-files=no 2>/dev/null)" ] || SRC_COMMIT="$SRC_COMMIT with local changes"
 command -v clang++ >/dev/null || { echo "fuzz: clang++ not found (tools/setup.sh installs clang)" >&2; exit 1; }
 # A clang build of the libraries the fuzzers need, instrumented for libFuzzer + ASan +
 # UBSan; -O1 keeps the build short and the stacks readable; asserts stay on.
@@ -150,7 +153,7 @@ if [ $CAMPAIGN -eq 1 ]; then
   fi
   sort -t$'\t' -k1,1 "$CDIR/campaign.tsv.new" >"$CDIR/campaign.tsv"
   rm -f "$CDIR/campaign.tsv.new"
-  git -C "$ROOT" rev-parse --short HEAD >"$CDIR/commit" 2>/dev/null || true
+  [ -z "$SRC_COMMIT" ] || echo "$SRC_COMMIT" >"$CDIR/commit"
   echo
   print_table "$CDIR/results.tsv"
   DELTA_FUZZ_CAMPAIGN_DIR=$CDIR bash "$ROOT/tools/reliability.sh" --section campaign || rc=1
