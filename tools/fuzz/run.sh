@@ -19,7 +19,9 @@
 #
 # Environment: DELTA_FUZZ_SECONDS (default 20) per fuzzer, DELTA_FUZZ_BUILD (default
 # build-fuzz), DELTA_JOBS (default 2).
-# Each run: -max_total_time, -timeout=10 (a hang), -rss_limit_mb=2048, leaks detected
+# Each run: -max_total_time, -timeout=10 (a hang; slow units reported from there on, not
+# from libFuzzer's 10 s of wall clock, which a niced run on a busy machine reaches with
+# inputs of a fraction of a second of CPU), -rss_limit_mb=2048, leaks detected
 # (ASan's LeakSanitizer), UBSan without recovery. New inputs go to BUILD/fuzz/corpus/NAME,
 # never into the committed seeds; a crash leaves its input in BUILD/fuzz/artifacts/NAME/.
 # Results: BUILD/fuzz/results.tsv (name, runs, cov, ft, corpus, seconds, status).
@@ -49,7 +51,7 @@ run_one() {
   # LeakSanitizer runs at exit and on each input libFuzzer suspects; UBSan aborts.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:symbolize=1 \
   UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-    "$bin" "${limits[@]}" -timeout="$HANG_S" -rss_limit_mb=2048 -max_len=4096 \
+    "$bin" "${limits[@]}" -timeout="$HANG_S" -report_slow_units="$HANG_S" -rss_limit_mb=2048 -max_len=4096 \
       -error_exitcode=77 -timeout_exitcode=78 -print_final_stats=1 \
       -artifact_prefix="$art/" "$work" "$seeds" >"$log" 2>&1 || rc=$?
   t1=$(date +%s)
