@@ -77,7 +77,9 @@ bool make_params(const RawParams& raw, Params& out, ParamError& err) {
   }
   const std::string F = "robot.friction.";
   for (int j = 0; j < 4; ++j) {
-    const std::string idx = "[" + std::to_string(j) + "]";
+    std::string idx = "[";  // appended, not "[" + a temporary (GCC 12 -O3: a false -Wrestrict)
+    idx += std::to_string(j);
+    idx += ']';
     std::string viscous = F;
     viscous.append("viscous").append(idx);
     std::string coulomb = F;
