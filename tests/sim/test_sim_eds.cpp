@@ -14,9 +14,6 @@ TEST(SimEds, TheShippedDataSheetDescribesTheSimulatedDrive) {
   Bench b({default_drive(3)});
   std::size_t checked = 0;
   for (const cd::Object& o : eds.objects) {
-    // 0x60C2 (interpolation time period) is described for the interpolation modes'
-    // drives; the simulated drive serves it once it implements them.
-    if (o.index == 0x60C2) continue;
     for (const cd::SubObject& s : o.subs) {
       const unsigned bits = cd::data_type_bits(s.data_type);
       if (!cd::data_type_is_integer(s.data_type) || bits < 8 || bits > 32) continue;
