@@ -847,9 +847,12 @@ void Master::emit_event_pdo(Drive& d, std::size_t k, const ProcessValues& pv, st
   const bool changed = !e.sent || e.len != f.len || std::memcmp(e.data.data(), f.data.data(), f.len) != 0;
   const bool timer = e.sent && p.event_ns != 0 && now - e.last_ns >= p.event_ns;
   if (!changed && !timer) return;
-  // The inhibit time counts in cycles (rounded up), the unit of the budget: a change
-  // inside it goes out in the first cycle after it.
-  if (e.sent && sync_count_ - e.last_sync < d.inhibit_cycles[k]) return;
+  // The inhibit time counts in cycles (rounded up), the unit of the budget, and in time:
+  // a change inside it goes out in the first cycle after both have passed. The time
+  // matters where cycles come faster than the bus's SYNCs: a SYNC consumer that fell
+  // behind serves queued SYNCs back to back, and two frames those cycles apart would
+  // leave within one period of the bus.
+  if (e.sent && (sync_count_ - e.last_sync < d.inhibit_cycles[k] || now - e.last_ns < p.inhibit_ns)) return;
   if (!out.push(f)) return;
   e.sent = true;
   e.last_ns = now;

@@ -715,6 +715,34 @@ TEST(Master, Velocity8SendsTheControlwordOnlyWhenItChanges) {
   EXPECT_EQ(r.drives[1].last_rx.controlword & 0x07, cia402::kCwQuickStop);
 }
 
+TEST(Master, Velocity8KeepsTheInhibitTimeWhenServingQueuedSyncs) {
+  // A SYNC consumer that fell behind serves the bus's SYNCs in bursts, several at one
+  // instant: its controlword frames still leave at least the inhibit time (two periods)
+  // apart on the bus.
+  Rig r(4);
+  MasterConfig c = preset_config(PdoPreset::CspVelocity8, 2 * kMs);
+  c.sync_producer = false;
+  ASSERT_TRUE(r.m->configure(c)) << r.m->error_text();
+  ASSERT_TRUE(r.run_until([&] { return r.m->all_operational(); }, 1000)) << err(*r.m, 0);
+  ASSERT_TRUE(r.m->enable_all(r.t));
+  std::vector<std::uint64_t> at;  // when each controlword frame of drive 2 left
+  for (int burst = 0; burst < 60 && !r.m->all_enabled(); ++burst) {
+    for (int k = 0; k < 3; ++k) {  // three SYNCs of the bus, served at one instant
+      const CanFrame s = make_sync();
+      for (auto& d : r.drives) d.on_frame(s, [&](const CanFrame& f) { r.bus.port(1).send(f); });
+      r.m->on_frame(s, r.t);
+      const std::size_t before = r.sent.size();
+      r.step(0);
+      for (std::size_t j = before; j < r.sent.size(); ++j)
+        if (r.sent[j].id == 0x302) at.push_back(r.t);
+    }
+    r.step(6 * kMs);  // the bursts' spacing: the three periods they stand for
+  }
+  ASSERT_TRUE(r.m->all_enabled()) << err(*r.m, 1);
+  ASSERT_GE(at.size(), 3u);  // shutdown, switch on, enable operation
+  for (std::size_t i = 1; i < at.size(); ++i) EXPECT_GE(at[i] - at[i - 1], 4 * kMs) << "frame " << i;
+}
+
 TEST(Master, TorqueFeedbackIsNanWithout0x6077) {
   Rig r(1);
   MasterConfig c = preset_config(PdoPreset::CspVelocity8, 2 * kMs);
