@@ -798,6 +798,9 @@ void Controller::step(const CycleInput& in, CycleOutput& out) noexcept {
     if (follow(target, a, out, law)) {
       for (std::size_t j = 0; j < kDrives; ++j) {
         const auto i = static_cast<Eigen::Index>(j);
+        // at rest: no velocity offset, whatever slope a linear drive's line from the last
+        // target would have (the measured position an unlatched drive follows moves)
+        law.velocity_offset[i] = 0.0;
         if (latched_[j]) continue;
         // exactly the measured position, not IK(FK(q)); and no step guard on it: it is
         // where the drive is, whatever the last cycle sent (the boot sent no position)
