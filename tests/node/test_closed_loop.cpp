@@ -5,6 +5,8 @@
 // a drive fault mid-run quick-stops all drives.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 
@@ -30,7 +32,10 @@ std::string gentle_trajectory_file(double period, double duration, double ramp =
     const double t = k * period;
     v.push_back(control::ramp_in(model::test_trajectory(t), s0, t, ramp));
   }
-  const std::string path = ::testing::TempDir() + "node_gentle_trajectory.csv";
+  // One file per process: the tests of this file run as parallel processes, each with
+  // its own period (a shared name let one read another's trajectory).
+  const std::string path =
+      ::testing::TempDir() + "node_gentle_trajectory_" + std::to_string(::getpid()) + ".csv";
   EXPECT_TRUE(config::write_trajectory_csv(path, v, true));
   return path;
 }
