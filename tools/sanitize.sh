@@ -25,7 +25,8 @@ WHAT=${1:-all}
 # The test command's ASan subset: the unit and integration tests of every layer (model,
 # configuration and its parsers, CANopen, transports, real-time layer, control laws and
 # supervisor, node with its closed loop and status socket, simulated drives, the replay
-# stream). Left out, to the full run: the MuJoCo tests (test_mujoco, test_mujoco_alloc,
+# stream), and delta-eds, the EDS reader's command (its test, delta_eds.cli, runs it on
+# the EDS files of tests/canopen/eds). Left out, to the full run: the MuJoCo tests (test_mujoco, test_mujoco_alloc,
 # test_delta_plant) and the closed-loop bench (closedloop_bench, csp_interpolation), which
 # build MuJoCo's plant and run seconds of RK4 simulation per test (minutes under ASan),
 # and the two tests of programs (test_model_estimator, test_delta_model_cli) that build
@@ -38,7 +39,7 @@ WHAT=${1:-all}
 # allocation and system-call freedom in the normal build, where they run in every test pass.
 ASAN_TARGETS=${DELTA_ASAN_TARGETS:-"tests/model/all test_config_yaml test_config_robot test_config_trajectory_csv \
 test_canopen test_canopen_simdrive io_tests rt_unit_test tests/control/all \
-node_config node_status node_closed_loop test_sim_drives test_replay_stream"}
+node_config node_status node_closed_loop test_sim_drives test_replay_stream delta-eds"}
 
 # The binaries that start threads (tests/rt, tests/io, tests/sim).
 TSAN_TESTS=${DELTA_TSAN_TESTS:-"rt_unit_test io_tests test_sim_drives"}
