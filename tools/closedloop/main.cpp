@@ -109,7 +109,9 @@ std::string set_interpolation(const std::string& text, const std::string& value)
     if (in_drives && at != std::string::npos && (at == 0 || line[at - 1] == ' ' || line[at - 1] == '{')) {
       auto end = line.find_first_of(",}#", at);
       if (end == std::string::npos) end = line.size();
-      line = line.substr(0, at) + key + " " + value + line.substr(end);
+      std::string edited = line.substr(0, at);
+      edited.append(key).append(" ").append(value).append(line, end, std::string::npos);
+      line = std::move(edited);
       ++set;
     }
     out += line + "\n";

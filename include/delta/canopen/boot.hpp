@@ -54,10 +54,10 @@ struct BootPlan {
   std::size_t count = 0;
 };
 
-/// The boot sequence of `d` with the master at node `master_node` and the SYNC period
+/// The boot sequence of `c` with the master at node `master_node` and the SYNC period
 /// `cycle_period_ns`. Each request's tag is its position. False if it exceeds kMaxBootOps
 /// or a PDO slot cannot be configured (pdo_config_writes).
-bool build_boot_plan(const DriveConfig& d, std::uint8_t master_node, std::int64_t cycle_period_ns, BootPlan& out);
+bool build_boot_plan(const DriveConfig& c, std::uint8_t master_node, std::int64_t cycle_period_ns, BootPlan& out);
 
 /// 0x6072 for a joint torque [N m]: tau / gear / rated [N m] * 1000 per mille, rounded
 /// down, at most 65535; 0 when the rated torque is not known (yet).
