@@ -118,7 +118,10 @@ IntValue int_of_raw(std::uint64_t raw, unsigned bits, bool is_signed) {
 }
 
 std::string to_string(const IntValue& v) {
-  return (v.negative && v.magnitude != 0 ? "-" : "") + std::to_string(v.magnitude);
+  // appended, not a literal prepended to a temporary (GCC 12 -O3: a false -Wrestrict)
+  std::string s = v.negative && v.magnitude != 0 ? "-" : "";
+  s.append(std::to_string(v.magnitude));
+  return s;
 }
 
 std::optional<IntValue> DictValue::at_node(std::uint8_t node) const {
