@@ -40,7 +40,8 @@ std::string value_text(const SdoRequest& r, std::uint16_t type) {
     char b[4];
     for (std::size_t i = 0; i < r.size; ++i) {
       std::snprintf(b, sizeof b, "%02X", r.data[i]);
-      s += (i ? " " : "") + std::string(b);
+      if (i) s += ' ';
+      s += b;
     }
     return s;
   }
