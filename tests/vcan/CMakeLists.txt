@@ -34,3 +34,7 @@ set_tests_properties(vcan_harness.run_one PROPERTIES LABELS native TIMEOUT 60)
 add_test(NAME vcan_harness.waits COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/wait_selftest.sh
          ${PROJECT_SOURCE_DIR}/tools/vcan/lib.sh)
 set_tests_properties(vcan_harness.waits PROPERTIES LABELS native TIMEOUT 60)
+# The progress follower of run-suite.sh leaves nothing holding CTest's output open.
+add_test(NAME vcan_harness.follow COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/follow_selftest.sh
+         ${PROJECT_SOURCE_DIR}/tools/vcan/follow.sh)
+set_tests_properties(vcan_harness.follow PROPERTIES LABELS native TIMEOUT 120)

@@ -67,23 +67,9 @@ HOG=${DELTA_VCAN_HOG:-0}
 TOTAL_TIMEOUT=$((TOTAL_TIMEOUT * SCALE))
 ENV_LINES="export DELTA_BUILD_DIR='$BUILD' DELTA_SOURCE_DIR='$SOURCE' DELTA_VCAN_TOOLS='$HERE' DELTA_VCAN_TIMEOUT_SCALE='$SCALE' DELTA_VCAN_HOG='$HOG'"
 
-# follow FILE: prints the suite's progress from FILE as it grows (the guest's result port,
-# or the native run's progress file): the test under way, its progress lines, each result.
-follow() {
-  local cur='' t0 line
-  t0=$(date +%s)
-  tail -n +1 -F "$1" 2>/dev/null | while IFS= read -r line; do
-    line=${line%$'\r'}
-    case "$line" in
-      "@@DELTA-START "*) cur=${line#@@DELTA-START }; t0=$(date +%s); log "$cur: running" ;;
-      "@@DELTA-PROGRESS "*) log "$cur [$(( $(date +%s) - t0 )) s]: ${line#@@DELTA-PROGRESS }" ;;
-      "@@DELTA-END "*)
-        set -- ${line#@@DELTA-END }
-        if [ "${2:-}" = 0 ]; then log "$1: passed after ${3:-?} s"; else log "$1: FAILED (status ${2:-?}) after ${3:-?} s"; fi
-        cur= ;;
-    esac
-  done
-}
+# follow FILE & / stop_follow PID: the progress as it comes (tools/vcan/follow.sh)
+# shellcheck source=follow.sh
+. "$HERE/follow.sh"
 
 can_native() {
   local probe="dvt$$"
@@ -118,7 +104,7 @@ run_native() {
     . "$MANIFEST"
   )
   sleep 0.5
-  kill "$fpid" 2>/dev/null; pkill -P "$fpid" 2>/dev/null; wait "$fpid" 2>/dev/null
+  stop_follow "$fpid"
   ip link del "$a"; ip link del "$b"
   echo "suite_seconds $(elapsed "$t0")" >>"$OUT/summary.txt"
 }
@@ -267,7 +253,7 @@ run_guest() {
   local qrc=$?
   : >"$OUT/.qemu-exited"
   sleep 0.5
-  kill "$fpid" 2>/dev/null; pkill -P "$fpid" 2>/dev/null; wait "$fpid" 2>/dev/null
+  stop_follow "$fpid"
   wait "$watcher" 2>/dev/null
   rm -f "$OUT/.qemu-exited"
   echo "qemu_seconds $(elapsed "$t1")" >>"$OUT/summary.txt"
