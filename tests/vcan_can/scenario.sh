@@ -265,12 +265,28 @@ case "$NAME" in
       [ "$(value unknown_frames)" -ge 200 ] || fail "the foreign frames are not in the capture"
       [ "$(value malformed)" -ge 12 ] || fail "the short frames on the PDO ids are not in the capture"
       # The setpoint stream against the clean CSP run of this suite (run before this one,
-      # in ../can_csp.work): the RPDO payloads of the mapped length from the first target
-      # position off zero (trajectory sample 1) on, byte for byte (lock-step: the same
-      # cycles whatever the load).
+      # in ../can_csp.work): the RPDO payloads of the mapped length from trajectory sample 1
+      # on, byte for byte (lock-step: the same cycles whatever the load). Sample 1 is drive 1's
+      # first target after the trajectory's start at 0 counts: found back from its first
+      # target 50 counts or more off, through the targets growing away from 0 (the hold before
+      # the trajectory, at what the drives sagged while enabling, depends on the order in
+      # which they booted, and so on the guest's speed).
       stream() {
         awk -v i="$IF" '$2 == i { split($3, a, "#"); if (a[1] ~ /^[23]0[1-4]$/ && length(a[2]) == 12) print $3 }' "$1" |
-          awk 'f || (/^201#0F00/ && substr($0, 9, 8) != "00000000") { f = 1 } f' | head -n 480
+          awk 'function le32(h,  v, k) { v = 0
+                 for (k = 7; k >= 1; k -= 2) v = v * 256 + 16 * (index(X, substr(h, k, 1)) - 1) + index(X, substr(h, k + 1, 1)) - 1
+                 return v >= 2147483648 ? v - 4294967296 : v }
+               function mag(v) { return v < 0 ? -v : v }
+               BEGIN { X = "0123456789ABCDEF" }
+               { line[NR] = $0 }
+               /^201#0F00/ { n1++; at[n1] = NR; q[n1] = le32(substr($0, 9, 8)); if (!far && mag(q[n1]) >= 50) far = n1 }
+               END {
+                 if (!far) exit
+                 k = far
+                 while (k > 1 && q[k - 1] != 0 && mag(q[k - 1]) < mag(q[k])) k--
+                 if (k == 1 || q[k - 1] != 0) exit
+                 for (j = at[k]; j <= NR; j++) print line[j]
+               }' | head -n 480
       }
       if [ -f ../can_csp.work/bus.log ]; then
         stream ../can_csp.work/bus.log >clean.stream
@@ -312,7 +328,7 @@ case "$NAME" in
         fail "captured bus time per cycle $cap_us us vs computed ${computed#* } us"
       # the budget the node refuses on: every PDO at its highest rate
       worst=$(sed -n 's/.*worst case \([0-9.]*\) % .*/\1/p' node.log | head -n 1)
-      say "worst case computed by the node: $worst %; event-driven RPDOs in the capture: $(value event_rpdos), at least $(value event_rpdo_min_cycles) SYNC cycles apart"
+      say "worst case computed by the node: $worst %; event-driven RPDOs in the capture: $(value event_rpdos), at least $(value event_rpdo_min_cycles) of the master's cycles apart ($(value event_rpdo_min_syncs) SYNCs, $(value event_rpdo_min_ms) ms)"
       echo "BUSLOAD_WORST $NAME worst_pct=$worst event_rpdos=$(value event_rpdos) event_min_cycles=$(value event_rpdo_min_cycles)"
       case "$NAME" in
         csp-torque8 | csp-velocity8)
@@ -322,7 +338,7 @@ case "$NAME" in
       if [ "$NAME" = csp-velocity8 ]; then
         # the controlword frames of the enable sequence and the stop, none while streaming
         [ "$(value event_rpdos)" -ge 12 ] || fail "only $(value event_rpdos) event-driven controlword frames (4 drives x shutdown, switch on, enable)"
-        [ "$(value event_rpdo_min_cycles)" -ge 2 ] || fail "event-driven RPDOs $(value event_rpdo_min_cycles) SYNC cycles apart (inhibit 2)"
+        [ "$(value event_rpdo_min_cycles)" -ge 2 ] || fail "event-driven RPDOs $(value event_rpdo_min_cycles) of the master's cycles apart (inhibit 2)"
         [ "$(value window_event_pdo_per_cycle)" = 0 ] || fail "event-driven RPDOs in the streaming window ($(value window_event_pdo_per_cycle) per cycle)"
       fi
     fi

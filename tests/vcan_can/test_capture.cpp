@@ -474,8 +474,54 @@ TEST(Capture, EventDrivenControlwordSpacingAndTheWindowEnd) {
   std::istringstream close(log_of({{0, "0600"}, {1, "0700"}, {4, "0F00"}}, 10, 6, 9));
   const Result r2 = analyze(close, L, x);
   EXPECT_TRUE(has(r2, "event-driven RPDO 0x301 at")) << (r2.violations.empty() ? "" : r2.violations.front());
-  EXPECT_TRUE(has(r2, "1 SYNC cycles after the previous one (inhibit 2)"));
+  EXPECT_TRUE(has(r2, "1 cycles (0x201 frames) after the previous one (inhibit 2; 1 SYNCs, 4.000 ms)"));
   EXPECT_EQ(r2.event_rpdo_min_cycles, 1);
+}
+
+// The inhibit counts in the master's cycles, which the bus shows as the drive's synchronous
+// RPDOs: a master behind its SYNCs serves two of them back to back, so two controlwords
+// two cycles apart have only one SYNC between them (seen in an emulated guest before the
+// SYNC clock locked); two controlwords in one cycle's worth of the drive's RPDOs remain a
+// violation whatever the SYNCs.
+TEST(Capture, EventDrivenSpacingCountsTheMastersCyclesNotTheBusSyncs) {
+  Layout L = layout();
+  L.drives.resize(1);
+  auto& d = L.drives[0];
+  d.rpdo.resize(2);
+  d.rpdo[0].fields = {Field{0x607A, 0, 0, 4}, Field{0x60B1, 0, 4, 4}};
+  d.rpdo[0].length = 8;
+  d.rpdo[1].fields = {Field{0x6040, 0, 0, 2}};
+  d.rpdo[1].length = 2;
+  d.rpdo[1].event = true;
+  d.rpdo[1].inhibit_cycles = 2;
+  // the master's frames of a cycle: the event-driven controlword (if any), then RPDO1
+  const std::string behind =
+      "(100.000000) vcan0 080#\n"
+      "(100.004000) vcan0 080#\n"  // the master late: it serves both SYNCs only now
+      "(100.004200) vcan0 301#0000\n(100.004300) vcan0 201#0000000000000000\n"
+      "(100.004400) vcan0 201#0000000000000000\n"
+      "(100.008000) vcan0 080#\n"  // two of the master's cycles later, one SYNC: no violation
+      "(100.008200) vcan0 301#0600\n(100.008300) vcan0 201#0000000000000000\n"
+      "(100.012000) vcan0 080#\n"
+      "(100.016000) vcan0 080#\n"  // one cycle later, two SYNCs: the violation
+      "(100.016200) vcan0 301#0700\n(100.016300) vcan0 201#0000000000000000\n";
+  Expect x;
+  std::istringstream in(behind);
+  const Result r = analyze(in, L, x);
+  EXPECT_EQ(r.event_rpdos, 3u);
+  ASSERT_EQ(r.violations.size(), 1u);
+  EXPECT_TRUE(has(r, "event-driven RPDO 0x301 at 0.016200 s, 1 cycles (0x201 frames) after the previous one "
+                     "(inhibit 2; 2 SYNCs, 8.000 ms)"))
+      << r.violations.front();
+  EXPECT_EQ(r.event_rpdo_min_cycles, 1);
+  EXPECT_EQ(r.event_rpdo_min_syncs, 1);
+  EXPECT_NEAR(r.event_rpdo_min_ms, 4.0, 1e-9);
+  // without the third frame: the two cycles the master kept, though one SYNC apart
+  std::istringstream in2(behind.substr(0, behind.find("(100.012000)")));
+  const Result r2 = analyze(in2, L, x);
+  EXPECT_TRUE(r2.violations.empty()) << r2.violations.front();
+  EXPECT_EQ(r2.event_rpdo_min_cycles, 2);
+  EXPECT_EQ(r2.event_rpdo_min_syncs, 1);
 }
 
 // SDO transfers reassembled from the capture: an expedited write, a segmented write and a

@@ -419,6 +419,10 @@ struct DriveTrack {
   std::vector<std::uint8_t> x_bytes;
   bool x_last_sent = false;  ///< the client sent the last download segment
   std::vector<std::uint16_t> emcy_codes;
+  // The master's cycles as the bus shows them: frames of the drive's first synchronous
+  // RPDO (the master sends it once in every cycle it drives the drive).
+  std::uint32_t cycle_rpdo = 0;
+  std::uint64_t cycles = 0;
   // the stop
   bool safe = false;
   // the statusword from SDO uploads of 0x6041
@@ -455,7 +459,10 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
     dr[i].L = &L.drives[i];
     dr[i].rated = L.drives[i].rated_mNm;
     by_node[L.drives[i].node] = i;
-    for (const auto& p : L.drives[i].rpdo) rpdo_of[p.cob_id] = {i, &p};
+    for (const auto& p : L.drives[i].rpdo) {
+      rpdo_of[p.cob_id] = {i, &p};
+      if (!p.event && dr[i].cycle_rpdo == 0) dr[i].cycle_rpdo = p.cob_id;
+    }
     for (const auto& p : L.drives[i].tpdo) tpdo_of[p.cob_id] = {i, &p};
   }
   auto violation = [&](const std::string& s) {
@@ -534,7 +541,12 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
   std::uint64_t syncs_after_event = 0;
   // The hold count: each RPDO's last payload, SYNCs after hold_from_s.
   std::map<std::uint32_t, std::string> rpdo_last;
-  std::map<std::uint32_t, std::uint64_t> event_rpdo_sync;  // SYNCs seen at the last frame of each event-driven RPDO
+  // at the last frame of each event-driven RPDO: the drive's cycles, the SYNCs seen, its time
+  struct EventMark {
+    std::uint64_t cycles = 0, syncs = 0;
+    double t = 0;
+  };
+  std::map<std::uint32_t, EventMark> event_rpdo_last;
   std::uint64_t syncs_after_hold = 0;
   // in whole microseconds from the first frame (exact against a time printed to 6 decimals)
   const std::int64_t hold_from_us = X.hold_from_s >= 0 ? std::llround(X.hold_from_s * 1e6) : -1;
@@ -699,17 +711,28 @@ Result analyze(std::istream& in, const Layout& layout, const Expect& expect) {
       }
       ++r.rpdos;
       r.events["rpdo"].add(f.t);
+      if (id == d.cycle_rpdo) ++d.cycles;
       if (p.event) {
+        // The inhibit counts in the master's cycles (and in its time): the drive's
+        // synchronous RPDOs since the previous frame. The bus's SYNCs between them are the
+        // same count while the master keeps pace with the SYNCs; a master behind them
+        // serves two back to back, and its frames then show fewer SYNCs than cycles.
         ++r.event_rpdos;
-        if (auto last = event_rpdo_sync.find(id); last != event_rpdo_sync.end()) {
-          const auto gap = static_cast<long>(r.syncs - last->second);
+        const bool counted = d.cycle_rpdo != 0;
+        if (auto last = event_rpdo_last.find(id); last != event_rpdo_last.end()) {
+          const auto gap = static_cast<long>(counted ? d.cycles - last->second.cycles : r.syncs - last->second.syncs);
+          const auto syncs = static_cast<long>(r.syncs - last->second.syncs);
+          const double ms = 1e3 * (f.t - last->second.t);
           if (r.event_rpdo_min_cycles < 0 || gap < r.event_rpdo_min_cycles) r.event_rpdo_min_cycles = gap;
+          if (r.event_rpdo_min_syncs < 0 || syncs < r.event_rpdo_min_syncs) r.event_rpdo_min_syncs = syncs;
+          if (r.event_rpdo_min_ms < 0 || ms < r.event_rpdo_min_ms) r.event_rpdo_min_ms = ms;
           if (gap < static_cast<long>(p.inhibit_cycles))
             violation(drive_name(i) + ": event-driven RPDO " + hex(id, 3) + " at " + fixed(f.t - r.t0, 6) + " s, " +
-                      std::to_string(gap) + " SYNC cycles after the previous one (inhibit " +
-                      std::to_string(p.inhibit_cycles) + ")");
+                      std::to_string(gap) + (counted ? " cycles (" + hex(d.cycle_rpdo, 3) + " frames)" : " SYNC cycles") +
+                      " after the previous one (inhibit " + std::to_string(p.inhibit_cycles) + "; " +
+                      std::to_string(syncs) + " SYNCs, " + fixed(ms, 3) + " ms)");
         }
-        event_rpdo_sync[id] = r.syncs;
+        event_rpdo_last[id] = EventMark{d.cycles, r.syncs, f.t};
       }
       if (hold_from_us >= 0 && (hold_end_us < 0 || f.t_us - r.t0_us < hold_end_us)) {
         std::string payload(reinterpret_cast<const char*>(f.data.data()), f.len);
@@ -1317,7 +1340,8 @@ void print_summary(std::ostream& os, const Result& r, const Layout& L) {
   }
   if (r.event_rpdos > 0)
     os << "event-driven RPDOs: " << r.event_rpdos << " frames, at least " << r.event_rpdo_min_cycles
-       << " SYNC cycles apart\n";
+       << " of the master's cycles apart (at least " << r.event_rpdo_min_syncs << " SYNCs, "
+       << fixed(r.event_rpdo_min_ms, 3) << " ms)\n";
   if (r.event_found)
     os << "stop event at " << fixed(r.event_t - r.t0, 6) << " s; safe state "
        << (r.safe_t >= 0 ? "at " + fixed(r.safe_t - r.t0, 6) + " s, " + std::to_string(r.safe_state_cycles) + " SYNC cycles later"
@@ -1334,6 +1358,8 @@ void print_machine(std::ostream& os, const Result& r) {
   kv("syncs", std::to_string(r.syncs));
   kv("event_rpdos", std::to_string(r.event_rpdos));
   kv("event_rpdo_min_cycles", std::to_string(r.event_rpdo_min_cycles));
+  kv("event_rpdo_min_syncs", std::to_string(r.event_rpdo_min_syncs));
+  kv("event_rpdo_min_ms", fixed(r.event_rpdo_min_ms, 3));
   kv("rpdos", std::to_string(r.rpdos));
   kv("tpdos", std::to_string(r.tpdos));
   kv("setpoints", std::to_string(r.setpoints));

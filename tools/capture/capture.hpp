@@ -90,7 +90,7 @@ struct Pdo {
   std::uint32_t cob_id = 0;
   unsigned length = 0;  ///< mapped bytes
   bool event = false;           ///< event-driven (transmission 254/255)
-  unsigned inhibit_cycles = 0;  ///< RPDO: SYNC cycles the master keeps between two of its frames
+  unsigned inhibit_cycles = 0;  ///< RPDO: cycles the master keeps between two of its frames
   std::vector<Field> fields;
   [[nodiscard]] const Field* find(std::uint16_t index) const;
 };
@@ -247,10 +247,15 @@ struct Result {
   } window;
   std::uint64_t syncs = 0;
   std::uint64_t rpdos = 0, tpdos = 0, setpoints = 0;
-  /// Event-driven RPDOs: frames, and the fewest SYNCs between two frames of one PDO
-  /// (-1: no two frames of one PDO). Fewer than its inhibit cycles is a violation.
+  /// Event-driven RPDOs: frames, and the fewest of the master's cycles between two frames
+  /// of one PDO (the drive's synchronous RPDO frames between them; SYNCs where the drive has
+  /// no synchronous RPDO); -1: no two frames of one PDO. Fewer than its inhibit cycles is
+  /// a violation. Also the fewest SYNCs and milliseconds between two frames of one PDO
+  /// (SYNCs fewer than cycles: the master served SYNCs that had queued, back to back).
   std::uint64_t event_rpdos = 0;
   long event_rpdo_min_cycles = -1;
+  long event_rpdo_min_syncs = -1;
+  double event_rpdo_min_ms = -1;
   std::uint64_t enabled_cycles = 0;  ///< SYNCs while every drive reported operation enabled
   // the stop
   bool event_found = false;
