@@ -52,4 +52,5 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt)
   add_subdirectory(tools)
 endif()
 
-install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/delta-ct FILES_MATCHING PATTERN "*.yaml")
+# The configuration, the packages (cmake/DeltaPackage.cmake).
+include(cmake/DeltaPackage.cmake)

@@ -82,6 +82,11 @@ function(_delta_vcan_finalize)
   # slows it down and stretches the scenarios' timing.
   set_tests_properties(vcan.suite PROPERTIES FIXTURES_SETUP delta_vcan LABELS vcan TIMEOUT ${suite_timeout}
                        RUN_SERIAL ON)
+  # tests that make files the guest needs run before (DELTA_VCAN_DEPENDS: their names)
+  get_property(deps GLOBAL PROPERTY DELTA_VCAN_DEPENDS)
+  if(deps)
+    set_tests_properties(vcan.suite PROPERTIES DEPENDS "${deps}")
+  endif()
   foreach(n IN LISTS names)
     add_test(NAME vcan.${n} COMMAND sh ${DELTA_VCAN_TOOLS_DIR}/report.sh ${out} ${n})
     set_tests_properties(vcan.${n} PROPERTIES FIXTURES_REQUIRED delta_vcan LABELS vcan TIMEOUT 30)

@@ -4,7 +4,7 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake ninja-build git pkg-config ca-certificates
+  build-essential cmake ninja-build git pkg-config ca-certificates file
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev libqhull-dev libgl-dev libopengl-dev libglx-dev

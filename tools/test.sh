@@ -21,7 +21,7 @@ LAUNCHER=()
 if command -v ccache >/dev/null; then
   LAUNCHER=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
 fi
-cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDELTA_WERROR=ON "${LAUNCHER[@]}" >/dev/null
+cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDELTA_WERROR=ON -DCMAKE_INSTALL_PREFIX=/usr "${LAUNCHER[@]}" >/dev/null
 cmake --build "$BUILD" -j "$JOBS"
 if [ $# -eq 0 ]; then
   REL=${DELTA_RELEASE_BUILD_DIR:-build-release}

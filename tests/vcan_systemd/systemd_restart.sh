@@ -55,46 +55,24 @@ NAME=systemd_restart
 INST=vcantest
 UNIT=deltactd@$INST.service
 HERE=$FS/tests/vcan_systemd
-SYSTEMD=/lib/systemd/systemd
-MGR_PID='' DEVKMSG='' SYNC_PID='' SIMD_PID=''
+SYNC_PID='' SIMD_PID=''
+. "$FS/tests/vcan_systemd/manager.sh"
 
 if [ "${DELTA_VCAN_MODE:-}" != guest ]; then
   echo "faults_systemd_restart: runs only in the vcan guest (it changes /etc, /run and the cgroup mounts); not run (mode ${DELTA_VCAN_MODE:-?})"
   exit 0
 fi
-if ! [ -x "$SYSTEMD" ] || ! command -v systemctl >/dev/null; then
+if ! [ -x "$MGR_SYSTEMD" ] || ! command -v systemctl >/dev/null; then
   echo "FAIL: no systemd in the guest (tools/vcan/run-suite.sh puts it in for tests/vcan_systemd/)"
   exit 1
 fi
 
-# ---- the manager --------------------------------------------------------------------
-# Not under /run/user: ProtectHome=yes hides that from the service, and the manager's
-# notify socket lives in $XDG_RUNTIME_DIR/systemd/.
-export XDG_RUNTIME_DIR=/run/delta-vcan-systemd
-# What a machine booted with systemd has and the busybox guest has not: the "booted"
-# directory, a cgroup2 hierarchy, /root and /home (ProtectHome= hides them: they must
-# exist), /dev/pts and /dev/shm (PrivateDevices= binds them into the service's /dev), the
-# user from systemd/deltact.sysusers, and (below, once the manager runs)
-# /run/systemd/inaccessible, the nodes PID 1 makes at boot for the sandboxing to mount
-# over hidden paths.
-MOUNTED_CG='' MOUNTED_INACC='' MADE_PASSWD='' MOUNTED_RUN=''
-# /run a tmpfs of its own, as on every systemd machine: with ProtectKernelTunables= (which
-# implies MountAPIVFS=) a /run that is no mount point is not the host's in the service's
-# namespace, and the manager's notify socket is gone there (sd_notify: ENOENT).
-grep -q " /run tmpfs " /proc/mounts || { mkdir -p /run && mount -t tmpfs -o mode=755 tmpfs /run && MOUNTED_RUN=1; }
-mkdir -p /run/systemd/system  # in the tmpfs above: gone with it
-grep -q " /sys/fs/cgroup cgroup2 " /proc/mounts || { mount -t cgroup2 none /sys/fs/cgroup && MOUNTED_CG=1; }
-mkdir -p /root /home /dev/pts /dev/shm
-grep -q " /dev/pts devpts " /proc/mounts || mount -t devpts devpts /dev/pts
-grep -q " /dev/shm tmpfs " /proc/mounts || mount -t tmpfs tmpfs /dev/shm
-mkdir -p /etc
-[ -e /etc/passwd ] || MADE_PASSWD=1
+# ---- the manager (tests/vcan_systemd/manager.sh) --------------------------------------
+# Its runtime folder not under /run/user: ProtectHome=yes hides that from the service.
+mgr_prepare /run/delta-vcan-systemd
 systemd-sysusers "$FS/systemd/deltact.sysusers" || { echo "FAIL: systemd-sysusers $FS/systemd/deltact.sysusers"; exit 1; }
-rm -rf "$XDG_RUNTIME_DIR"
 mkdir -p "$XDG_RUNTIME_DIR/systemd/user/deltactd@.service.d"
-chmod 700 "$XDG_RUNTIME_DIR"
 
-sctl() { systemctl --user "$@"; }
 # operator_start N: the restarted node waits for the operator: idle, nothing sent to the
 # drives since marker N (no NMT, no SDO); then deltactl start, and the drives enabled.
 operator_start() {
@@ -116,61 +94,18 @@ operator_start() {
 # marker NN: an extended-id frame on the node's bus at a fault's moment (no CANopen node
 # uses 29-bit identifiers; the node's filters drop it), as tests/vcan_faults/scenario.sh.
 marker() { cansend "$NIF" "1FFFFFF0#$1"; }
-# prop NAME: a property of the unit, its value only.
-prop() { sctl show --value -p "$1" "$UNIT" 2>/dev/null; }
-# prop_us NAME: a timestamp property as seconds since the epoch with microseconds.
-prop_us() {
-  v=$(sctl show --value --timestamp=us+utc -p "$1" "$UNIT" 2>/dev/null)  # "Mon 2026-12-14 01:07:52.123456 UTC"
-  set -- $v
-  [ $# -ge 3 ] || { echo ""; return; }
-  s=$(date -u -d "$2 ${3%.*}" +%s 2>/dev/null) || { echo ""; return; }
-  echo "$s.${3#*.}"
-}
-# wait_active N TIMEOUT_S: until ActiveState=active with NRestarts=N; 1 after the time-out.
-wait_active() {
-  _end=$(($(fault_now) + $2))
-  while [ "$(fault_now)" -lt "$_end" ]; do
-    [ "$(prop ActiveState)" = active ] && [ "$(prop NRestarts)" = "$1" ] && return 0
-    sleep 0.2
-  done
-  return 1
-}
-# wait_gone TIMEOUT_S: until ActiveState is inactive or failed.
-wait_gone() {
-  _end=$(($(fault_now) + $1))
-  while [ "$(fault_now)" -lt "$_end" ]; do
-    case "$(prop ActiveState)" in inactive|failed) return 0 ;; esac
-    sleep 0.2
-  done
-  return 1
-}
-show_unit() {
-  sctl show -p ActiveState -p SubState -p Result -p MainPID -p NRestarts -p ExecMainCode -p ExecMainStatus "$UNIT" |
-    tr '\n' ' '
-  echo
-}
 cleanup() {
-  sctl stop "$UNIT" >/dev/null 2>&1
-  [ -n "$MGR_PID" ] && { kill -TERM "$MGR_PID" 2>/dev/null; wait "$MGR_PID" 2>/dev/null; }
+  mgr_stop
   [ -n "${SYNC_PID:-}" ] && { kill -TERM "$SYNC_PID" 2>/dev/null; wait "$SYNC_PID"; }
   [ -n "${SIMD_PID:-}" ] && { kill -TERM "$SIMD_PID" 2>/dev/null; wait "$SIMD_PID"; }
   vcan_stop_candump
-  mlog
-  [ -n "$DEVKMSG" ] && echo "$DEVKMSG" >/proc/sys/kernel/printk_devkmsg
   rm -f "/etc/delta-ct/$INST.yaml" "/etc/delta-ct/$INST-trajectory.csv"
   rm -rf /usr/local/libexec/delta-ct-vcan
-  rm -rf "$XDG_RUNTIME_DIR"
   # the unit's StateDirectory= (the node names its state file in its log)
   sf=$(sed -n 's/.*\[info\] state file \(.*\)\/deltactd.state: .*/\1/p' node.log 2>/dev/null | head -n1)
   [ -n "$sf" ] && rm -rf "$sf"
-  [ -n "$MOUNTED_INACC" ] && umount /run/systemd/inaccessible 2>/dev/null
-  [ -n "$MOUNTED_CG" ] && umount /sys/fs/cgroup 2>/dev/null
-  [ -n "$MOUNTED_RUN" ] && umount /run 2>/dev/null
-  [ -n "$MADE_PASSWD" ] && rm -f /etc/passwd /etc/group /etc/shadow /etc/gshadow
+  mgr_cleanup
 }
-# The manager logs to the kernel's ring buffer (a user manager's "console" is
-# /dev/console); mlog copies its lines to manager.log.
-mlog() { dmesg | grep "systemd\[$MGR_PID\]" >manager.log; }
 show_logs() {
   mlog
   echo "--- manager.log"; tail -n 40 manager.log
@@ -232,32 +167,8 @@ cp "$FS/systemd/deltactd@.service" "$XDG_RUNTIME_DIR/systemd/user/"
 sed -e "s|@NODE@|$NODE|" -e "s|@IFACE@|$NIF|" -e "s|@LOG@|$PWD/node.log|" "$HERE/50-vcan-test.conf.in" \
   >"$XDG_RUNTIME_DIR/systemd/user/deltactd@.service.d/50-vcan-test.conf"
 
-# A watchdog kill is SIGABRT: no core file of the node in the guest's RAM.
-ulimit -c 0  # busybox ash and dash have -c
-# /dev/kmsg without its rate limit (10 lines per 5 s), for the manager's log.
-DEVKMSG=$(cat /proc/sys/kernel/printk_devkmsg)
-echo on >/proc/sys/kernel/printk_devkmsg
-T_MGR=$(cut -d' ' -f1 /proc/uptime)
-"$SYSTEMD" --user --log-target=kmsg --log-level=info >manager.out 2>&1 &
-MGR_PID=$!
-i=0
-until [ "$(sctl is-system-running 2>/dev/null)" = running ] || [ "$(sctl is-system-running 2>/dev/null)" = degraded ]; do
-  i=$((i + 1))
-  if [ $i -ge 150 ] || ! kill -0 "$MGR_PID" 2>/dev/null; then give_up "the systemd user manager did not come up"; fi
-  sleep 0.1
-done
-say "systemd $(sctl --version | head -n1 | cut -d' ' -f2) user manager up after $(fault_since "$T_MGR") s ($(sctl is-system-running))"
-if [ ! -e /run/systemd/inaccessible ]; then
-  mkdir -p /run/systemd/inaccessible
-  mount --bind "$XDG_RUNTIME_DIR/systemd/inaccessible" /run/systemd/inaccessible && MOUNTED_INACC=1
-fi
-# The service runs as deltact (User= of the unit) and must reach the manager's notify
-# socket, as it reaches a system manager's /run/systemd/notify (mode 0777). A user
-# manager's socket is its own user's (0755): opened up here, with the way to it.
-chmod 755 "$XDG_RUNTIME_DIR" "$XDG_RUNTIME_DIR/systemd"
-chmod 777 "$XDG_RUNTIME_DIR/systemd/notify"
+mgr_start "$UNIT" || give_up "the systemd user manager did not come up with $UNIT"
 say "user deltact: $(id deltact 2>&1); notify socket $(ls -l "$XDG_RUNTIME_DIR/systemd/notify" | cut -d' ' -f1)"
-[ "$(prop LoadState)" = loaded ] || give_up "$UNIT not loaded: $(prop LoadState) $(prop LoadError)"
 say "$UNIT: $(prop FragmentPath) + $(prop DropInPaths); Type=$(prop Type) WatchdogUSec=$(prop WatchdogUSec) Restart=$(prop Restart) RestartUSec=$(prop RestartUSec)"
 
 # ---- the drives and the SYNC clock (as tests/vcan_faults/lib.sh's fault_start_node) ----
@@ -271,7 +182,7 @@ NODE_PID=
 # ---- 1. start: READY=1 only once the drives are enabled ----------------------------
 # default.target wants the unit: referenced, it stays loaded after its clean exit (an
 # unreferenced inactive unit is collected at once, its Result and exit status with it).
-sctl add-wants default.target "$UNIT" >/dev/null 2>&1 && sctl daemon-reload || give_up "systemctl add-wants failed"
+sctl --runtime add-wants default.target "$UNIT" >/dev/null 2>&1 && sctl daemon-reload || give_up "systemctl add-wants failed"
 T_START=$(cut -d' ' -f1 /proc/uptime)
 sctl start --no-block "$UNIT" || give_up "systemctl start $UNIT failed"
 sleep 0.5

@@ -156,6 +156,23 @@ build_initramfs() {
     done
     echo "initramfs_systemd 1" >>"$OUT/summary.txt"
   fi
+  # dpkg, only for a manifest with the package test (tests/vcan_systemd/package_install.sh
+  # installs the project's Debian packages with it): dpkg and the programs it runs (GNU tar
+  # among them: dpkg-deb uses options busybox's tar lacks), and
+  # systemd-tmpfiles for the package's postinst. In /usr/local/bin, first in the guest's
+  # PATH (dpkg runs dpkg-deb and dpkg-split by name): busybox's applets dpkg and dpkg-deb
+  # take the usual paths (and ash prefers its applets to any PATH: the test calls dpkg by
+  # its full path).
+  if grep -q "/tests/vcan_systemd/package_install.sh" "$MANIFEST"; then
+    mkdir -p "$R/usr/local/bin"
+    for t in /usr/bin/dpkg /usr/bin/dpkg-deb /usr/bin/dpkg-query /usr/bin/dpkg-split /usr/bin/dpkg-trigger \
+             /bin/tar /sbin/ldconfig /sbin/start-stop-daemon /usr/bin/systemd-tmpfiles; do
+      [ -x "$t" ] || continue
+      add_elf "$t"
+      cp -p "$R$t" "$R/usr/local/bin/"
+    done
+    echo "initramfs_dpkg 1" >>"$OUT/summary.txt"
+  fi
   # The source tree (without VCS data and build trees) and the build tree without
   # objects, archives and CMake's bookkeeping, at the same absolute paths.
   local f
@@ -165,7 +182,8 @@ build_initramfs() {
   done < <(find "$SOURCE" \( -path "$SOURCE/.git" -o -path "$SOURCE/build*" -o -path "$OUT" \) -prune -o -type f -print0)
   while IFS= read -r -d '' f; do
     if is_elf "$f"; then add_elf "$f"; else mkdir -p "$R$(dirname "$f")"; cp -p "$f" "$R$f"; fi
-  done < <(find "$BUILD" \( -name CMakeFiles -o -name Testing -o -name '.ninja*' -o -path "$OUT" -o -name '_deps' \) -prune \
+  done < <(find "$BUILD" \( -name CMakeFiles -o -name Testing -o -name '.ninja*' -o -path "$OUT" -o -name '_deps' \
+             -o -name _CPack_Packages \) -prune \
              -o -type f ! -name '*.o' ! -name '*.a' ! -name '*.d' -print0)
   # The directories' modes as on the host, the trees' own and every one above them: a test
   # sees the permissions it would see natively (a checkout under a mode-0700 directory, as

@@ -5,5 +5,5 @@ if(TARGET delta_sim_mujoco)
   add_executable(delta-validate main.cpp)
   target_link_libraries(delta-validate PRIVATE delta_sim_mujoco delta_config delta_model CLI11::CLI11
                         delta_warnings)
-  install(TARGETS delta-validate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS delta-validate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT sim)
 endif()
