@@ -327,6 +327,9 @@ TEST(NodeStatus, RealUsersSupplementaryGroupMayCommand) {
   int st = 0;
   ASSERT_EQ(::waitpid(pid, &st, 0), pid);
   ASSERT_TRUE(WIFEXITED(st));
+  // Inside a chroot "/" is no mount point: no private mount namespace to bind the test's
+  // user database into without it reaching the host's mounts.
+  if (WEXITSTATUS(st) == 10) GTEST_SKIP() << "no private mount namespace here (\"/\" is no mount point: a chroot?)";
   EXPECT_EQ(WEXITSTATUS(st), 0) << "20 + 1: the supplementary member was refused, + 2: the stranger was let in, "
                                    "+ 4: the primary group was refused; 10-15: set-up";
 }
