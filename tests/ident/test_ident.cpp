@@ -57,20 +57,31 @@ dm::Params robot(double scale_mass, const std::array<double, 4>& b, const std::a
 /// Telemetry of robot `truth` following `traj` exactly, as the node writes it: q counts
 /// of the bench drives (gear 10, 131072 counts per motor revolution), speeds to 1 count/s,
 /// torques to the 0x6077 resolution (6 N m rated, gear 10: 0.06 N m at the joint).
+/// delay_samples > 0: each row's torque is that of the sample delay_samples earlier (a
+/// drive reporting its torque late; the first rows repeat the first torque).
 void write_telemetry(const std::string& path, const dm::Params& truth, const std::vector<dm::CartesianSample>& traj,
-                     double payload = 0.0, bool quantise = true) {
+                     double payload = 0.0, bool quantise = true, int delay_samples = 0) {
   std::ofstream f(path);
   f << "cycle,t_s,state,x,y,z,q1,q2,q3,q4,qd1,qd2,qd3,qd4,tau1,tau2,tau3,tau4,payload_est\n";
   const double rad_per_count = 2.0 * std::numbers::pi / (10.0 * 131072.0);
   auto qz = [&](double v, double step) { return quantise ? std::round(v / step) * step : v; };
   char line[1024];
   std::uint64_t cycle = 0;
+  std::vector<Vec4> torques;
   for (const auto& s : traj) {
     dm::KinData kd;
     EXPECT_TRUE(dm::inverse_kinematics(truth, s.p, kd).ok());
     EXPECT_TRUE(dm::differential_kinematics(truth, s.pd, s.pdd, kd).ok());
-    Vec4 tau;
-    EXPECT_TRUE(dm::inverse_dynamics(truth, dm::mass_model(truth, dm::Reduction::Full, payload, s.p), kd, s.phid, s.phidd, tau).ok());
+    Vec4 t;
+    EXPECT_TRUE(dm::inverse_dynamics(truth, dm::mass_model(truth, dm::Reduction::Full, payload, s.p), kd, s.phid, s.phidd, t).ok());
+    torques.push_back(t);
+  }
+  for (std::size_t k = 0; k < traj.size(); ++k) {
+    const auto& s = traj[k];
+    dm::KinData kd;
+    EXPECT_TRUE(dm::inverse_kinematics(truth, s.p, kd).ok());
+    EXPECT_TRUE(dm::differential_kinematics(truth, s.pd, s.pdd, kd).ok());
+    Vec4 tau = torques[k >= static_cast<std::size_t>(delay_samples) ? k - static_cast<std::size_t>(delay_samples) : 0];
     Vec4 q, qd;
     q << kd.q, s.phi;
     qd << kd.qd, s.phid;
@@ -222,6 +233,52 @@ TEST(IdentFit, RecoversTheBaseParametersOfAKnownRobot) {
   const auto after_in = yaml.substr(yaml.find("\nmodel:"));
   const auto after_out = out.substr(out.find("\nmodel:"));
   EXPECT_EQ(after_in, after_out);
+}
+
+// A torque reported one sample (2 ms) late: the fit finds the offset and the parameters
+// as if it were not there; told there is none, the friction comes out biased.
+TEST(IdentFit, FindsTheTorquesTimeOffset) {
+  const std::string dir = ::testing::TempDir();
+  const dm::Params truth = robot(1.3, {0.3, 0.25, 0.35, 0.002}, {1.0, 1.2, 0.8, 0.02});
+  dm::RawParams nom_raw;
+  nom_raw.shaft = dm::ShaftModel::Rigid;
+  dm::Params nominal;
+  dm::ParamError e;
+  ASSERT_TRUE(dm::make_params(nom_raw, nominal, e));
+  const id::ExciteSpec spec = quick_spec();
+  const id::ExciteResult ex = id::optimise_excitation(nominal, dm::Reduction::Full, id::ExciteLimits{}, spec);
+  const std::string tel = dir + "ident-synth-late.csv";
+  write_telemetry(tel, truth, id::excitation_samples(spec, ex.trajectory), 0.0, false, 1);
+  const std::vector<id::Telemetry> runs{id::read_telemetry(tel, nominal)};
+  id::FitOptions o;
+  const id::Prepared d = id::prepare(nominal, dm::Reduction::Full, runs, o);
+  // the shifted torque: at a whole sample its neighbour (to the rounding of the period)
+  const Eigen::VectorXd one_late = d.tau_at(2e-3);
+  EXPECT_LT((one_late.segment(40, 4) - d.tau_near.col(id::kMaxDelayPeriods + 1).segment(40, 4)).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_TRUE(d.tau_at(0.0) == d.tau);
+  EXPECT_THROW((void)d.tau_at(4.1e-3), id::IdentError);
+  const Eigen::VectorXd want = dm::base_values(dm::base_parameters(nominal, dm::Reduction::Full),
+                                               dm::parameter_vector(truth, 0.0));
+  const id::FitResult r = id::fit(nominal, dm::Reduction::Full, d, o);
+  EXPECT_TRUE(r.delay_estimated);
+  EXPECT_NEAR(r.torque_delay, 2e-3, 2e-5);
+  EXPECT_NEAR(r.delay_bound, 4e-3, 1e-12);
+  for (int i = 0; i < r.base.count; ++i)
+    EXPECT_NEAR(r.value[i], want[i], 2e-3 * std::abs(want[i])) << dm::base_name(r.base, i);
+  EXPECT_LT(r.sigma.head<3>().maxCoeff(), 0.1 * r.sigma_no_delay.head<3>().maxCoeff());
+  // the offset given: the same fit
+  o.estimate_delay = false;
+  o.torque_delay = r.torque_delay;
+  const id::FitResult given = id::fit(nominal, dm::Reduction::Full, d, o);
+  EXPECT_FALSE(given.delay_estimated);
+  EXPECT_LT((given.value - r.value).cwiseAbs().maxCoeff(), 1e-9 * r.value.cwiseAbs().maxCoeff());
+  // told there is no offset: the viscous friction (the term in phase with the speed) is off
+  o.torque_delay = 0.0;
+  const id::FitResult none = id::fit(nominal, dm::Reduction::Full, d, o);
+  double worst = 0.0;
+  for (int i = 0; i < none.base.count; ++i)
+    if (dm::base_name(none.base, i).rfind("b_", 0) == 0) worst = std::max(worst, std::abs(none.value[i] / want[i] - 1.0));
+  EXPECT_GT(worst, 0.05);
 }
 
 TEST(IdentTelemetry, RefusesMissingColumnsNanAnotherRobotAndGaps) {

@@ -187,9 +187,11 @@ std::vector<double> zero_phase_lowpass(const std::vector<double>& x, double cuto
 Prepared prepare(const model::Params& P, model::Reduction red, const std::vector<Telemetry>& runs,
                  const FitOptions& o) {
   Prepared d;
-  std::vector<Eigen::MatrixXd> blocks;
+  std::vector<Eigen::MatrixXd> blocks, nears;
   std::vector<Eigen::VectorXd> taus;
   std::size_t total = 0;
+  // the neighbours kept for the time offset lie inside the trimmed margin
+  static_assert(kMaxDelayPeriods >= 1);
   for (std::size_t r = 0; r < runs.size(); ++r) {
     const Telemetry& tel = runs[r];
     const double rate = 1.0 / tel.period;
@@ -254,30 +256,63 @@ Prepared prepare(const model::Params& P, model::Reduction red, const std::vector
       const std::size_t m = n - 2 * trim;
       Eigen::MatrixXd B(static_cast<Eigen::Index>(4 * m), model::kParamCount);
       Eigen::VectorXd tv(static_cast<Eigen::Index>(4 * m));
+      Eigen::MatrixXd near(static_cast<Eigen::Index>(4 * m), 2 * kMaxDelayPeriods + 1);
       for (std::size_t k = 0; k < m; ++k) {
         const auto src = static_cast<Eigen::Index>(k + trim);
         for (int j = 0; j < 4; ++j) {
           const auto row = static_cast<Eigen::Index>(4 * k) + j;
           for (int c = 0; c < model::kParamCount; ++c) B(row, c) = Y(src, 4 * c + j);
           tv[row] = T(src, j);
+          for (int o2 = -kMaxDelayPeriods; o2 <= kMaxDelayPeriods; ++o2) near(row, o2 + kMaxDelayPeriods) = T(src + o2, j);
         }
         d.t.push_back(g.t[k + trim]);
         d.run.push_back(static_cast<int>(r));
       }
       blocks.push_back(std::move(B));
       taus.push_back(std::move(tv));
+      nears.push_back(std::move(near));
       total += m;
     }
+    d.period.push_back(tel.period);
   }
   d.W.resize(static_cast<Eigen::Index>(4 * total), model::kParamCount);
   d.tau.resize(static_cast<Eigen::Index>(4 * total));
+  d.tau_near.resize(static_cast<Eigen::Index>(4 * total), 2 * kMaxDelayPeriods + 1);
   Eigen::Index at = 0;
   for (std::size_t b = 0; b < blocks.size(); ++b) {
     d.W.middleRows(at, blocks[b].rows()) = blocks[b];
     d.tau.segment(at, taus[b].size()) = taus[b];
+    d.tau_near.middleRows(at, nears[b].rows()) = nears[b];
     at += blocks[b].rows();
   }
   return d;
+}
+
+Eigen::VectorXd Prepared::tau_at(double delay) const {
+  if (delay == 0.0) return tau;
+  constexpr int kPoints = 2 * kMaxDelayPeriods + 1;
+  Eigen::VectorXd out(tau.size());
+  // Lagrange weights at u = delay / period through the nodes -K..K, per run's period
+  std::vector<std::array<double, kPoints>> wr(period.size());
+  for (std::size_t r = 0; r < period.size(); ++r) {
+    const double u = delay / period[r];
+    if (!(std::abs(u) <= kMaxDelayPeriods + 1e-9))
+      throw IdentError("torque time offset " + fmt_g(delay * 1e3) + " ms is beyond " + std::to_string(kMaxDelayPeriods) +
+                       " sample periods");
+    for (int m = 0; m < kPoints; ++m) {
+      double w = 1.0;
+      for (int i = 0; i < kPoints; ++i)
+        if (i != m) w *= (u - (i - kMaxDelayPeriods)) / static_cast<double>(m - i);
+      wr[r][static_cast<std::size_t>(m)] = w;
+    }
+  }
+  for (Eigen::Index row = 0; row < tau.size(); ++row) {
+    const auto& w = wr[static_cast<std::size_t>(run[static_cast<std::size_t>(row / 4)])];
+    double v = 0.0;
+    for (int m = 0; m < kPoints; ++m) v += w[static_cast<std::size_t>(m)] * tau_near(row, m);
+    out[row] = v;
+  }
+  return out;
 }
 
 // ---------------------------------------------------------------- solving
@@ -429,15 +464,20 @@ FitResult fit(const model::Params& nominal, model::Reduction red, const Prepared
   r.fitted.assign(static_cast<std::size_t>(nb), true);
   const model::ParamVector th_nom = model::parameter_vector(nominal, 0.0);
   r.nominal = model::base_values(b, th_nom);
-  Eigen::VectorXd tau = d.tau;
   for (Eigen::Index i = 0; i < nb; ++i) {
     const int k = b.kept[static_cast<std::size_t>(i)];
     const bool phi = k == model::kParThetaTphi || k == model::kParViscous + 3 || k == model::kParCoulomb + 3;
-    if (phi && !r.fourth_axis) {
-      r.fitted[static_cast<std::size_t>(i)] = false;
-      tau -= Wb.col(i) * r.nominal[i];  // its (nearly zero) share, at the configuration's value
-    }
+    if (phi && !r.fourth_axis) r.fitted[static_cast<std::size_t>(i)] = false;
   }
+  // The measured torque at a time offset, less the share of what is not fitted (its
+  // nearly zero share, at the configuration's value).
+  auto shifted = [&](double delay) {
+    Eigen::VectorXd t = d.tau_at(delay);
+    for (Eigen::Index i = 0; i < nb; ++i)
+      if (!r.fitted[static_cast<std::size_t>(i)]) t -= Wb.col(i) * r.nominal[i];
+    return t;
+  };
+  Eigen::VectorXd tau = shifted(o.estimate_delay ? 0.0 : o.torque_delay);
   if (!r.fourth_axis)
     r.notes.push_back("the fourth axis did not move (|phidd| < 1 rad/s^2, |phid| < 0.1 rad/s): Theta_Tphi, b_4, c_4 kept");
   std::vector<Eigen::Index> fi;
@@ -448,45 +488,110 @@ FitResult fit(const model::Params& nominal, model::Reduction red, const Prepared
   for (Eigen::Index a = 0; a < nf; ++a) Wf.col(a) = Wb.col(fi[static_cast<std::size_t>(a)]);
   // Rows of an unexcited fourth axis carry nothing to fit.
   const auto n = static_cast<Eigen::Index>(r.samples);
-  auto joint_normal = [&](int j, Eigen::MatrixXd& A, Eigen::VectorXd& c, double& tt) {
-    // the rows of joint j: every fourth row of Wf and tau
-    using Rows = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, 4>>;
-    using Elems = Eigen::Map<const Eigen::VectorXd, 0, Eigen::InnerStride<4>>;
-    const Rows Y(Wf.data() + j, n, nf, Eigen::Stride<Eigen::Dynamic, 4>(Wf.outerStride(), 4));
-    const Elems t(tau.data() + j, n);
-    A.noalias() = Y.transpose() * Y;
-    c.noalias() = Y.transpose() * t;
-    tt = t.squaredNorm();
-  };
+  // the rows of joint j: every fourth row of Wf and tau
+  using Rows = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, 4>>;
+  using Elems = Eigen::Map<const Eigen::VectorXd, 0, Eigen::InnerStride<4>>;
+  auto joint_rows = [&](int j) { return Rows(Wf.data() + j, n, nf, Eigen::Stride<Eigen::Dynamic, 4>(Wf.outerStride(), 4)); };
   std::array<Eigen::MatrixXd, 4> Aj;
   std::array<Eigen::VectorXd, 4> cj;
   std::array<double, 4> tj{};
   const int joints = r.fourth_axis ? 4 : 3;
-  for (int j = 0; j < joints; ++j) joint_normal(j, Aj[static_cast<std::size_t>(j)], cj[static_cast<std::size_t>(j)], tj[static_cast<std::size_t>(j)]);
+  for (int j = 0; j < joints; ++j) Aj[static_cast<std::size_t>(j)].noalias() = joint_rows(j).transpose() * joint_rows(j);
+  auto torque_sides = [&]() {  // c_j = Y_j' tau_j, t_j = |tau_j|^2 of the current tau
+    for (int j = 0; j < joints; ++j) {
+      const Elems t(tau.data() + j, n);
+      cj[static_cast<std::size_t>(j)].noalias() = joint_rows(j).transpose() * t;
+      tj[static_cast<std::size_t>(j)] = t.squaredNorm();
+    }
+  };
+  torque_sides();
   auto residual_ms = [&](int j, const Eigen::VectorXd& x) {
     const auto u = static_cast<std::size_t>(j);
     return std::max(0.0, (tj[u] - 2.0 * x.dot(cj[u]) + x.dot(Aj[u] * x)) / static_cast<double>(n));
   };
-  // Pass 1: unweighted; pass 2: joint j weighted 1 / sigma_j^2.
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nf, nf);
   Eigen::VectorXd c = Eigen::VectorXd::Zero(nf);
-  for (int j = 0; j < joints; ++j) {
-    A += Aj[static_cast<std::size_t>(j)];
-    c += cj[static_cast<std::size_t>(j)];
-  }
-  Eigen::VectorXd x = nnls_normal(A, c);
   std::array<double, 4> w{};
-  for (int j = 0; j < joints; ++j) {
-    const double s2 = residual_ms(j, x);
-    const double floor = 1e-12 * tj[static_cast<std::size_t>(j)] / static_cast<double>(n) + 1e-24;
-    w[static_cast<std::size_t>(j)] = 1.0 / std::max(s2, floor);
+  auto weighted = [&](const std::array<double, 4>& wt) {
+    A.setZero();
+    c.setZero();
+    for (int j = 0; j < joints; ++j) {
+      A += wt[static_cast<std::size_t>(j)] * Aj[static_cast<std::size_t>(j)];
+      c += wt[static_cast<std::size_t>(j)] * cj[static_cast<std::size_t>(j)];
+    }
+  };
+  // Pass 1: unweighted; the weights of pass 2: joint j 1 / sigma_j^2.
+  auto weights_from_pass1 = [&]() {
+    weighted({1.0, 1.0, 1.0, 1.0});
+    const Eigen::VectorXd x1 = nnls_normal(A, c);
+    for (int j = 0; j < joints; ++j) {
+      const double s2 = residual_ms(j, x1);
+      const double floor = 1e-12 * tj[static_cast<std::size_t>(j)] / static_cast<double>(n) + 1e-24;
+      w[static_cast<std::size_t>(j)] = 1.0 / std::max(s2, floor);
+    }
+  };
+  weights_from_pass1();
+  r.torque_delay = o.estimate_delay ? 0.0 : o.torque_delay;
+  if (o.estimate_delay) {
+    // The time offset: the minimum of the weighted residual (weights of offset 0) over
+    // the range the data hold, a grid then a golden-section search around its best point.
+    const double bound = kMaxDelayPeriods * *std::min_element(d.period.begin(), d.period.end());
+    auto chi2_at = [&](double delay, bool keep_sigma) {
+      tau = shifted(delay);
+      torque_sides();
+      weighted(w);
+      const Eigen::VectorXd xd = nnls_normal(A, c);
+      double sum = 0.0;
+      for (int j = 0; j < joints; ++j) {
+        const double ms = residual_ms(j, xd);
+        sum += w[static_cast<std::size_t>(j)] * ms;
+        if (keep_sigma) r.sigma_no_delay[j] = std::sqrt(ms);
+      }
+      return sum;
+    };
+    chi2_at(0.0, true);
+    constexpr int kGrid = 40;
+    double best = 0.0, best_chi = std::numeric_limits<double>::infinity();
+    const double step = 2.0 * bound / kGrid;
+    for (int g = 0; g <= kGrid; ++g) {
+      const double dl = -bound + step * g;
+      const double v = chi2_at(dl, false);
+      if (v < best_chi) {
+        best_chi = v;
+        best = dl;
+      }
+    }
+    double lo = std::max(-bound, best - step), hi = std::min(bound, best + step);
+    const double gr = 0.5 * (std::sqrt(5.0) - 1.0);
+    double x1 = hi - gr * (hi - lo), x2 = lo + gr * (hi - lo);
+    double f1 = chi2_at(x1, false), f2 = chi2_at(x2, false);
+    for (int it = 0; it < 40; ++it) {
+      if (f1 < f2) {
+        hi = x2;
+        x2 = x1;
+        f2 = f1;
+        x1 = hi - gr * (hi - lo);
+        f1 = chi2_at(x1, false);
+      } else {
+        lo = x1;
+        x1 = x2;
+        f1 = f2;
+        x2 = lo + gr * (hi - lo);
+        f2 = chi2_at(x2, false);
+      }
+    }
+    r.torque_delay = 0.5 * (lo + hi);
+    r.delay_estimated = true;
+    r.delay_bound = bound;
+    if (std::abs(r.torque_delay) > bound - 0.5 * step)
+      r.notes.push_back("the torque time offset is at the edge of its range (" + fmt_g(r.torque_delay * 1e3) +
+                        " ms): the telemetry's torque and states may be misaligned by more than " +
+                        std::to_string(kMaxDelayPeriods) + " samples");
+    tau = shifted(r.torque_delay);
+    torque_sides();
+    weights_from_pass1();
   }
-  A.setZero();
-  c.setZero();
-  for (int j = 0; j < joints; ++j) {
-    A += w[static_cast<std::size_t>(j)] * Aj[static_cast<std::size_t>(j)];
-    c += w[static_cast<std::size_t>(j)] * cj[static_cast<std::size_t>(j)];
-  }
+  weighted(w);
   // Excitation: condition number of the column-normalised weighted base regressor.
   {
     const Eigen::VectorXd dg = A.diagonal();
@@ -503,7 +608,7 @@ FitResult fit(const model::Params& nominal, model::Reduction red, const Prepared
     throw IdentError("too little excitation: condition number " + fmt_g(r.condition) +
                      " of the base regressor is above " + fmt_g(o.max_condition) +
                      " (run an excitation trajectory: delta-ident excite)");
-  x = nnls_normal(A, c);
+  const Eigen::VectorXd x = nnls_normal(A, c);
   // Standard errors of the weighted problem (free parameters).
   double chi2 = 0.0;
   for (int j = 0; j < joints; ++j) {

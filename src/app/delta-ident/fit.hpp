@@ -17,6 +17,11 @@
 //   3. parallel filtering: each column of Y and the measured torque through the same
 //      zero-phase filter (the equation tau = Y theta is linear, so it still holds, and
 //      the torque's quantisation and noise are filtered where Y's are);
+//   3a. the torque's time offset against the states (a drive that reports its torque
+//      later than its position and speed; the viscous friction, in phase with the speed,
+//      takes up what it leaves): the filtered torque interpolated at t + delay (Lagrange,
+//      5 samples) for the delay that minimises the weighted residual of step 4 within
+//      +-kMaxDelayPeriods sample periods (grid, then golden section), or a given delay;
 //   4. weighted least squares, weight of joint j 1 / sigma_j^2 from a first unweighted
 //      pass, with every base parameter >= 0 (masses, inertias, the rods' m_BC1 / 2 =
 //      m_BC - 4 Theta_BC / l_b^2 >= 0, friction): non-negative least squares on the
@@ -72,7 +77,16 @@ struct FitOptions {
   double payload = 0.0;                  ///< [kg] on the platform during the runs
   double max_condition = kMaxCondition;  ///< refuse above
   std::size_t min_samples = 500;
+  /// The torque's time offset against the states: a row's torque is that of the state
+  /// `torque_delay` seconds earlier (> 0: the drive reports its torque late). With
+  /// estimate_delay, fit finds it (the weighted residual's minimum over
+  /// [-kMaxDelayPeriods, +kMaxDelayPeriods] sample periods) and torque_delay is unused.
+  bool estimate_delay = true;
+  double torque_delay = 0.0;  ///< [s]
 };
+/// The widest torque time offset the data hold (the filtered torque's neighbours kept
+/// per sample): sample periods each way.
+inline constexpr int kMaxDelayPeriods = 2;
 
 /// The filtered data of a set of runs: the full regressor and the torque per sample,
 /// row 4 k + j for joint j of sample k (the first and last 1.5 / cutoff seconds of each
@@ -80,6 +94,14 @@ struct FitOptions {
 struct Prepared {
   Eigen::MatrixXd W;    ///< 4 n x kParamCount
   Eigen::VectorXd tau;  ///< 4 n, measured
+  /// 4 n x (2 kMaxDelayPeriods + 1): the filtered measured torque of each row's joint at
+  /// the samples -kMaxDelayPeriods..+kMaxDelayPeriods around it (the torque at a time
+  /// offset: tau_at).
+  Eigen::MatrixXd tau_near;
+  std::vector<double> period;  ///< per run [s]
+  /// The measured torque shifted by `delay` [s] (row k: the filtered torque at t_k + delay,
+  /// Lagrange interpolation through the neighbours), |delay| <= kMaxDelayPeriods periods.
+  [[nodiscard]] Eigen::VectorXd tau_at(double delay) const;
   std::vector<double> t;  ///< sample times (per run, as read)
   std::vector<int> run;   ///< run index of each sample
   double max_phidd = 0.0, max_phid = 0.0;
@@ -100,6 +122,10 @@ struct FitResult {
   model::Vec4 sigma{model::Vec4::Zero()};         ///< per joint residual RMS [N m]
   model::Vec4 torque_rms{model::Vec4::Zero()};    ///< per joint measured RMS [N m]
   std::size_t samples = 0;
+  double torque_delay = 0.0;       ///< [s] the offset used (estimated or given)
+  bool delay_estimated = false;
+  double delay_bound = 0.0;        ///< [s] the estimate's search range (+-)
+  model::Vec4 sigma_no_delay{model::Vec4::Zero()};  ///< residual RMS at offset 0 (estimated: for comparison)
   model::Params identified;        ///< robot parameters written to IDENTIFIED.yaml
   std::vector<std::string> notes;  ///< what was kept or adjusted
 };

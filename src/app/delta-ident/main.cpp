@@ -7,9 +7,10 @@
 //       optimised for the condition number of the base regressor, which it prints
 //   delta-ident fit --config ROBOT.yaml --telemetry TEL.csv [--telemetry TEL2.csv ...]
 //                   --out IDENTIFIED.yaml [--report DIR] [--validate TEL.csv ...]
-//                   [--cutoff HZ] [--payload KG] [--max-condition C]
+//                   [--cutoff HZ] [--payload KG] [--max-condition C] [--torque-delay auto|MS]
 //       the base parameters from the node's telemetry (fit.hpp), each with its standard
-//       error, the torque residual; writes the configuration with the identified
+//       error, the torque residual, the torque's time offset against the states
+//       (estimated, or given in ms); writes the configuration with the identified
 //       robot.inertia and robot.friction; --report DIR: plots (SVG) and a markdown table;
 //       --validate: the torque prediction on held-out runs, identified beside nominal;
 //       --truth TRUE.yaml (simulation, where the truth is known): the true base parameters
@@ -231,6 +232,13 @@ int cmd_fit(const FitArgs& a) {
   for (int j = 0; j < (r.fourth_axis ? 4 : 3); ++j)
     table += fmt::format("| {} | {:.4g} | {:.4g} | {:.2f} % |\n", j < 3 ? fmt::format("crank {}", j + 1) : std::string("fourth axis"),
                          r.sigma[j], r.torque_rms[j], r.torque_rms[j] > 0 ? 100.0 * r.sigma[j] / r.torque_rms[j] : 0.0);
+  if (r.delay_estimated)
+    table += fmt::format("\ntorque time offset (estimated, within +-{:.3g} ms): {:.4f} ms (the torque that of the state that "
+                         "long before); residual RMS at offset 0: {:.4g} / {:.4g} / {:.4g} N m (cranks)\n",
+                         r.delay_bound * 1e3, r.torque_delay * 1e3, r.sigma_no_delay[0], r.sigma_no_delay[1],
+                         r.sigma_no_delay[2]);
+  else
+    table += fmt::format("\ntorque time offset (given): {:.4f} ms\n", r.torque_delay * 1e3);
   for (const auto& n : r.notes) table += "\n- " + n;
   table += "\n";
   std::vector<id::Prediction> pv_id, pv_nom;
@@ -261,8 +269,10 @@ int cmd_fit(const FitArgs& a) {
   // All checks passed: the outputs.
   std::vector<std::string> comment = {
       fmt::format("robot.inertia and robot.friction identified by delta-ident fit on {} from {}", today(), names),
-      fmt::format("({} running samples, condition number {:.4g}, residual RMS cranks {:.3g} / {:.3g} / {:.3g} N m);", r.samples,
+      fmt::format("({} running samples, condition number {:.4g}, residual RMS cranks {:.3g} / {:.3g} / {:.3g} N m,", r.samples,
                   r.condition, r.sigma[0], r.sigma[1], r.sigma[2]),
+      fmt::format("the telemetry's torque {:.4f} ms behind its states, {});", r.torque_delay * 1e3,
+                  r.delay_estimated ? "estimated" : "given"),
       fmt::format("the rest of this file is {} as it was", std::filesystem::path(a.config).filename().string())};
   const std::string out = id::with_robot_section(yaml, r.identified, comment);
   // What was written must read back as what was identified.
@@ -384,6 +394,26 @@ int main(int argc, char** argv) {
   cf->add_option("--report", fa.report, "directory for plots (SVG) and a markdown table");
   cf->add_option("--validate", fa.validate, "telemetry of a held-out run to predict (repeatable)");
   cf->add_option("--cutoff", fa.opt.cutoff, "zero-phase low-pass cut-off [Hz]")->capture_default_str()->check(CLI::PositiveNumber);
+  cf->add_option_function<std::string>(
+        "--torque-delay",
+        [&fa](const std::string& v) {
+          if (v == "auto") {
+            fa.opt.estimate_delay = true;
+            return;
+          }
+          std::size_t used = 0;
+          double ms = 0.0;
+          try {
+            ms = std::stod(v, &used);
+          } catch (const std::exception&) {
+            used = 0;
+          }
+          if (used != v.size() || !std::isfinite(ms)) throw CLI::ValidationError("--torque-delay", "auto or a time in ms, not '" + v + "'");
+          fa.opt.estimate_delay = false;
+          fa.opt.torque_delay = ms * 1e-3;
+        },
+        "the torque's time offset against the states [ms] (> 0: reported late), or auto: estimated (default)")
+      ->default_str("auto");
   cf->add_option("--payload", fa.opt.payload, "payload on the platform during the runs [kg]")->capture_default_str()->check(CLI::NonNegativeNumber);
   cf->add_option("--max-condition", fa.opt.max_condition, "refuse data whose base regressor has a larger condition number")
       ->capture_default_str()->check(CLI::PositiveNumber);
