@@ -23,14 +23,17 @@
 #
 # Options: --seeds "1 2 3" (default "1"), --excite S (excitation length, default 20),
 #   --held S (report's trajectory length with its 0.5 s ramp, default 2), --drive-rate HZ
-#   (default 8000), --build DIR (default build), --no-payload, --no-closed-loop.
+#   (default 8000), --build DIR (default build), --no-payload, --no-closed-loop,
+#   --fourth-rated-torque MNM (the fourth axis' drive's rated torque 0x6076 [mN m], which
+#   sets its 0x6077 resolution: 1 per mille of it times the gear; default the bench's 6000,
+#   the cranks' motor, 0.06 N m steps at the joint for an axis of 5 N m at most).
 # Leaves in OUTDIR: the configurations, trajectories, telemetry, each fit's report
 # (sSEED/report/report.md with SVG plots) and OUTDIR/identification.md (the tables),
 # which it prints. Exit status: 0 when every step ran (the tables say which targets are
 # met), 1 when one failed.
 set -euo pipefail
 START=$(pwd)
-SEEDS="1" EXD=20 HELD=2 DRATE=8000 BUILD=${DELTA_BUILD_DIR:-} OUT= PAYLOAD=1 CLOSED=1
+SEEDS="1" EXD=20 HELD=2 DRATE=8000 BUILD=${DELTA_BUILD_DIR:-} OUT= PAYLOAD=1 CLOSED=1 PHI_RATED=
 while [ $# -gt 0 ]; do
   case "$1" in
     --seeds) SEEDS=$2; shift 2 ;;
@@ -40,6 +43,8 @@ while [ $# -gt 0 ]; do
     --build) BUILD=$2; shift 2 ;;
     --no-payload) PAYLOAD=0; shift ;;
     --no-closed-loop) CLOSED=0; shift ;;
+    --fourth-rated-torque) PHI_RATED=$2; shift 2
+      [[ $PHI_RATED =~ ^[1-9][0-9]*$ ]] || { echo "demo.sh: --fourth-rated-torque takes whole mN m, not '$PHI_RATED'" >&2; exit 2; } ;;
     -*) echo "demo.sh: unknown option $1" >&2; exit 2 ;;
     *) OUT=$1; shift ;;
   esac
@@ -63,9 +68,13 @@ for R in 1000 250; do
   P=$((1000000 / R))
   fd=()
   [ "$R" = 1000 ] && fd=(-e "s|^  fd: .*|  fd: true\n  data_bitrate: 8000000\n  bus_load_ceiling: 0.9|")
-  sed -e "s|^  reduction: .*|  reduction: 0\n  shaft: rigid|" -e "s|^  period_us: .*|  period_us: $P|" "${fd[@]}" \
+  phi=()
+  [ -n "$PHI_RATED" ] && phi=(-e "s|^\(  - {name: phi, node_id: 4, .*\)rated_torque: [0-9]*,|\1rated_torque: $PHI_RATED,|")
+  sed -e "s|^  reduction: .*|  reduction: 0\n  shaft: rigid|" -e "s|^  period_us: .*|  period_us: $P|" "${fd[@]}" "${phi[@]}" \
       config/closedloop/closedloop.yaml >"$OUT/nominal-$R.yaml"
   grep -q "^  shaft: rigid" "$OUT/nominal-$R.yaml" || { echo "demo.sh: no model section to set the shaft" >&2; exit 1; }
+  [ -z "$PHI_RATED" ] || grep -q "^  - {name: phi, node_id: 4, .*rated_torque: $PHI_RATED," "$OUT/nominal-$R.yaml" ||
+    { echo "demo.sh: no fourth-axis drive line to set its rated torque" >&2; exit 1; }
   # held-out trajectories at the rate: the report's (ramped in from rest) and the pick-and-place cycle
   "$CL" trajectory --out "$OUT/report-$R.csv" --period "$(awk -v r=$R 'BEGIN { printf "%.17g", 1 / r }')" \
     --ramp 0.5 --duration "$HELD" >/dev/null
@@ -203,6 +212,6 @@ if [ "$PAYLOAD" = 1 ] && [ ${#FITS[@]} -gt 0 ]; then
     done
   } >>"$MD"
 fi
-echo "(tools/ident/demo.sh --seeds \"$SEEDS\" --excite $EXD --held $HELD --drive-rate $DRATE, $(date -u +%Y-%m-%d), $(( $(date +%s) - T0 )) s)" >>"$MD"
+echo "(tools/ident/demo.sh --seeds \"$SEEDS\" --excite $EXD --held $HELD --drive-rate $DRATE${PHI_RATED:+ --fourth-rated-torque $PHI_RATED}, $(date -u +%Y-%m-%d), $(( $(date +%s) - T0 )) s)" >>"$MD"
 cat "$MD"
 exit $rc
