@@ -5,10 +5,11 @@
 //   BM_PayloadTorques         the model per kg of payload at a sample (the controller adds
 //                             it to every cycle when control.payload_estimation is on)
 //   BM_PayloadEstimatorUpdate one update of the recursive estimate (per cycle)
-//   BM_Fit60s                 delta-ident's fit of 60 s of 1 kHz telemetry (in memory:
+//   BM_Fit60s/E               delta-ident's fit of 60 s of 1 kHz telemetry (in memory:
 //                             filtering, regressor, parallel filtering, weighted NNLS,
 //                             standard errors, the parameters back); reading the CSV is
-//                             not included (delta-ident fit prints its whole time)
+//                             not included (delta-ident fit prints its whole time);
+//                             E = 0: the torque's time offset given, 1: estimated
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -149,6 +150,7 @@ void BM_Fit60s(benchmark::State& state) {
   const auto& P = rigid_params();
   const std::vector<id::Telemetry> runs{telemetry_60s()};
   id::FitOptions o;
+  o.estimate_delay = state.range(0) != 0;  // 0: the torque's time offset given (0), 1: estimated
   for (auto _ : state) {
     const id::Prepared d = id::prepare(P, dm::Reduction::Full, runs, o);
     const id::FitResult r = id::fit(P, dm::Reduction::Full, d, o);
@@ -156,6 +158,6 @@ void BM_Fit60s(benchmark::State& state) {
   }
   state.counters["samples"] = static_cast<double>(runs[0].rows);
 }
-BENCHMARK(BM_Fit60s)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Fit60s)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace

@@ -288,28 +288,38 @@ Prepared prepare(const model::Params& P, model::Reduction red, const std::vector
   return d;
 }
 
+namespace {
+
+constexpr int kNear = 2 * kMaxDelayPeriods + 1;
+
+/// Lagrange weights at u (sample periods) through the nodes -kMaxDelayPeriods..+kMaxDelayPeriods.
+std::array<double, kNear> shift_weights(double delay, double period) {
+  const double u = delay / period;
+  if (!(std::abs(u) <= kMaxDelayPeriods + 1e-9))
+    throw IdentError("torque time offset " + fmt_g(delay * 1e3) + " ms is beyond " + std::to_string(kMaxDelayPeriods) +
+                     " sample periods");
+  std::array<double, kNear> w{};
+  for (int m = 0; m < kNear; ++m) {
+    double v = 1.0;
+    for (int i = 0; i < kNear; ++i)
+      if (i != m) v *= (u - (i - kMaxDelayPeriods)) / static_cast<double>(m - i);
+    w[static_cast<std::size_t>(m)] = v;
+  }
+  return w;
+}
+
+}  // namespace
+
 Eigen::VectorXd Prepared::tau_at(double delay) const {
   if (delay == 0.0) return tau;
-  constexpr int kPoints = 2 * kMaxDelayPeriods + 1;
   Eigen::VectorXd out(tau.size());
-  // Lagrange weights at u = delay / period through the nodes -K..K, per run's period
-  std::vector<std::array<double, kPoints>> wr(period.size());
-  for (std::size_t r = 0; r < period.size(); ++r) {
-    const double u = delay / period[r];
-    if (!(std::abs(u) <= kMaxDelayPeriods + 1e-9))
-      throw IdentError("torque time offset " + fmt_g(delay * 1e3) + " ms is beyond " + std::to_string(kMaxDelayPeriods) +
-                       " sample periods");
-    for (int m = 0; m < kPoints; ++m) {
-      double w = 1.0;
-      for (int i = 0; i < kPoints; ++i)
-        if (i != m) w *= (u - (i - kMaxDelayPeriods)) / static_cast<double>(m - i);
-      wr[r][static_cast<std::size_t>(m)] = w;
-    }
-  }
+  std::vector<std::array<double, kNear>> wr;
+  wr.reserve(period.size());
+  for (const double T : period) wr.push_back(shift_weights(delay, T));
   for (Eigen::Index row = 0; row < tau.size(); ++row) {
     const auto& w = wr[static_cast<std::size_t>(run[static_cast<std::size_t>(row / 4)])];
     double v = 0.0;
-    for (int m = 0; m < kPoints; ++m) v += w[static_cast<std::size_t>(m)] * tau_near(row, m);
+    for (int m = 0; m < kNear; ++m) v += w[static_cast<std::size_t>(m)] * tau_near(row, m);
     out[row] = v;
   }
   return out;
@@ -536,9 +546,50 @@ FitResult fit(const model::Params& nominal, model::Reduction red, const Prepared
     // The time offset: the minimum of the weighted residual (weights of offset 0) over
     // the range the data hold, a grid then a golden-section search around its best point.
     const double bound = kMaxDelayPeriods * *std::min_element(d.period.begin(), d.period.end());
+    // tau(delay) = sum_m L_m(delay) near_m + share (the unfitted share) on each run's rows,
+    // so Y_j' tau_j and |tau_j|^2 are sums over the runs of L' P and L' G L with the
+    // projections P = Y_j' [near share] and Grams G = [near share]' [near share] of the run's
+    // rows of joint j, made once: a point of the search costs no pass over the data.
+    const Eigen::VectorXd share = shifted(0.0) - d.tau;
+    std::vector<std::pair<Eigen::Index, Eigen::Index>> spans;  // per run: [first, end) sample
+    for (std::size_t k = 0; k < d.samples(); ++k) {
+      const auto rr = static_cast<std::size_t>(d.run[k]);
+      if (spans.size() <= rr) spans.resize(rr + 1, {0, 0});
+      if (spans[rr].second == 0) spans[rr].first = static_cast<Eigen::Index>(k);
+      spans[rr].second = static_cast<Eigen::Index>(k) + 1;
+    }
+    std::vector<std::array<Eigen::MatrixXd, 4>> Pr(spans.size()), Gr(spans.size());
+    for (std::size_t rr = 0; rr < spans.size(); ++rr) {
+      const Eigen::Index k0 = spans[rr].first, m = spans[rr].second - spans[rr].first;
+      if (m <= 0) continue;
+      for (int j = 0; j < joints; ++j) {
+        Eigen::MatrixXd Nj(m, kNear + 1);
+        for (Eigen::Index k = 0; k < m; ++k) {
+          const Eigen::Index row = 4 * (k0 + k) + j;
+          Nj.row(k).head(kNear) = d.tau_near.row(row);
+          Nj(k, kNear) = share[row];
+        }
+        const Rows Yall = joint_rows(j);
+        Pr[rr][static_cast<std::size_t>(j)].noalias() = Yall.middleRows(k0, m).transpose() * Nj;
+        Gr[rr][static_cast<std::size_t>(j)].noalias() = Nj.transpose() * Nj;
+      }
+    }
     auto chi2_at = [&](double delay, bool keep_sigma) {
-      tau = shifted(delay);
-      torque_sides();
+      for (int j = 0; j < joints; ++j) {
+        cj[static_cast<std::size_t>(j)].setZero(nf);
+        tj[static_cast<std::size_t>(j)] = 0.0;
+      }
+      for (std::size_t rr = 0; rr < spans.size(); ++rr) {
+        if (spans[rr].second <= spans[rr].first) continue;
+        const auto sw = shift_weights(delay, d.period[rr]);
+        Eigen::VectorXd l(kNear + 1);
+        for (int m = 0; m < kNear; ++m) l[m] = sw[static_cast<std::size_t>(m)];
+        l[kNear] = 1.0;
+        for (int j = 0; j < joints; ++j) {
+          cj[static_cast<std::size_t>(j)] += Pr[rr][static_cast<std::size_t>(j)] * l;
+          tj[static_cast<std::size_t>(j)] += l.dot(Gr[rr][static_cast<std::size_t>(j)] * l);
+        }
+      }
       weighted(w);
       const Eigen::VectorXd xd = nnls_normal(A, c);
       double sum = 0.0;
