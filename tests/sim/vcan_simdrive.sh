@@ -61,13 +61,17 @@ grep -q " $IF 083#1023030000000000" bus.log || fail "EMCY 0x2310 (register 0x03)
 grep -q " $IF 701#05" bus.log || fail "node 1 heartbeat 'operational' missing after NMT start"
 hb1=$(grep -c " $IF 701#" bus.log)
 hb4=$(grep -c " $IF 704#" bus.log)
-# node 1's heartbeat period from the capture's time stamps: the median spacing (a late
-# wake-up of a loaded machine moves single frames, not the median)
-med=$(grep " $IF 701#05" bus.log | awk '{ t = substr($1, 2, length($1) - 2); if (n++) print 1000 * (t - p); p = t }' | sort -n |
-  awk '{ v[NR] = $1 } END { if (NR) printf "%.1f", v[int((NR + 1) / 2)] }')
+# node 1's heartbeat period from the capture's time stamps: the median spacing of all its
+# heartbeats after the boot-up (pre-operational and operational: the producer runs in both;
+# a late wake-up of a loaded machine moves single frames, not the median of some 25 - the
+# operational ones alone are the last three or four, too few for a median)
+grep " $IF 701#" bus.log | grep -v " $IF 701#00" |
+  awk '{ t = substr($1, 2, length($1) - 2); if (n++) printf "%.1f\n", 1000 * (t - p); p = t }' >hb1-spacing.txt
+med=$(sort -n hb1-spacing.txt | awk '{ v[NR] = $1 } END { if (NR) printf "%.1f", v[int((NR + 1) / 2)] }')
 echo "candump: node 1 sent $hb1 heartbeat/boot-up frames (median spacing ${med:-?} ms), node 4 $hb4 (stopped at 0.8 s)"
 [ "$hb1" -ge 15 ] || fail "node 1: only $hb1 heartbeats"
-awk -v m="${med:-0}" 'BEGIN { exit !(m >= 90 && m <= 110) }' || fail "node 1's heartbeats every ${med:-?} ms, not 100"
+awk -v m="${med:-0}" 'BEGIN { exit !(m >= 90 && m <= 110) }' ||
+  fail "node 1's heartbeats every ${med:-?} ms, not 100 (spacings [ms]: $(tr '\n' ' ' <hb1-spacing.txt))"
 [ "$hb4" -le 9 ] || fail "node 4: $hb4 heartbeats, it should have stopped at 0.8 s"
 grep -q " $IF 704#05" bus.log && fail "node 4 sent a heartbeat after it should have stopped"
 if [ $rc -ne 0 ]; then
