@@ -53,8 +53,11 @@ fi
 
 t0=$(date +%s)
 mkdir -p "$B"
+# The compile commands are part of the baseline's keys: the flags of the project's own
+# builds (tools/test.sh: warnings as errors), given explicitly, so that a fresh tree (a clean
+# clone, where DELTA_WERROR defaults to off) has the keys the baseline was recorded with.
 CC=clang CXX=clang++ cmake -S "$ROOT" -B "$B" -G Ninja -DDELTA_BUILD_TESTS=OFF \
-  -DDELTA_BUILD_BENCHMARKS=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >"$B/configure.log" 2>&1 \
+  -DDELTA_BUILD_BENCHMARKS=OFF -DDELTA_WERROR=ON -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >"$B/configure.log" 2>&1 \
   || { cat "$B/configure.log" >&2; exit 1; }
 cd "$ROOT"
 
