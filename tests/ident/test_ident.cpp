@@ -67,20 +67,18 @@ void write_telemetry(const std::string& path, const dm::Params& truth, const std
   auto qz = [&](double v, double step) { return quantise ? std::round(v / step) * step : v; };
   char line[1024];
   std::uint64_t cycle = 0;
-  std::vector<Vec4> torques;
-  for (const auto& s : traj) {
-    dm::KinData kd;
-    EXPECT_TRUE(dm::inverse_kinematics(truth, s.p, kd).ok());
-    EXPECT_TRUE(dm::differential_kinematics(truth, s.pd, s.pdd, kd).ok());
-    Vec4 t;
-    EXPECT_TRUE(dm::inverse_dynamics(truth, dm::mass_model(truth, dm::Reduction::Full, payload, s.p), kd, s.phid, s.phidd, t).ok());
-    torques.push_back(t);
+  std::vector<dm::KinData> kin(traj.size());
+  std::vector<Vec4> torques(traj.size());
+  for (std::size_t k = 0; k < traj.size(); ++k) {
+    const auto& s = traj[k];
+    EXPECT_TRUE(dm::inverse_kinematics(truth, s.p, kin[k]).ok());
+    EXPECT_TRUE(dm::differential_kinematics(truth, s.pd, s.pdd, kin[k]).ok());
+    EXPECT_TRUE(dm::inverse_dynamics(truth, dm::mass_model(truth, dm::Reduction::Full, payload, s.p), kin[k], s.phid,
+                                     s.phidd, torques[k]).ok());
   }
   for (std::size_t k = 0; k < traj.size(); ++k) {
     const auto& s = traj[k];
-    dm::KinData kd;
-    EXPECT_TRUE(dm::inverse_kinematics(truth, s.p, kd).ok());
-    EXPECT_TRUE(dm::differential_kinematics(truth, s.pd, s.pdd, kd).ok());
+    const dm::KinData& kd = kin[k];
     Vec4 tau = torques[k >= static_cast<std::size_t>(delay_samples) ? k - static_cast<std::size_t>(delay_samples) : 0];
     Vec4 q, qd;
     q << kd.q, s.phi;
@@ -98,6 +96,19 @@ void write_telemetry(const std::string& path, const dm::Params& truth, const std
                   qd[2], qd[3], tau[0], tau[1], tau[2], tau[3]);
     f << line;
   }
+}
+
+/// The robot the fit tests identify: off the defaults, with friction on every joint.
+dm::Params known_truth() { return robot(1.3, {0.3, 0.25, 0.35, 0.002}, {1.0, 1.2, 0.8, 0.02}); }
+
+/// The defaults with the rigid shaft: the fit tests' nominal configuration.
+dm::Params rigid_nominal() {
+  dm::RawParams raw;
+  raw.shaft = dm::ShaftModel::Rigid;
+  dm::Params P;
+  dm::ParamError e;
+  EXPECT_TRUE(dm::make_params(raw, P, e)) << e.reason;
+  return P;
 }
 
 id::ExciteSpec quick_spec() {
@@ -193,12 +204,8 @@ TEST(IdentExcite, RestToRestInsideTheLimitsAndBetterConditioned) {
 // robot.
 TEST(IdentFit, RecoversTheBaseParametersOfAKnownRobot) {
   const std::string dir = ::testing::TempDir();
-  const dm::Params truth = robot(1.3, {0.3, 0.25, 0.35, 0.002}, {1.0, 1.2, 0.8, 0.02});
-  dm::RawParams nom_raw;
-  nom_raw.shaft = dm::ShaftModel::Rigid;
-  dm::Params nominal;
-  dm::ParamError e;
-  ASSERT_TRUE(dm::make_params(nom_raw, nominal, e));
+  const dm::Params truth = known_truth();
+  const dm::Params nominal = rigid_nominal();
   const id::ExciteSpec spec = quick_spec();
   const id::ExciteResult ex = id::optimise_excitation(nominal, dm::Reduction::Full, id::ExciteLimits{}, spec);
   id::FitOptions o;
@@ -239,12 +246,8 @@ TEST(IdentFit, RecoversTheBaseParametersOfAKnownRobot) {
 // as if it were not there; told there is none, the friction comes out biased.
 TEST(IdentFit, FindsTheTorquesTimeOffset) {
   const std::string dir = ::testing::TempDir();
-  const dm::Params truth = robot(1.3, {0.3, 0.25, 0.35, 0.002}, {1.0, 1.2, 0.8, 0.02});
-  dm::RawParams nom_raw;
-  nom_raw.shaft = dm::ShaftModel::Rigid;
-  dm::Params nominal;
-  dm::ParamError e;
-  ASSERT_TRUE(dm::make_params(nom_raw, nominal, e));
+  const dm::Params truth = known_truth();
+  const dm::Params nominal = rigid_nominal();
   const id::ExciteSpec spec = quick_spec();
   const id::ExciteResult ex = id::optimise_excitation(nominal, dm::Reduction::Full, id::ExciteLimits{}, spec);
   const std::string tel = dir + "ident-synth-late.csv";

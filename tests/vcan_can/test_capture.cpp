@@ -423,10 +423,11 @@ TEST(Capture, HoldAfterTheStop) {
   EXPECT_TRUE(run(log_with("0E370300"), x).violations.empty());
 }
 
-// An event-driven controlword RPDO (csp_velocity8's RPDO2): its frames at least the
-// inhibit cycles apart, and the streaming window ends before the node's first controlword
-// that leaves operation enabled (it acts at once, before a TPDO can show it).
-TEST(Capture, EventDrivenControlwordSpacingAndTheWindowEnd) {
+namespace {
+
+/// One drive with csp_velocity8's RPDOs: RPDO1 synchronous (target position, velocity
+/// offset), RPDO2 the controlword, event-driven with an inhibit of two cycles.
+Layout velocity8_layout() {
   Layout L = layout();
   L.drives.resize(1);
   auto& d = L.drives[0];
@@ -437,6 +438,16 @@ TEST(Capture, EventDrivenControlwordSpacingAndTheWindowEnd) {
   d.rpdo[1].length = 2;
   d.rpdo[1].event = true;
   d.rpdo[1].inhibit_cycles = 2;
+  return L;
+}
+
+}  // namespace
+
+// An event-driven controlword RPDO (csp_velocity8's RPDO2): its frames at least the
+// inhibit cycles apart, and the streaming window ends before the node's first controlword
+// that leaves operation enabled (it acts at once, before a TPDO can show it).
+TEST(Capture, EventDrivenControlwordSpacingAndTheWindowEnd) {
+  const Layout L = velocity8_layout();
   auto log_of = [](const std::vector<std::pair<int, std::string>>& cws, int n, int enabled_from, int enabled_to) {
     std::string s;
     char b[160];
@@ -484,16 +495,7 @@ TEST(Capture, EventDrivenControlwordSpacingAndTheWindowEnd) {
 // SYNC clock locked); two controlwords in one cycle's worth of the drive's RPDOs remain a
 // violation whatever the SYNCs.
 TEST(Capture, EventDrivenSpacingCountsTheMastersCyclesNotTheBusSyncs) {
-  Layout L = layout();
-  L.drives.resize(1);
-  auto& d = L.drives[0];
-  d.rpdo.resize(2);
-  d.rpdo[0].fields = {Field{0x607A, 0, 0, 4}, Field{0x60B1, 0, 4, 4}};
-  d.rpdo[0].length = 8;
-  d.rpdo[1].fields = {Field{0x6040, 0, 0, 2}};
-  d.rpdo[1].length = 2;
-  d.rpdo[1].event = true;
-  d.rpdo[1].inhibit_cycles = 2;
+  const Layout L = velocity8_layout();
   // the master's frames of a cycle: the event-driven controlword (if any), then RPDO1
   const std::string behind =
       "(100.000000) vcan0 080#\n"
